@@ -1,0 +1,266 @@
+"""Circular pits on the pinion's meshing flanks (SPEC §3, paper Section 2.1, Eqs. 5–7).
+
+A :class:`Pit` is a circle on the flank of one pinion tooth, drawn on the developed flank whose
+axes are the height ``x`` along the tooth centre line (measured from the root section, SPEC §2) and
+the position ``z`` across the face width (from one end face). It is cut ``depth`` deep into the
+loaded face. A :class:`PitLayout` holds the pits of every pinion tooth; it is frozen and hashable, so
+the pipeline can cache on it, and it round-trips through JSON.
+
+Units: the user-facing fields are in millimetres (``*_mm``), as a gear engineer writes them; the
+stiffness layer converts to SI.
+
+Validation (:func:`validate_layout`) refuses, with an :class:`~gearviz.errors.InputError` naming the
+pit, anything the model cannot represent: non-positive radius or depth, a pit outside the face width,
+a pit reaching below the base-circle section (the root-to-base block of Eqs. 2–4 has no pit terms) or
+above the tip, two overlapping pits on one tooth (touching is allowed), and a depth that would leave no
+material in a section it cuts (δ must stay below the section thickness 2h at the pit's top edge,
+where the section is thinnest).
+
+Presets (SPEC §3 table): pits 2 mm in diameter and 1 mm deep in rows centred on the pitch line, evenly
+spaced and centred across the face width (row pitch L/n, so the centres sit at (i + ½)L/n); the severe
+level's most damaged tooth has a second row of 18 centred 2 mm above the pitch line (**Resolved**, the
+rows touch).
+
+Pitted-area fraction: pit area over the meshing-flank area. The paper takes the flank as 194 mm²
+(``PAPER_FLANK_AREA_MM2``), giving 3 pits 4.86 %, 9 pits 14.6 %, 18 pits 29.2 %, 36 pits 58.3 % (the SPEC
+quotes the paper's rounded 4.87 % and 58.4 %). The flank area is a parameter; the geometric value
+(flank height × face width) is :func:`flank_area_mm2`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+from .geometry import PairGeometry
+
+__all__ = [
+    "Pit", "PitLayout", "LEVELS", "PAPER_FLANK_AREA_MM2", "preset_layout", "validate_layout",
+    "pitted_area_fraction", "flank_area_mm2", "tooth_pit_arrays", "pit_row",
+]
+
+PAPER_FLANK_AREA_MM2 = 194.0
+LEVELS = ("perfect", "slight", "moderate", "severe")
+
+# SPEC §3 table: offset from the most damaged tooth n -> pits per row (a list: the severe tooth n has two rows)
+_PRESETS: dict[str, dict[int, tuple[int, ...]]] = {
+    "perfect": {},
+    "slight": {-1: (3,), 0: (9,), 1: (3,)},
+    "moderate": {-2: (3,), -1: (9,), 0: (18,), 1: (9,), 2: (3,)},
+    "severe": {-3: (3,), -2: (9,), -1: (18,), 0: (18, 18), 1: (18,), 2: (9,), 3: (3,)},
+}
+
+
+@dataclass(frozen=True)
+class Pit:
+    """One circular pit (SPEC §3).
+
+    Parameters
+    ----------
+    u_mm
+        Height of the centre on the flank, along the tooth centre line from the root section [mm].
+    z_mm
+        Position of the centre across the face width, from one end face [mm].
+    radius_mm
+        Radius r [mm].
+    depth_mm
+        Depth δ into the loaded face [mm].
+    """
+
+    u_mm: float
+    z_mm: float
+    radius_mm: float = 1.0
+    depth_mm: float = 1.0
+
+    def to_dict(self) -> dict[str, float]:
+        return {"u_mm": self.u_mm, "z_mm": self.z_mm, "radius_mm": self.radius_mm, "depth_mm": self.depth_mm}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, float], where: str = "pit") -> Pit:
+        try:
+            return cls(**{k: float(d[k]) for k in ("u_mm", "z_mm", "radius_mm", "depth_mm")})
+        except KeyError as e:
+            raise InputError(where, f"missing key {e.args[0]!r}; a pit needs u_mm, z_mm, radius_mm, depth_mm") from None
+        except (TypeError, ValueError):
+            raise InputError(where, f"pit fields must be numbers, got {dict(d)!r}") from None
+
+    @property
+    def area_mm2(self) -> float:
+        return math.pi * self.radius_mm**2
+
+
+@dataclass(frozen=True)
+class PitLayout:
+    """The pits of every pinion tooth: ``teeth[j]`` is the tuple of pits on tooth j (0-based).
+
+    Tooth j enters mesh one mesh period after tooth j − 1; pinion angle 0 is where tooth 0 starts to
+    mesh (SPEC §4 angle convention with tooth 0 = the paper's n − 3 for the default presets).
+    """
+
+    teeth: tuple[tuple[Pit, ...], ...]
+    name: str = field(default="", compare=False)
+
+    @classmethod
+    def healthy(cls, Z1: int = 19, name: str = "perfect") -> PitLayout:
+        return cls(teeth=tuple(() for _ in range(Z1)), name=name)
+
+    @property
+    def Z1(self) -> int:
+        return len(self.teeth)
+
+    @property
+    def n_pits(self) -> int:
+        return sum(len(t) for t in self.teeth)
+
+    def with_tooth(self, j: int, pits: Iterable[Pit]) -> PitLayout:
+        """A copy with tooth j's pits replaced."""
+        if not 0 <= j < self.Z1:
+            raise InputError("tooth", f"tooth index {j} is outside the allowed range [0, {self.Z1 - 1}]")
+        teeth = list(self.teeth)
+        teeth[j] = tuple(pits)
+        return PitLayout(teeth=tuple(teeth), name=self.name)
+
+    def renamed(self, name: str) -> PitLayout:
+        return PitLayout(teeth=self.teeth, name=name)
+
+    # --- JSON round trip -------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        return {"name": self.name, "Z1": self.Z1,
+                "teeth": {str(j): [p.to_dict() for p in pits] for j, pits in enumerate(self.teeth) if pits}}
+
+    def to_json(self, **kw) -> str:
+        return json.dumps(self.to_dict(), **kw)
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> PitLayout:
+        try:
+            Z1 = int(d["Z1"])
+        except (KeyError, TypeError, ValueError):
+            raise InputError("Z1", "a pit layout needs an integer 'Z1' (number of pinion teeth)") from None
+        if Z1 < 8:
+            raise InputError("Z1", f"number of teeth must be at least 8, got {Z1}")
+        teeth: list[tuple[Pit, ...]] = [() for _ in range(Z1)]
+        raw = d.get("teeth", {})
+        if not isinstance(raw, Mapping):
+            raise InputError("teeth", "must map tooth index (0-based) to a list of pits")
+        for key, pits in raw.items():
+            try:
+                j = int(key)
+            except ValueError:
+                raise InputError("teeth", f"tooth key {key!r} is not an integer index") from None
+            if not 0 <= j < Z1:
+                raise InputError(f"tooth[{j}]", f"tooth index is outside the allowed range [0, {Z1 - 1}]")
+            teeth[j] = tuple(Pit.from_dict(p, where=f"tooth[{j}].pit[{k}]") for k, p in enumerate(pits))
+        return cls(teeth=tuple(teeth), name=str(d.get("name", "")))
+
+    @classmethod
+    def from_json(cls, text: str) -> PitLayout:
+        try:
+            d = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise InputError("layout", f"not valid JSON: {e.msg} at position {e.pos}") from None
+        return cls.from_dict(d)
+
+
+def pit_row(n: int, u_mm: float, face_width_mm: float, radius_mm: float = 1.0, depth_mm: float = 1.0) -> tuple[Pit, ...]:
+    """``n`` pits side by side across the face width, evenly spaced (pitch L/n) and centred (SPEC §3)."""
+    p = face_width_mm / n
+    return tuple(Pit(u_mm=u_mm, z_mm=(i + 0.5) * p, radius_mm=radius_mm, depth_mm=depth_mm) for i in range(n))
+
+
+def preset_layout(level: str, geo: PairGeometry, n: int = 3, radius_mm: float = 1.0, depth_mm: float = 1.0,
+                  second_row_offset_mm: float = 2.0) -> PitLayout:
+    """The preset propagation of SPEC §3 with the most damaged tooth ``n`` (0-based, default 3).
+
+    With the default ``n = 3`` the paper's tooth n − 3 is tooth 0, which starts to mesh at pinion angle 0,
+    as Table 2 assumes. Rows are centred on the pitch line; the severe tooth n gets a second row
+    ``second_row_offset_mm`` above it.
+    """
+    if level not in _PRESETS:
+        raise InputError("level", f"{level!r} is not one of {', '.join(LEVELS)}")
+    Z1 = geo.pinion.Z
+    if not 0 <= n < Z1:
+        raise InputError("n", f"most damaged tooth {n} is outside the allowed range [0, {Z1 - 1}]")
+    pitch = geo.pinion.pitch_height * 1e3
+    L = geo.L * 1e3
+    layout = PitLayout.healthy(Z1, name=level)
+    for off, rows in _PRESETS[level].items():
+        pits: tuple[Pit, ...] = ()
+        for k, count in enumerate(rows):
+            pits += pit_row(count, pitch + k * second_row_offset_mm, L, radius_mm, depth_mm)
+        layout = layout.with_tooth((n + off) % Z1, pits)
+    return layout.renamed(level)
+
+
+def flank_area_mm2(geo: PairGeometry) -> float:
+    """Geometric area of the pinion's developed flank, (tip height − base height) × L [mm²]."""
+    return (geo.pinion.tip_height - geo.pinion.base_height) * geo.L * 1e6
+
+
+def pitted_area_fraction(layout: PitLayout, flank_area: float = PAPER_FLANK_AREA_MM2) -> np.ndarray:
+    """Pitted area of each tooth as a fraction of the flank area (default the paper's 194 mm²)."""
+    return np.array([sum(p.area_mm2 for p in pits) for pits in layout.teeth]) / flank_area
+
+
+def _check_number(where: str, v: float) -> None:
+    if not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise InputError(where, f"must be a finite number, got {v!r}")
+
+
+def validate_layout(layout: PitLayout, geo: PairGeometry) -> PitLayout:
+    """Return ``layout`` unchanged if the model can represent it, else raise :class:`InputError`.
+
+    Never clips silently. See the module docstring for the rules.
+    """
+    Z1 = geo.pinion.Z
+    if layout.Z1 != Z1:
+        raise InputError("layout", f"has {layout.Z1} teeth but the pinion has Z1 = {Z1}")
+    L = geo.L * 1e3
+    base = geo.pinion.base_height * 1e3
+    tip = geo.pinion.tip_height * 1e3
+    tol = 1e-9
+    for j, pits in enumerate(layout.teeth):
+        for k, p in enumerate(pits):
+            w = f"tooth[{j}].pit[{k}]"
+            for name in ("u_mm", "z_mm", "radius_mm", "depth_mm"):
+                _check_number(f"{w}.{name}", getattr(p, name))
+            if p.radius_mm <= 0:
+                raise InputError(f"{w}.radius_mm", f"radius {p.radius_mm:g} mm must be > 0")
+            if p.depth_mm <= 0:
+                raise InputError(f"{w}.depth_mm", f"depth {p.depth_mm:g} mm must be > 0")
+            if p.z_mm - p.radius_mm < -tol or p.z_mm + p.radius_mm > L + tol:
+                raise InputError(f"{w}.z_mm", f"pit spans {p.z_mm - p.radius_mm:.3f}–{p.z_mm + p.radius_mm:.3f} mm "
+                                              f"across the face; it must lie within [0, {L:.3f}] mm "
+                                              f"(centre in [{p.radius_mm:.3f}, {L - p.radius_mm:.3f}])")
+            if p.u_mm - p.radius_mm < base - tol or p.u_mm + p.radius_mm > tip + tol:
+                raise InputError(f"{w}.u_mm", f"pit spans heights {p.u_mm - p.radius_mm:.3f}–{p.u_mm + p.radius_mm:.3f} "
+                                              f"mm; it must lie on the involute flank [{base:.3f}, {tip:.3f}] mm "
+                                              f"(centre in [{base + p.radius_mm:.3f}, {tip - p.radius_mm:.3f}])")
+            top = min(p.u_mm + p.radius_mm, tip)
+            thick = 2 * float(geo.pinion.half_thickness_at(top * 1e-3)) * 1e3
+            if p.depth_mm >= thick:
+                raise InputError(f"{w}.depth_mm", f"depth {p.depth_mm:g} mm would cut through the tooth: the section "
+                                                  f"at the pit's top edge is {thick:.3f} mm thick; allowed (0, "
+                                                  f"{thick:.3f}) mm")
+        for a in range(len(pits)):
+            for b in range(a + 1, len(pits)):
+                p, q = pits[a], pits[b]
+                d = math.hypot(p.u_mm - q.u_mm, p.z_mm - q.z_mm)
+                if d < p.radius_mm + q.radius_mm - 1e-6:
+                    raise InputError(f"tooth[{j}].pit[{b}]", f"overlaps pit[{a}] (centres {d:.3f} mm apart, radii sum "
+                                                             f"{p.radius_mm + q.radius_mm:.3f} mm); pits must not overlap")
+    return layout
+
+
+def tooth_pit_arrays(pits: Sequence[Pit]) -> tuple[tuple[float, float, float], ...]:
+    """Canonical, hashable stiffness key of one tooth: sorted (u, r, δ) in metres.
+
+    The position across the face width does not enter Eqs. 1–7 (only the summed chord ΔL does), so
+    moving a pit sideways leaves the key, and the cached stiffness, unchanged.
+    """
+    return tuple(sorted((p.u_mm * 1e-3, p.radius_mm * 1e-3, p.depth_mm * 1e-3) for p in pits))
