@@ -1,0 +1,111 @@
+"""Feature ranking against damage labels (SPEC §8, paper Eqs. 19–20).
+
+* Pearson correlation coefficient (Eq. 19) of each feature's values over the health conditions with the
+  labels — the primary score, ranked by |PCC|;
+* Spearman's rank correlation (``scipy.stats.spearmanr``) and a monotonicity score
+  ``Mon = |#(Δv > 0) − #(Δv < 0)| / (n − 1)`` over the conditions in label order (Coble & Hines 2009;
+  1 for a strictly monotone trend, 0 for a trend that rises as often as it falls);
+* the normalised trend ``(V − V_perfect)/(V_severe − V_perfect)`` for display (Eq. 20), the first and last
+  conditions standing for perfect and severe.
+
+A feature that is constant over the conditions, or has a non-finite value, gets no score (``None``) and a
+``reason`` — never a NaN in the ranking. Labels must be finite, one per condition, and not all equal.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+from .errors import InputError
+
+__all__ = ["Score", "check_labels", "rank_features", "normalised_trend", "monotonicity", "pearson"]
+
+
+@dataclass(frozen=True)
+class Score:
+    """The scores of one feature; ``pcc`` etc. are ``None`` when ``reason`` says why there is none."""
+
+    feature: str
+    pcc: float | None
+    spearman: float | None
+    monotonicity: float | None
+    reason: str = ""
+
+    def to_dict(self) -> dict:
+        d = {"feature": self.feature, "pcc": self.pcc, "spearman": self.spearman, "monotonicity": self.monotonicity}
+        if self.reason:
+            d["reason"] = self.reason
+        return d
+
+
+def check_labels(labels: Sequence[float], n_conditions: int) -> np.ndarray:
+    """Labels as a float array, or :class:`InputError` (wrong length, non-finite, all equal)."""
+    try:
+        y = np.asarray(labels, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("labels", f"must be numbers, got {labels!r}") from None
+    if y.ndim != 1 or len(y) != n_conditions:
+        raise InputError("labels", f"need one label per health condition ({n_conditions}), got {y.size}")
+    if n_conditions < 3:
+        raise InputError("labels", f"a correlation over fewer than 3 conditions is meaningless; got {n_conditions}")
+    if not np.all(np.isfinite(y)):
+        raise InputError("labels", f"every label must be a finite number, got {labels!r}")
+    if np.ptp(y) == 0:
+        raise InputError("labels", "all labels are equal: the correlation with them is undefined")
+    return y
+
+
+def pearson(v: np.ndarray, y: np.ndarray) -> float:
+    """Pearson correlation coefficient, Eq. 19: Σ(v − v̄)(y − ȳ) / √(Σ(v − v̄)² Σ(y − ȳ)²)."""
+    dv, dy = v - v.mean(), y - y.mean()
+    return float(np.clip((dv @ dy) / np.sqrt((dv @ dv) * (dy @ dy)), -1.0, 1.0))
+
+
+def monotonicity(v: np.ndarray, y: np.ndarray) -> float:
+    """|#(Δv > 0) − #(Δv < 0)| / (n − 1) with the values taken in increasing label order."""
+    d = np.diff(v[np.argsort(y, kind="stable")])
+    return float(abs(np.sum(d > 0) - np.sum(d < 0)) / len(d))
+
+
+def _is_constant(v: np.ndarray) -> bool:
+    scale = np.max(np.abs(v))
+    return bool(np.ptp(v) <= 1e-12 * scale) if scale > 0 else True
+
+
+def score_feature(name: str, v: np.ndarray, y: np.ndarray) -> Score:
+    """Scores of one feature (values ``v`` over the conditions) against labels ``y``."""
+    if not np.all(np.isfinite(v)):
+        return Score(name, None, None, None, "not finite in some condition")
+    if _is_constant(v):
+        return Score(name, None, None, None, "constant over the conditions")
+    rho = stats.spearmanr(v, y).statistic
+    return Score(name, pearson(v, y), None if not np.isfinite(rho) else float(rho), monotonicity(v, y))
+
+
+def rank_features(names: Sequence[str], values: np.ndarray, labels: Sequence[float]) -> list[Score]:
+    """Score every feature (rows of ``values``, shape (n_features, n_conditions)) and sort by |PCC|.
+
+    Features without a score follow the scored ones, in their original order. Ties keep feature order.
+    """
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 2 or values.shape[0] != len(names):
+        raise InputError("values", f"expected shape ({len(names)}, n_conditions), got {values.shape}")
+    y = check_labels(labels, values.shape[1])
+    scores = [score_feature(n, values[i], y) for i, n in enumerate(names)]
+    scored = sorted((s for s in scores if s.pcc is not None), key=lambda s: -abs(s.pcc))
+    return scored + [s for s in scores if s.pcc is None]
+
+
+def normalised_trend(v: np.ndarray) -> np.ndarray:
+    """Eq. 20: (V − V_perfect)/(V_severe − V_perfect), first and last entries as perfect and severe.
+
+    NaN where the feature does not change between them (nothing to normalise by).
+    """
+    v = np.asarray(v, dtype=float)
+    span = v[..., -1:] - v[..., :1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(span != 0, (v - v[..., :1]) / span, np.nan)
