@@ -33,6 +33,7 @@ import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -215,8 +216,15 @@ def _check_number(where: str, v: float) -> None:
 def validate_layout(layout: PitLayout, geo: PairGeometry) -> PitLayout:
     """Return ``layout`` unchanged if the model can represent it, else raise :class:`InputError`.
 
-    Never clips silently. See the module docstring for the rules.
+    Never clips silently. See the module docstring for the rules. Results are memoised per
+    (layout, geometry), both being frozen.
     """
+    _validate(layout, geo)
+    return layout
+
+
+@lru_cache(maxsize=1024)
+def _validate(layout: PitLayout, geo: PairGeometry) -> None:
     Z1 = geo.pinion.Z
     if layout.Z1 != Z1:
         raise InputError("layout", f"has {layout.Z1} teeth but the pinion has Z1 = {Z1}")
@@ -238,15 +246,18 @@ def validate_layout(layout: PitLayout, geo: PairGeometry) -> PitLayout:
                                               f"across the face; it must lie within [0, {L:.3f}] mm "
                                               f"(centre in [{p.radius_mm:.3f}, {L - p.radius_mm:.3f}])")
             if p.u_mm - p.radius_mm < base - tol or p.u_mm + p.radius_mm > tip + tol:
-                raise InputError(f"{w}.u_mm", f"pit spans heights {p.u_mm - p.radius_mm:.3f}–{p.u_mm + p.radius_mm:.3f} "
-                                              f"mm; it must lie on the involute flank [{base:.3f}, {tip:.3f}] mm "
+                raise InputError(f"{w}.u_mm", f"pit spans heights {p.u_mm - p.radius_mm:.3f}–"
+                                              f"{p.u_mm + p.radius_mm:.3f} mm; it must lie on the involute flank "
+                                              f"[{base:.3f}, {tip:.3f}] mm "
                                               f"(centre in [{base + p.radius_mm:.3f}, {tip - p.radius_mm:.3f}])")
-            top = min(p.u_mm + p.radius_mm, tip)
-            thick = 2 * float(geo.pinion.half_thickness_at(top * 1e-3)) * 1e3
-            if p.depth_mm >= thick:
-                raise InputError(f"{w}.depth_mm", f"depth {p.depth_mm:g} mm would cut through the tooth: the section "
-                                                  f"at the pit's top edge is {thick:.3f} mm thick; allowed (0, "
-                                                  f"{thick:.3f}) mm")
+        if pits:
+            tops = np.minimum([(p.u_mm + p.radius_mm) * 1e-3 for p in pits], geo.pinion.tip_height)
+            thick = 2e3 * np.asarray(geo.pinion.half_thickness_at(tops))
+            for k, p in enumerate(pits):
+                if p.depth_mm >= thick[k]:
+                    raise InputError(f"tooth[{j}].pit[{k}].depth_mm",
+                                     f"depth {p.depth_mm:g} mm would cut through the tooth: the section at the "
+                                     f"pit's top edge is {thick[k]:.3f} mm thick; allowed (0, {thick[k]:.3f}) mm")
         for a in range(len(pits)):
             for b in range(a + 1, len(pits)):
                 p, q = pits[a], pits[b]
@@ -254,7 +265,6 @@ def validate_layout(layout: PitLayout, geo: PairGeometry) -> PitLayout:
                 if d < p.radius_mm + q.radius_mm - 1e-6:
                     raise InputError(f"tooth[{j}].pit[{b}]", f"overlaps pit[{a}] (centres {d:.3f} mm apart, radii sum "
                                                              f"{p.radius_mm + q.radius_mm:.3f} mm); pits must not overlap")
-    return layout
 
 
 def tooth_pit_arrays(pits: Sequence[Pit]) -> tuple[tuple[float, float, float], ...]:

@@ -71,33 +71,42 @@ def monotonicity(v: np.ndarray, y: np.ndarray) -> float:
     return float(abs(np.sum(d > 0) - np.sum(d < 0)) / len(d))
 
 
-def _is_constant(v: np.ndarray) -> bool:
-    scale = np.max(np.abs(v))
-    return bool(np.ptp(v) <= 1e-12 * scale) if scale > 0 else True
-
-
-def score_feature(name: str, v: np.ndarray, y: np.ndarray) -> Score:
-    """Scores of one feature (values ``v`` over the conditions) against labels ``y``."""
-    if not np.all(np.isfinite(v)):
-        return Score(name, None, None, None, "not finite in some condition")
-    if _is_constant(v):
-        return Score(name, None, None, None, "constant over the conditions")
-    rho = stats.spearmanr(v, y).statistic
-    return Score(name, pearson(v, y), None if not np.isfinite(rho) else float(rho), monotonicity(v, y))
-
-
 def rank_features(names: Sequence[str], values: np.ndarray, labels: Sequence[float]) -> list[Score]:
     """Score every feature (rows of ``values``, shape (n_features, n_conditions)) and sort by |PCC|.
 
-    Features without a score follow the scored ones, in their original order. Ties keep feature order.
+    Vectorised over features: Pearson by Eq. 19 on every row, Spearman as Pearson of the average ranks
+    (``scipy.stats.rankdata``, what ``spearmanr`` computes). Features without a score follow the scored
+    ones, in their original order. Ties keep feature order.
     """
     values = np.asarray(values, dtype=float)
     if values.ndim != 2 or values.shape[0] != len(names):
         raise InputError("values", f"expected shape ({len(names)}, n_conditions), got {values.shape}")
     y = check_labels(labels, values.shape[1])
-    scores = [score_feature(n, values[i], y) for i, n in enumerate(names)]
+    finite = np.all(np.isfinite(values), axis=1)
+    safe = np.where(finite[:, None], values, 0.0)
+    scale = np.max(np.abs(safe), axis=1)
+    constant = np.ptp(safe, axis=1) <= 1e-12 * scale
+    pcc = _pearson_rows(safe, y)
+    rho = _pearson_rows(stats.rankdata(safe, axis=1), stats.rankdata(y))
+    d = np.diff(safe[:, np.argsort(y, kind="stable")], axis=1)
+    mono = np.abs(np.sum(d > 0, axis=1) - np.sum(d < 0, axis=1)) / d.shape[1]
+    scores = []
+    for i, n in enumerate(names):
+        if not finite[i]:
+            scores.append(Score(n, None, None, None, "not finite in some condition"))
+        elif constant[i]:
+            scores.append(Score(n, None, None, None, "constant over the conditions"))
+        else:
+            scores.append(Score(n, float(pcc[i]), float(rho[i]) if np.isfinite(rho[i]) else None, float(mono[i])))
     scored = sorted((s for s in scores if s.pcc is not None), key=lambda s: -abs(s.pcc))
     return scored + [s for s in scores if s.pcc is None]
+
+
+def _pearson_rows(v: np.ndarray, y: np.ndarray) -> np.ndarray:
+    dv = v - v.mean(axis=1, keepdims=True)
+    dy = y - y.mean()
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.clip((dv @ dy) / np.sqrt(np.sum(dv * dv, axis=1) * (dy @ dy)), -1.0, 1.0)
 
 
 def normalised_trend(v: np.ndarray) -> np.ndarray:
