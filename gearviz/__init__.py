@@ -1,0 +1,7 @@
+"""gearviz: an interactive lab for spur-gear pitting diagnostics (see README.md and ../shared/SPEC.md)."""
+
+from .api import Simulation, simulate
+from .errors import InputError
+
+__all__ = ["simulate", "Simulation", "InputError"]
+__version__ = "0.1.0"

@@ -50,7 +50,57 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-_EXTRA_COMMANDS: list = []
+def _snr(text: str) -> float | None:
+    if text.lower() == "none":
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"SNR must be a number of dB or 'none', got {text!r}") from None
+    if v != v or v in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"SNR must be a finite number of dB, got {text!r}")
+    return v
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .api import simulate
+
+    sim = simulate(layout=args.level, zeta=args.zeta, snr_db=args.snr, seed=args.seed, method=args.method,
+                   tooth=args.tooth, dynamics={"n_rev": args.revs, "fs": args.fs})
+    out = sim.to_npz(args.out)
+    r = sim.record
+    print(f"{args.level}: {r.n_rev} revolutions at {r.fs:.1f} Hz ({r.t.size} samples, method {r.method}); "
+          f"mean y1 {r.y1.mean() * 1e6:.4f} µm (static {r.y1_static * 1e6:.4f} µm), "
+          f"RAW rms {sim.raw.std() * 1e9:.3f} nm -> {out}")
+    return 0
+
+
+def _add_simulate(sub: argparse._SubParsersAction) -> None:
+    from .pitting import LEVELS
+
+    p = sub.add_parser("simulate", help="simulate one health condition and write t, angle, y1, raw, res, diff, fsb")
+    p.add_argument("--level", choices=LEVELS, default="perfect", help="preset pitting level (SPEC §3)")
+    p.add_argument("--tooth", type=int, default=3, help="most damaged tooth n, 0-based (default 3)")
+    p.add_argument("--zeta", type=float, default=None, help="mesh damping ratio ζ in [0, 1] (default 0.07)")
+    p.add_argument("--snr", type=_snr, default=None, metavar="DB", help="add white noise at this SNR [dB]")
+    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    p.add_argument("--method", choices=("fast", "reference"), default="fast", help="solver (default fast)")
+    p.add_argument("--revs", type=int, default=4, help="pinion revolutions in the record (default 4)")
+    p.add_argument("--fs", type=float, default=100e3, help="sampling rate [Hz] (default 100 kHz)")
+    p.add_argument("--out", required=True, help="output .npz file")
+    p.set_defaults(func=_cmd_simulate)
+
+
+def _add_reproduce(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("reproduce", help="re-run the paper's study: tables, rankings, studies and report.html")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--seeds", type=int, default=5, help="noise seeds per SNR level (default 5)")
+    p.add_argument("--scheduler", default=None,
+                   help="run the study sweeps on Dask: 'local' for a LocalCluster or a scheduler address")
+    p.set_defaults(func=lambda a: __import__("gearviz.reproduce", fromlist=["main"]).main(a))
+
+
+_EXTRA_COMMANDS: list = [_add_simulate, _add_reproduce]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

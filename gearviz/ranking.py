@@ -71,8 +71,12 @@ def monotonicity(v: np.ndarray, y: np.ndarray) -> float:
     return float(abs(np.sum(d > 0) - np.sum(d < 0)) / len(d))
 
 
-def rank_features(names: Sequence[str], values: np.ndarray, labels: Sequence[float]) -> list[Score]:
+def rank_features(names: Sequence[str], values: np.ndarray, labels: Sequence[float],
+                  negligible: Sequence[bool] | None = None) -> list[Score]:
     """Score every feature (rows of ``values``, shape (n_features, n_conditions)) and sort by |PCC|.
+
+    ``negligible`` marks features that are zero by construction and only carry round-off (e.g. the mean of a
+    zero-mean signal); they get no score, with that reason.
 
     Vectorised over features: Pearson by Eq. 19 on every row, Spearman as Pearson of the average ranks
     (``scipy.stats.rankdata``, what ``spearmanr`` computes). Features without a score follow the scored
@@ -90,9 +94,12 @@ def rank_features(names: Sequence[str], values: np.ndarray, labels: Sequence[flo
     rho = _pearson_rows(stats.rankdata(safe, axis=1), stats.rankdata(y))
     d = np.diff(safe[:, np.argsort(y, kind="stable")], axis=1)
     mono = np.abs(np.sum(d > 0, axis=1) - np.sum(d < 0, axis=1)) / d.shape[1]
+    zero = np.zeros(len(names), bool) if negligible is None else np.asarray(negligible, bool)
     scores = []
     for i, n in enumerate(names):
-        if not finite[i]:
+        if zero[i]:
+            scores.append(Score(n, None, None, None, "zero by construction (round-off only)"))
+        elif not finite[i]:
             scores.append(Score(n, None, None, None, "not finite in some condition"))
         elif constant[i]:
             scores.append(Score(n, None, None, None, "constant over the conditions"))

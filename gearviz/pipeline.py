@@ -1,0 +1,362 @@
+"""The one cached chain: gear pair + layouts → stiffness → simulation → signals → features → ranking.
+
+A :class:`Scenario` is the whole "what if?" of one user: the gear pair, the health conditions (named pit
+layouts, with optional labels), the dynamic model's settings, the noise (SNR, seeds) and the signal
+options. It is frozen, hashable and round-trips through JSON (for links and downloads).
+
+:class:`Pipeline` evaluates it stage by stage, each stage cached by exactly the inputs it depends on:
+
+=============  ====================================================================  ==========================
+stage          key                                                                   recomputed when
+=============  ====================================================================  ==========================
+stiffness      (geometry, per-tooth pit keys) – per tooth inside :mod:`.stiffness`    a tooth's pits change
+simulation     (geometry, pit keys of that condition, :class:`DynamicsParams`)         pair, dynamics, its pits
+signals        (simulation key, SNR, seed, harmonics, sideband orders)                 + noise or signal options
+features       (signal keys of all conditions, healthy index)                         any of the above
+ranking        (features, labels) – cheap, not cached                                 labels or features
+=============  ====================================================================  ==========================
+
+So a change of SNR re-runs noise → features → ranking only, and editing one condition's pits re-simulates
+that condition only. The caches are bounded in entries and bytes (:class:`~gearviz.cache.BoundedCache`)
+and shared by every user of one :class:`Pipeline` (the dashboard uses :func:`shared_pipeline`).
+
+The first condition is the healthy reference: the starred gear metrics (SPEC §7) use its record and the
+normalised trend (Eq. 20) runs from the first to the last condition.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from .cache import BoundedCache
+from .dynamics import DynamicsConfig, DynamicsParams, DynamicsResult
+from .dynamics import simulate as simulate_dynamics
+from .errors import InputError, check_range
+from .features import FEATURE_NAMES, feature_matrix
+from .geometry import GearPair, PairGeometry, derive
+from .pitting import LEVELS, PAPER_FLANK_AREA_MM2, PitLayout, pitted_area_fraction, preset_layout, validate_layout
+from .ranking import Score, check_labels, rank_features
+from .signals import SignalSet, make_signals
+from .stiffness import MeshStiffness, mean_healthy_stiffness, mesh_stiffness
+
+__all__ = ["Condition", "Scenario", "Pipeline", "StudyResult", "FeatureScore", "shared_pipeline",
+           "default_conditions", "PAIR_FIELDS", "DYNAMICS_FIELDS", "negligible_features"]
+
+PAIR_FIELDS: tuple[str, ...] = tuple(n for n in GearPair.param if n != "name")
+DYNAMICS_FIELDS: tuple[str, ...] = tuple(n for n in DynamicsConfig.param if n not in ("name", "zeta"))
+
+Progress = Callable[[str, float], None]
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One health condition of the propagation: a name, a pit layout and an optional damage label."""
+
+    name: str
+    layout: PitLayout
+    label: float | None = None
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "label": self.label, "layout": self.layout.to_dict()}
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> Condition:
+        lab = d.get("label")
+        return cls(name=str(d["name"]), layout=PitLayout.from_dict(d["layout"]),
+                   label=None if lab is None else float(lab))
+
+
+@lru_cache(maxsize=64)
+def _geometry(pair: tuple[tuple[str, Any], ...]) -> PairGeometry:
+    return derive(**dict(pair))
+
+
+@lru_cache(maxsize=64)
+def _kbar(geo: PairGeometry) -> float:
+    return mean_healthy_stiffness(geo)
+
+
+@lru_cache(maxsize=512)
+def _stiffness(geo: PairGeometry, layout: PitLayout) -> MeshStiffness:
+    return mesh_stiffness(geo, validate_layout(layout, geo))
+
+
+@lru_cache(maxsize=256)
+def _dynamics(dynamics: tuple[tuple[str, Any], ...], zeta: float, geo: PairGeometry) -> DynamicsParams:
+    return DynamicsConfig(**dict(dynamics), zeta=zeta).snapshot(geo)
+
+
+def default_conditions(geo: PairGeometry | None = None, n: int = 3) -> tuple[Condition, ...]:
+    """perfect → slight → moderate → severe (SPEC §3 presets) with the most damaged tooth ``n``."""
+    geo = geo or derive()
+    return tuple(Condition(lvl, preset_layout(lvl, geo, n=n)) for lvl in LEVELS)
+
+
+def _freeze(d: Mapping[str, Any] | Sequence[tuple[str, Any]] | None, allowed: Sequence[str], what: str):
+    items = dict(d or {})
+    for k in items:
+        if k not in allowed:
+            raise InputError(f"{what}.{k}", f"unknown field; allowed: {', '.join(allowed)}")
+    return tuple(sorted(items.items()))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything one analysis depends on. Frozen and hashable; build variants with :meth:`replace`.
+
+    Parameters
+    ----------
+    pair
+        Overrides of :class:`~gearviz.geometry.GearPair` fields (Table 1 defaults otherwise).
+    conditions
+        The health conditions, healthy reference first (default: the four SPEC §3 presets).
+    zeta
+        Mesh damping ratio ζ (SPEC §5).
+    dynamics
+        Overrides of the other :class:`~gearviz.dynamics.DynamicsConfig` fields.
+    snr_db
+        Signal-to-noise ratio of the added white noise [dB]; ``None``: no noise (SPEC §6).
+    seeds, seed
+        Number of noise realisations and the first seed (seeds ``seed … seed + seeds − 1``); ignored
+        without noise.
+    n_harmonics, sideband_orders
+        Signal options of :func:`gearviz.signals.make_signals`.
+    flank_area_mm2
+        Flank area of the pitted-area labels (paper: 194 mm²).
+    """
+
+    pair: tuple[tuple[str, Any], ...] = ()
+    conditions: tuple[Condition, ...] = field(default_factory=default_conditions)
+    zeta: float = 0.07
+    dynamics: tuple[tuple[str, Any], ...] = ()
+    snr_db: float | None = None
+    seeds: int = 1
+    seed: int = 0
+    n_harmonics: int | None = None
+    sideband_orders: int = 1
+    flank_area_mm2: float = PAPER_FLANK_AREA_MM2
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "pair", _freeze(self.pair, PAIR_FIELDS, "pair"))
+        object.__setattr__(self, "dynamics", _freeze(self.dynamics, DYNAMICS_FIELDS, "dynamics"))
+        object.__setattr__(self, "conditions", tuple(self.conditions))
+        object.__setattr__(self, "zeta", check_range("zeta", self.zeta, 0.0, 1.0))
+        if self.snr_db is not None:
+            object.__setattr__(self, "snr_db", check_range("snr_db", self.snr_db, -60.0, 200.0, unit=" dB"))
+        seeds = check_range("seeds", self.seeds, 1, 64)
+        if not float(seeds).is_integer():
+            raise InputError("seeds", f"must be a whole number in [1, 64], got {self.seeds!r}")
+        object.__setattr__(self, "seeds", int(seeds))
+        object.__setattr__(self, "flank_area_mm2", check_range("flank_area_mm2", self.flank_area_mm2, 0.0, 1e6,
+                                                               lo_open=True, unit=" mm²"))
+        if len(self.conditions) < 3:
+            raise InputError("conditions", f"need at least 3 health conditions to rank features, got {len(self.conditions)}")
+        names = [c.name for c in self.conditions]
+        if len(set(names)) != len(names):
+            raise InputError("conditions", f"condition names must be unique, got {names}")
+
+    def replace(self, **changes: Any) -> Scenario:
+        return replace(self, **changes)
+
+    # --- derived inputs ----------------------------------------------------------------------------
+    def geometry(self) -> PairGeometry:
+        return _geometry(self.pair)
+
+    def dynamics_params(self) -> DynamicsParams:
+        return _dynamics(self.dynamics, self.zeta, self.geometry())
+
+    def labels(self) -> np.ndarray:
+        """Per-condition labels: given ones, else the largest pitted-area fraction of any tooth (SPEC §8)."""
+        lab = [c.label if c.label is not None else float(pitted_area_fraction(c.layout, self.flank_area_mm2).max())
+               for c in self.conditions]
+        return check_labels(lab, len(lab))
+
+    def noise_seeds(self) -> tuple[int | None, ...]:
+        return (None,) if self.snr_db is None else tuple(self.seed + i for i in range(self.seeds))
+
+    # --- JSON ----------------------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        return {"pair": dict(self.pair), "conditions": [c.to_dict() for c in self.conditions], "zeta": self.zeta,
+                "dynamics": dict(self.dynamics), "snr_db": self.snr_db, "seeds": self.seeds, "seed": self.seed,
+                "n_harmonics": self.n_harmonics, "sideband_orders": self.sideband_orders,
+                "flank_area_mm2": self.flank_area_mm2}
+
+    def to_json(self, **kw: Any) -> str:
+        return json.dumps(self.to_dict(), **kw)
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> Scenario:
+        kw = dict(d)
+        if "conditions" in kw:
+            kw["conditions"] = tuple(Condition.from_dict(c) for c in kw["conditions"])
+        unknown = set(kw) - {f for f in cls.__dataclass_fields__}
+        if unknown:
+            raise InputError("scenario", f"unknown keys {sorted(unknown)}")
+        return cls(**kw)
+
+    @classmethod
+    def from_json(cls, text: str) -> Scenario:
+        try:
+            d = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise InputError("scenario", f"not valid JSON: {e.msg}") from None
+        return cls.from_dict(d)
+
+
+@dataclass(frozen=True)
+class FeatureScore:
+    """Ranking row of one feature: scores of the (seed-)mean feature values and the spread over seeds."""
+
+    feature: str
+    pcc: float | None
+    spearman: float | None
+    monotonicity: float | None
+    pcc_mean: float | None
+    pcc_std: float | None
+    reason: str = ""
+
+    def to_dict(self) -> dict:
+        return {"feature": self.feature, "pcc": self.pcc, "spearman": self.spearman,
+                "monotonicity": self.monotonicity, "pcc_mean": self.pcc_mean, "pcc_std": self.pcc_std,
+                **({"reason": self.reason} if self.reason else {})}
+
+
+@dataclass(frozen=True, eq=False)
+class StudyResult:
+    """Everything the views show for one scenario."""
+
+    scenario: Scenario
+    stiffness: tuple[MeshStiffness, ...]
+    records: tuple[DynamicsResult, ...]
+    signals: tuple[tuple[SignalSet, ...], ...]   # [seed][condition]
+    features: np.ndarray                          # (n_seeds, 114, n_conditions)
+    labels: np.ndarray
+    ranking: tuple[FeatureScore, ...]
+
+    @property
+    def feature_names(self) -> tuple[str, ...]:
+        return FEATURE_NAMES
+
+    @property
+    def mean_features(self) -> np.ndarray:
+        return self.features.mean(axis=0)
+
+
+def _combine(per_seed: list[list[Score]], mean_scores: list[Score]) -> tuple[FeatureScore, ...]:
+    pcc = {}
+    for scores in per_seed:
+        for s in scores:
+            pcc.setdefault(s.feature, []).append(s.pcc)
+    rows = []
+    for s in mean_scores:
+        vals = pcc.get(s.feature, [])
+        ok = [v for v in vals if v is not None]
+        if s.pcc is None or len(ok) < len(vals):
+            rows.append(FeatureScore(s.feature, None, None, None, None, None,
+                                     s.reason or "no score for some noise seeds (not finite or constant)"))
+        else:
+            rows.append(FeatureScore(s.feature, s.pcc, s.spearman, s.monotonicity, float(np.mean(ok)),
+                                     float(np.std(ok)) if len(ok) > 1 else 0.0))
+    scored = sorted((r for r in rows if r.pcc is not None), key=lambda r: -abs(r.pcc_mean))
+    return tuple(scored + [r for r in rows if r.pcc is None])
+
+
+_MEAN_ROWS = np.array([FEATURE_NAMES.index(f"{s}-F3") for s in ("RAW", "RES", "DIFF", "FSB")])
+_RMS_ROWS = np.array([FEATURE_NAMES.index(f"{s}-F21") for s in ("RAW", "RES", "DIFF", "FSB")])
+
+
+def negligible_features(feats: np.ndarray, rel: float = 1e-9) -> np.ndarray:
+    """Features that are zero by construction: the mean (F3) of the four zero-mean signals (RAW has its mean
+    removed, RES/DIFF/FSB have no DC bin, SPEC §6), flagged where |F3| ≤ ``rel`` × RMS in every record."""
+    out = np.zeros(len(FEATURE_NAMES), bool)
+    f = np.asarray(feats).reshape(-1, len(FEATURE_NAMES), feats.shape[-1])
+    out[_MEAN_ROWS] = np.all(np.abs(f[:, _MEAN_ROWS]) <= rel * np.abs(f[:, _RMS_ROWS]), axis=(0, 2))
+    return out
+
+
+class Pipeline:
+    """Cached evaluation of :class:`Scenario` objects (see the module docstring)."""
+
+    def __init__(self, max_bytes: int = 768 * 2**20) -> None:
+        self.sims = BoundedCache(max_entries=128, max_bytes=max_bytes // 2, name="simulation")
+        self.sigs = BoundedCache(max_entries=512, max_bytes=max_bytes // 2, name="signals")
+        self.feats = BoundedCache(max_entries=512, max_bytes=64 * 2**20, name="features")
+
+    # --- stages ---------------------------------------------------------------------------------------
+    def stiffness(self, sc: Scenario, i: int) -> MeshStiffness:
+        return _stiffness(sc.geometry(), sc.conditions[i].layout)
+
+    def _sim_key(self, sc: Scenario, i: int) -> tuple:
+        return (sc.geometry(), self.stiffness(sc, i).keys, sc.dynamics_params())
+
+    def simulation(self, sc: Scenario, i: int) -> DynamicsResult:
+        key = self._sim_key(sc, i)
+        geo, _, dyn = key
+        return self.sims.get_or_compute(key, lambda: simulate_dynamics(self.stiffness(sc, i), _kbar(geo), dyn))
+
+    def _sig_key(self, sc: Scenario, i: int, seed: int | None) -> tuple:
+        return (self._sim_key(sc, i), sc.snr_db, seed, sc.n_harmonics, sc.sideband_orders)
+
+    def signal_set(self, sc: Scenario, i: int, seed: int | None = None) -> SignalSet:
+        def compute() -> SignalSet:
+            r = self.simulation(sc, i)
+            return make_signals(r.t, r.theta, r.y1, n_rev=r.n_rev, Z1=sc.geometry().pinion.Z, snr_db=sc.snr_db,
+                                seed=0 if seed is None else seed, n_harmonics=sc.n_harmonics,
+                                sideband_orders=sc.sideband_orders)
+        return self.sigs.get_or_compute(self._sig_key(sc, i, seed), compute)
+
+    def feature_values(self, sc: Scenario, seed: int | None = None) -> np.ndarray:
+        """The (114, n_conditions) feature matrix of one noise realisation."""
+        keys = tuple(self._sig_key(sc, i, seed) for i in range(len(sc.conditions)))
+
+        def compute() -> np.ndarray:
+            sets = [self.signal_set(sc, i, seed) for i in range(len(sc.conditions))]
+            return feature_matrix(sets, sets[0].fs, healthy_index=0)
+        return self.feats.get_or_compute(keys, compute)
+
+    def run(self, sc: Scenario, progress: Progress | None = None) -> StudyResult:
+        """Evaluate every stage of ``sc`` (cached), reporting ``progress(stage, fraction)``."""
+        say = progress or (lambda stage, frac: None)
+        n = len(sc.conditions)
+        labels = sc.labels()
+        stiff = tuple(self.stiffness(sc, i) for i in range(n))
+        records = []
+        for i in range(n):
+            say(f"simulating {sc.conditions[i].name}", i / (n + 1))
+            records.append(self.simulation(sc, i))
+        seeds = sc.noise_seeds()
+        say("signals and features", n / (n + 1))
+        sigs = tuple(tuple(self.signal_set(sc, i, s) for i in range(n)) for s in seeds)
+        feats = np.stack([self.feature_values(sc, s) for s in seeds])
+        zero = negligible_features(feats)
+        per_seed = [rank_features(FEATURE_NAMES, f, labels, zero) for f in feats]
+        mean_scores = rank_features(FEATURE_NAMES, feats.mean(axis=0), labels, zero)
+        say("done", 1.0)
+        return StudyResult(scenario=sc, stiffness=stiff, records=tuple(records), signals=sigs, features=feats,
+                           labels=labels, ranking=_combine(per_seed, mean_scores))
+
+    def clear(self) -> None:
+        for c in (self.sims, self.sigs, self.feats):
+            c.clear()
+
+
+_SHARED: Pipeline | None = None
+
+
+def shared_pipeline() -> Pipeline:
+    """The process-wide pipeline whose caches all sessions of a server share."""
+    global _SHARED
+    if _SHARED is None:
+        _SHARED = Pipeline()
+    return _SHARED
+
+
+def _finite(x: float) -> bool:
+    return isinstance(x, (int, float)) and math.isfinite(x)

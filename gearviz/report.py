@@ -1,0 +1,155 @@
+"""Standalone HTML report of a study: the paper's figures re-made from our model, and the tables.
+
+Figures (HoloViews, rendered with Bokeh, JavaScript inlined so the file opens offline):
+mesh stiffness over one revolution (paper Fig. 5), RAW/RES/DIFF/FSB waveforms of each condition over one
+revolution (Fig. 6–7), amplitude spectra and the sidebands around the first mesh harmonic (Fig. 8), the
+normalised trends of the best six features (Fig. 9), and the PCC of the top features over damping ratio
+and over SNR (Figs. 10–11). Tables: Eq. 10 reduction per mesh period, the ranking, stable and
+recommended features.
+"""
+
+from __future__ import annotations
+
+import html
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import holoviews as hv
+import numpy as np
+from bokeh.embed import file_html
+from bokeh.layouts import column
+from bokeh.models import Div
+from bokeh.resources import INLINE
+
+from .pipeline import StudyResult
+from .ranking import normalised_trend
+from .signals import amplitude_spectrum
+from .stiffness import sample_revolution
+from .studies import StudyTable
+
+__all__ = ["write_report", "figures"]
+
+_W = 1100
+_SIG = ("raw", "res", "diff", "fsb")
+
+
+def _stiffness_fig(res: StudyResult) -> hv.Overlay:
+    geo = res.scenario.geometry()
+    th = sample_revolution(64, geo)
+    curves = [hv.Curve((np.degrees(th), ms(th) / 1e9), "pinion angle (deg)", "k_t (GN/m)", label=c.name)
+              for c, ms in zip(res.scenario.conditions, res.stiffness, strict=True)]
+    return hv.Overlay(curves).opts(title="Mesh stiffness over one pinion revolution (Eq. 9)")
+
+
+def _waveform_fig(res: StudyResult) -> hv.Layout:
+    plots = []
+    for key in _SIG:
+        curves = []
+        for c, s in zip(res.scenario.conditions, res.signals[0], strict=True):
+            n = s.points_per_rev
+            curves.append(hv.Curve((np.degrees(s.angle[:n] - s.angle[0]), s[key][:n] * 1e9), "pinion angle (deg)",
+                                   "displacement (nm)", label=c.name))
+        plots.append(hv.Overlay(curves).opts(title=f"{key.upper()} over one revolution"))
+    return hv.Layout(plots).cols(1).opts(shared_axes=False)
+
+
+def _spectrum_fig(res: StudyResult) -> hv.Layout:
+    full, zoom = [], []
+    palette = hv.Cycle.default_cycles["default_colors"]
+    for i, (c, s) in enumerate(zip(res.scenario.conditions, res.signals[0], strict=True)):
+        f, a = amplitude_spectrum(s.raw, s.fs)
+        keep = f <= 6 * s.mesh_freq
+        full.append(hv.Curve((f[keep], a[keep] * 1e9), "frequency (Hz)", "amplitude (nm)", label=c.name))
+        near = np.abs(f - s.mesh_freq) <= 6 * s.shaft_freq
+        zoom.append(hv.Spikes((f[near], a[near] * 1e9), "frequency (Hz)", "amplitude (nm)", label=c.name).opts(
+            color=palette[i % len(palette)], line_width=3))
+    s0 = res.signals[0][0]
+    marks = hv.Overlay([hv.VLine(s0.mesh_freq + k * s0.shaft_freq).opts(color="grey", line_dash="dotted", line_width=1)
+                        for k in range(-5, 6)])
+    return hv.Layout([
+        hv.Overlay(full).opts(title="RAW amplitude spectrum", logy=False),
+        (hv.Overlay(zoom) * marks).opts(title="Sidebands around the mesh frequency (markers at f_m ± k·f_s)"),
+    ]).cols(1).opts(shared_axes=False)
+
+
+def _trend_fig(res: StudyResult, top: int = 6) -> hv.Overlay:
+    names = [c.name for c in res.scenario.conditions]
+    idx = {f: i for i, f in enumerate(res.feature_names)}
+    curves = []
+    for r in [r for r in res.ranking if r.pcc is not None][:top]:
+        y = normalised_trend(res.mean_features[idx[r.feature]])
+        curves.append(hv.Curve((names, y), "health condition", "normalised value (Eq. 20)",
+                               label=f"{r.feature} (PCC {r.pcc_mean:.3f})") * hv.Scatter((names, y)))
+    return hv.Overlay(curves).opts(title=f"Normalised trends of the best {top} features")
+
+
+def _study_fig(study: StudyTable, features: Sequence[str], xlabel: str, title: str) -> hv.HeatMap:
+    rows = [(k, f, abs(v) if v is not None else np.nan, v if v is not None else np.nan)
+            for f in features for k, v in zip(study.keys, study.pcc(f), strict=True)]
+    return hv.HeatMap(rows, [xlabel, "feature"], ["|PCC|", "PCC"]).opts(
+        title=title, colorbar=True, cmap="viridis", tools=["hover"], xrotation=0)
+
+
+def figures(res: StudyResult, damping: StudyTable, noise: StudyTable, top: int = 15) -> list[tuple[str, object]]:
+    """The report's figures as (heading, HoloViews object) pairs."""
+    best = [r.feature for r in res.ranking if r.pcc is not None][:top]
+    return [
+        ("Mesh stiffness", _stiffness_fig(res)),
+        ("Waveforms", _waveform_fig(res)),
+        ("Spectra and sidebands", _spectrum_fig(res)),
+        ("Feature trends", _trend_fig(res)),
+        ("Damping effect", _study_fig(damping, best, "damping ratio ζ", f"PCC of the top {top} features over ζ")),
+        ("Noise effect", _study_fig(noise, best, "SNR (dB)", f"Mean PCC of the top {top} features over SNR")),
+    ]
+
+
+def _table(head: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+    def cell(v: object) -> str:
+        if isinstance(v, float):
+            return f"{v:.4g}"
+        return html.escape("" if v is None else str(v))
+    th = "".join(f"<th>{html.escape(h)}</th>" for h in head)
+    body = "".join("<tr>" + "".join(f"<td>{cell(v)}</td>" for v in r) + "</tr>" for r in rows)
+    return f"<table class='gv'><thead><tr>{th}</tr></thead><tbody>{body}</tbody></table>"
+
+
+_CSS = """<style>
+body{font-family:sans-serif;margin:0}.gv{border-collapse:collapse;margin:6px 0 18px 0;font-size:13px}
+.gv td,.gv th{border:1px solid #ccc;padding:3px 8px;text-align:right}.gv th{background:#eef}
+h1,h2{font-family:sans-serif;color:#234}</style>"""
+
+
+def write_report(path: str | Path, res: StudyResult, table2: Mapping[str, Mapping[str, Sequence[float]]],
+                 damping: StudyTable, noise: StudyTable, stable: Sequence[Mapping], recommended: Sequence[str]) -> Path:
+    """Write the standalone report to ``path`` (Bokeh JS inlined; no network needed to open it)."""
+    hv.extension("bokeh", logo=False)
+    opts = [hv.opts.Curve(width=_W, height=320, tools=["hover"], show_grid=True),
+            hv.opts.Spikes(width=_W, height=320, tools=["hover"]),
+            hv.opts.HeatMap(width=_W, height=420),
+            hv.opts.Overlay(legend_position="right", width=_W, height=320)]
+    sc = res.scenario
+    intro = Div(width=_W, text=_CSS + (
+        "<h1>gearviz: pitting propagation study</h1>"
+        f"<p>Default gear pair (Z1 = 19, Z2 = 31, m = 3.2 mm), ζ = {sc.zeta}, conditions "
+        f"{', '.join(c.name for c in sc.conditions)} with labels {', '.join(f'{v:.3f}' for v in res.labels)} "
+        "(largest pitted-area fraction). Model and equations: SPEC.md; paper: Liang, Liu, Pan and Zuo.</p>"
+        "<h2>Stiffness reduction per mesh period (Eq. 10, paper Table 2), %</h2>" + _table(
+            ["level", "part", *map(str, range(1, 9))],
+            [[lvl, part, *vals] for lvl, parts in table2.items() for part, vals in parts.items()])))
+    blocks: list = [intro]
+    for heading, fig in figures(res, damping, noise):
+        blocks.append(Div(text=f"<h2>{html.escape(heading)}</h2>", width=_W))
+        blocks.append(hv.render(fig.opts(*opts), backend="bokeh"))
+    ranked = [r for r in res.ranking if r.pcc is not None]
+    blocks.append(Div(width=_W, text=(
+        "<h2>Ranking (no noise, top 30 by |PCC|)</h2>" + _table(
+            ["rank", "feature", "PCC", "Spearman", "monotonicity"],
+            [[i + 1, r.feature, r.pcc, r.spearman, r.monotonicity] for i, r in enumerate(ranked[:30])])
+        + "<h2>Stable features (worst |PCC| over the SNR levels)</h2>" + _table(
+            ["feature", "worst |PCC|", *noise.keys], [[r["feature"], r["worst_abs_pcc"], *r["pcc"].values()] for r in stable])
+        + "<h2>Recommended features (damping-insensitive and stable)</h2><p>"
+        + html.escape(", ".join(recommended) or "none") + "</p>")))
+    doc = file_html(column(*blocks), resources=INLINE, title="gearviz report")
+    path = Path(path)
+    path.write_text(doc, encoding="utf-8")
+    return path
