@@ -82,4 +82,5 @@ def test_dask_local_cluster_gives_the_same_rankings(pipe):
     remote = run_rankings(scs, scheduler="local")
     for a, b in zip(local, remote, strict=True):
         assert [r.feature for r in a] == [r.feature for r in b]
-        assert [r.pcc for r in a] == pytest.approx([r.pcc for r in b], rel=1e-12)
+        assert [r.reason for r in a] == [r.reason for r in b]
+        assert [r.pcc for r in a if r.pcc is not None] == pytest.approx([r.pcc for r in b if r.pcc is not None], rel=1e-12)
