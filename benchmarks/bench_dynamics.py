@@ -7,7 +7,7 @@ For one record (default parameters: 4 revolutions at 100 kHz) on the real defaul
   reference with BDF and with Radau (few repeats: tens of seconds each), their ratios and the
   relative error RMS(Δ mean-removed y1)/RMS(mean-removed y1) between each pair;
 * with ``--accuracy``: fast vs reference (BDF) over ζ ∈ {0, 0.07, 0.15} for the healthy and the
-  severe pitting curves, also with the step-mean-only model for comparison;
+  slight, moderate and severe pitting curves, also with the step-mean-only model for comparison;
 * the fast cost for 1, 4, 16 revolutions at 50, 100 and 200 kHz.
 
     python benchmarks/bench_dynamics.py [--quick] [--accuracy] [--accuracy-revs 1] [--repeat 21]
@@ -118,7 +118,7 @@ def main() -> None:
     if a.accuracy:
         print(f"\naccuracy, {a.accuracy_revs} revolution(s) at {p.fs / 1e3:g} kHz, reference BDF rtol {a.rtol:g}:")
         print(f"{'curve':10s} {'ζ':>5s} {'fast':>10s} {'step-mean':>10s} {'fast ms':>8s} {'BDF s':>7s}")
-        for level in ("perfect", "severe"):
+        for level in ("perfect", "slight", "moderate", "severe"):
             ktl, kbl, _, _ = stiffness(level)
             for zeta in (0.0, 0.07, 0.15):
                 q = p.replace(zeta=zeta, n_rev=a.accuracy_revs)

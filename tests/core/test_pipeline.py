@@ -91,3 +91,14 @@ def test_mean_of_zero_mean_signals_is_unscored_not_ranked(base):
     for s in ("RAW", "RES", "DIFF", "FSB"):
         assert "zero by construction" in unscored[f"{s}-F3"]
     assert "RAW-F21" not in unscored
+
+
+def test_same_quantity_on_zero_mean_signals_ranks_together(base):
+    _, res = base
+    pos = {r.feature: i for i, r in enumerate(res.ranking)}
+    pcc = {r.feature: r.pcc for r in res.ranking}
+    for s in ("RAW", "RES", "DIFF", "FSB"):
+        std, rms = f"{s}-F8", f"{s}-F21"   # std (1/N) and RMS coincide when the mean is zero
+        assert pcc[std] == pytest.approx(pcc[rms], abs=1e-9)
+        between = [f for f, i in pos.items() if min(pos[std], pos[rms]) < i < max(pos[std], pos[rms])]
+        assert all(pcc[f] == pytest.approx(pcc[std], abs=1e-9) for f in between)
