@@ -108,6 +108,7 @@ import param
 from numpy.typing import NDArray
 
 from .errors import InputError, check_range
+from .params import Integer, Number
 
 __all__ = [
     "STATE_NAMES",
@@ -149,55 +150,6 @@ class StiffnessFunction(Protocol):
 # ---------------------------------------------------------------------------------------------------
 # Parameters
 # ---------------------------------------------------------------------------------------------------
-def _range_text(bounds: tuple[Any, Any], inclusive: tuple[bool, bool], unit: str) -> str:
-    lo, hi = bounds
-    left = "[" if inclusive[0] and lo is not None else "("
-    right = "]" if inclusive[1] and hi is not None else ")"
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
-    return f"{left}{lo_s}, {hi_s}{right}{unit}"
-
-
-class _Number(param.Number):
-    """``param.Number`` whose bound violations raise :class:`InputError` naming the parameter."""
-
-    __slots__ = ["unit"]
-
-    def __init__(self, default: Any = 0.0, *, unit: str = "", **kw: Any) -> None:
-        super().__init__(default, **kw)
-        self.unit = unit
-
-    def _validate_bounds(self, val: Any, bounds: Any, inclusive_bounds: Any) -> None:
-        try:
-            super()._validate_bounds(val, bounds, inclusive_bounds)
-        except ValueError:
-            raise InputError(self.name, f"{val!r} is outside the allowed range "
-                                        f"{_range_text(bounds, inclusive_bounds, ' ' + self.unit)}") from None
-
-
-class _Integer(param.Integer):
-    """``param.Integer`` whose bound and type violations raise :class:`InputError`."""
-
-    __slots__ = ["unit"]
-
-    def __init__(self, default: Any = 0, *, unit: str = "", **kw: Any) -> None:
-        super().__init__(default, **kw)
-        self.unit = unit
-
-    def _validate_bounds(self, val: Any, bounds: Any, inclusive_bounds: Any) -> None:
-        try:
-            super()._validate_bounds(val, bounds, inclusive_bounds)
-        except ValueError:
-            raise InputError(self.name, f"{val!r} is outside the allowed range "
-                                        f"{_range_text(bounds, inclusive_bounds, '')}") from None
-
-    def _validate_value(self, val: Any, allow_None: bool) -> None:
-        try:
-            super()._validate_value(val, allow_None)
-        except ValueError:
-            raise InputError(self.name, f"must be a whole number, got {val!r}") from None
-
-
 _POS = (False, True)   # (lower open, upper closed)
 
 
@@ -209,40 +161,40 @@ class DynamicsConfig(param.Parameterized):
     :meth:`DynamicsParams.from_config`.
     """
 
-    m1 = _Number(0.700, bounds=(0.0, 1e3), inclusive_bounds=_POS, unit="kg", doc="Pinion mass m1 [kg]")
-    m2 = _Number(1.822, bounds=(0.0, 1e3), inclusive_bounds=_POS, unit="kg", doc="Gear mass m2 [kg]")
-    k1 = _Number(5.0e8, bounds=(0.0, 1e12), inclusive_bounds=_POS, unit="N/m",
+    m1 = Number(0.700, bounds=(0.0, 1e3), inclusive_bounds=_POS, unit="kg", doc="Pinion mass m1 [kg]")
+    m2 = Number(1.822, bounds=(0.0, 1e3), inclusive_bounds=_POS, unit="kg", doc="Gear mass m2 [kg]")
+    k1 = Number(5.0e8, bounds=(0.0, 1e12), inclusive_bounds=_POS, unit="N/m",
                  doc="Pinion bearing stiffness k1 (y) [N/m]")
-    k2 = _Number(5.0e8, bounds=(0.0, 1e12), inclusive_bounds=_POS, unit="N/m",
+    k2 = Number(5.0e8, bounds=(0.0, 1e12), inclusive_bounds=_POS, unit="N/m",
                  doc="Gear bearing stiffness k2 (y) [N/m]")
-    c1 = _Number(4.0e5, bounds=(0.0, 1e8), unit="N·s/m", doc="Pinion bearing damping c1 (y) [N·s/m]")
-    c2 = _Number(4.0e5, bounds=(0.0, 1e8), unit="N·s/m", doc="Gear bearing damping c2 (y) [N·s/m]")
-    kp = _Number(4.0e7, bounds=(0.0, 1e10), inclusive_bounds=_POS, unit="N·m/rad",
+    c1 = Number(4.0e5, bounds=(0.0, 1e8), unit="N·s/m", doc="Pinion bearing damping c1 (y) [N·s/m]")
+    c2 = Number(4.0e5, bounds=(0.0, 1e8), unit="N·s/m", doc="Gear bearing damping c2 (y) [N·s/m]")
+    kp = Number(4.0e7, bounds=(0.0, 1e10), inclusive_bounds=_POS, unit="N·m/rad",
                  doc="Motor–pinion coupling torsional stiffness kp [N·m/rad]")
-    kg = _Number(4.0e7, bounds=(0.0, 1e10), inclusive_bounds=_POS, unit="N·m/rad",
+    kg = Number(4.0e7, bounds=(0.0, 1e10), inclusive_bounds=_POS, unit="N·m/rad",
                  doc="Gear–load coupling torsional stiffness kg [N·m/rad]")
-    cp = _Number(3.0e4, bounds=(0.0, 1e7), unit="N·m·s/rad",
+    cp = Number(3.0e4, bounds=(0.0, 1e7), unit="N·m·s/rad",
                  doc="Motor–pinion coupling torsional damping cp [N·m·s/rad]")
-    cg = _Number(3.0e4, bounds=(0.0, 1e7), unit="N·m·s/rad",
+    cg = Number(3.0e4, bounds=(0.0, 1e7), unit="N·m·s/rad",
                  doc="Gear–load coupling torsional damping cg [N·m·s/rad]")
-    M1 = _Number(11.9, bounds=(0.0, 1e4), unit="N·m", doc="Motor torque M1, constant [N·m]")
-    f_load = _Number(18.4, bounds=(0.0, 1e3), inclusive_bounds=_POS, unit="Hz",
+    M1 = Number(11.9, bounds=(0.0, 1e4), unit="N·m", doc="Motor torque M1, constant [N·m]")
+    f_load = Number(18.4, bounds=(0.0, 1e3), inclusive_bounds=_POS, unit="Hz",
                      doc="Load (gear) shaft speed, imposed [Hz]; the pinion turns at f_load·Z2/Z1")
-    zeta = _Number(0.07, bounds=(0.0, 1.0), unit="",
+    zeta = Number(0.07, bounds=(0.0, 1.0), unit="",
                    doc="Mesh damping ratio ζ [-]: c_t = 2ζ√(m_e/k̄)·k_t (SPEC §5, resolved Eq. 21)")
-    I1 = _Number(None, allow_None=True, bounds=(0.0, 10.0), inclusive_bounds=_POS, unit="kg·m²",
+    I1 = Number(None, allow_None=True, bounds=(0.0, 10.0), inclusive_bounds=_POS, unit="kg·m²",
                  doc="Pinion inertia [kg·m²]; None: solid disc at the pitch radius, m1·R1²/2")
-    I2 = _Number(None, allow_None=True, bounds=(0.0, 10.0), inclusive_bounds=_POS, unit="kg·m²",
+    I2 = Number(None, allow_None=True, bounds=(0.0, 10.0), inclusive_bounds=_POS, unit="kg·m²",
                  doc="Gear inertia [kg·m²]; None: solid disc at the pitch radius, m2·R2²/2")
-    Im = _Number(1.0e-3, bounds=(0.0, 10.0), inclusive_bounds=_POS, unit="kg·m²",
+    Im = Number(1.0e-3, bounds=(0.0, 10.0), inclusive_bounds=_POS, unit="kg·m²",
                  doc="Motor inertia Im [kg·m²] (not in the paper; the vibration size depends strongly on it)")
-    fs = _Number(100e3, bounds=(0.0, 1e7), inclusive_bounds=_POS, unit="Hz",
+    fs = Number(100e3, bounds=(0.0, 1e7), inclusive_bounds=_POS, unit="Hz",
                  doc="Sampling rate [Hz]; the record uses the nearest rate with a whole number of samples "
                      "per pinion revolution")
-    n_rev = _Integer(4, bounds=(1, 1000), doc="Record length in whole pinion revolutions [-]")
-    max_harmonic = _Integer(5, bounds=(1, 1000),
+    n_rev = Integer(4, bounds=(1, 1000), doc="Record length in whole pinion revolutions [-]")
+    max_harmonic = Integer(5, bounds=(1, 1000),
                             doc="Highest mesh harmonic analysed; fs must exceed 2·max_harmonic·f_mesh [-]")
-    theta0 = _Number(0.0, bounds=(-1e3, 1e3), unit="rad",
+    theta0 = Number(0.0, bounds=(-1e3, 1e3), unit="rad",
                      doc="Pinion angle at t = 0 (stiffness phase) [rad]; k_t is taken at θ0 + Ω1 t")
     method = param.Selector(default="fast", objects=["fast", "reference"],
                             doc="Solver: exact discretisation ('fast') or solve_ivp ('reference')")
@@ -999,14 +951,17 @@ class _SplineTable:
         from scipy.interpolate import CubicSpline
 
         self.breaks = _segment_breaks(kt, theta0)
-        self.splines = []
+        us, ues = [], []
         for a, c in zip(self.breaks[:-1], self.breaks[1:], strict=True):
             n = max(8, int(math.ceil((c - a) * n_grid)))
             u = a + (c - a) * np.arange(n + 1) / n
             ue = u.copy()
-            ue[0], ue[-1] = a + 1e-9 * (c - a), c - 1e-9 * (c - a)
-            k = _eval_kt(kt, theta0 + _TWO_PI * ue)
-            self.splines.append(CubicSpline(u, k))
+            ue[0], ue[-1] = a + 1e-9 * (c - a), c - 1e-9 * (c - a)     # just inside the segment
+            us.append(u)
+            ues.append(ue)
+        k = _eval_kt(kt, theta0 + _TWO_PI * np.concatenate(ues))      # one call for the whole revolution
+        parts = np.split(k, np.cumsum([u.size for u in us])[:-1])
+        self.splines = [CubicSpline(u, kk) for u, kk in zip(us, parts, strict=True)]
 
 
 def _segment_breaks(kt: StiffnessFunction, theta0: float) -> NDArray[np.float64]:
