@@ -11,6 +11,7 @@ recommended features.
 from __future__ import annotations
 
 import html
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -150,6 +151,9 @@ def write_report(path: str | Path, res: StudyResult, table2: Mapping[str, Mappin
         + "<h2>Recommended features (damping-insensitive and stable)</h2><p>"
         + html.escape(", ".join(recommended) or "none") + "</p>")))
     doc = file_html(column(*blocks), resources=INLINE, title="gearviz report")
+    # importing HoloViews registers Panel's bokeh extension, whose ES-module shim INLINE links as a relative
+    # file; the report uses no Panel component, so drop the link and keep the page fully self-contained
+    doc = re.sub(r'<script src="static/extensions/[^"]*"></script>\n?', "", doc)
     path = Path(path)
     path.write_text(doc, encoding="utf-8")
     return path

@@ -12,7 +12,13 @@ COUNT_CANVASES = ("(() => { let n = 0; const walk = r => r.querySelectorAll('*')
 def test_report_opens_offline_with_every_figure(browser, tmp_path):
     reproduce(tmp_path, seeds=1, quiet=True)
     ctx = browser.new_context(viewport={"width": 1200, "height": 900})
-    ctx.route("**/*", lambda route: route.continue_() if route.request.url.startswith("file://") else route.abort())
+    requested = []
+
+    def route(r):
+        requested.append(r.request.url)
+        return r.continue_() if r.request.url == (tmp_path / "report.html").as_uri() else r.abort()
+
+    ctx.route("**/*", route)
     page = ctx.new_page()
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
@@ -27,4 +33,5 @@ def test_report_opens_offline_with_every_figure(browser, tmp_path):
         assert heading in text
     page.screenshot(path=str(DOCS / "report.png"))
     assert not errors
+    assert requested == [(tmp_path / "report.html").as_uri()]  # self-contained: nothing else is fetched
     ctx.close()
