@@ -151,9 +151,11 @@ def write_report(path: str | Path, res: StudyResult, table2: Mapping[str, Mappin
         + "<h2>Recommended features (damping-insensitive and stable)</h2><p>"
         + html.escape(", ".join(recommended) or "none") + "</p>")))
     doc = file_html(column(*blocks), resources=INLINE, title="gearviz report")
-    # importing HoloViews registers Panel's bokeh extension, whose ES-module shim INLINE links as a relative
-    # file; the report uses no Panel component, so drop the link and keep the page fully self-contained
-    doc = re.sub(r'<script src="static/extensions/[^"]*"></script>\n?', "", doc)
+    # importing HoloViews/Panel registers Panel's bokeh extensions, whose shims and style sheets INLINE still
+    # links as files or CDN URLs; the report uses only Bokeh's own models (inlined), so drop every link and keep
+    # the page self-contained and offline
+    doc = re.sub(r'<script[^>]*\ssrc="[^"]*"[^>]*></script>\n?', "", doc)
+    doc = re.sub(r'<link[^>]*\shref="[^"]*"[^>]*>\n?', "", doc)
     path = Path(path)
     path.write_text(doc, encoding="utf-8")
     return path

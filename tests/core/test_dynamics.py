@@ -145,8 +145,8 @@ def test_jumps_must_be_declared_to_be_split(references):
 
 
 def test_reference_radau_agrees_with_fast():
-    """Radau on a shorter revolution (load 4× faster), against the fast solver (itself checked vs BDF)."""
-    p = params(zeta=0.07, n_rev=1, fs=50e3, f_load=4 * 18.4)
+    """Radau on a shorter revolution (load 8× faster), against the fast solver (itself checked vs BDF)."""
+    p = params(zeta=0.07, n_rev=1, fs=50e3, f_load=8 * 18.4)
     radau = simulate(PITTED, KBAR, p, method="reference", solver="Radau", rtol=REF_RTOL, ref_k_grid=None)
     assert radau.solver == "Radau"
     assert rel_diff(simulate(PITTED, KBAR, p).y1, radau.y1) <= 1e-4

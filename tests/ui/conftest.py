@@ -67,14 +67,15 @@ def browser():
         b.close()
 
 
-@pytest.fixture
-def page(browser):
-    ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
+def _new_page(browser, viewport=None):
+    """A page in a fresh browser context (own cookies, own Bokeh session) that cannot leave the loopback."""
+    ctx = browser.new_context(viewport=viewport or {"width": 1400, "height": 1000})
 
     def _route(route):
         host = route.request.url.split("/")[2].split(":")[0]
         if host in ("127.0.0.1", "localhost"):
             return route.continue_()
+        pg.blocked.append(route.request.url)
         return route.abort()  # no web fonts or CDNs: the machine is offline
 
     ctx.route("**/*", _route)
@@ -82,5 +83,26 @@ def page(browser):
     errors: list[str] = []
     pg.on("pageerror", lambda e: errors.append(str(e)))
     pg.js_errors = errors
+    pg.blocked = []
+    return ctx, pg
+
+
+@pytest.fixture
+def page(browser):
+    ctx, pg = _new_page(browser)
     yield pg
     ctx.close()
+
+
+@pytest.fixture(scope="module")
+def page_factory(browser):
+    """``make(viewport=None)`` → a new page in its own context; all are closed at the end of the module."""
+    contexts = []
+
+    def make(viewport=None):
+        ctx, pg = _new_page(browser, viewport)
+        contexts.append(ctx)
+        return pg
+    yield make
+    for ctx in contexts:
+        ctx.close()

@@ -1,0 +1,186 @@
+"""Dashboard timings measured in the browser (Debian's Chromium via Playwright), not a test.
+
+    python benchmarks/bench_ui.py [--repeat 9]
+
+1. **first full render**: from starting ``panel serve app.py`` (127.0.0.1, random port) until every view of the
+   first tab (tooth strip, flank, stiffness, Eq. 10 table, four waveforms) holds its data in the page's Bokeh
+   document and the next animation frame has been painted (target ≤ 4 s). The browser is launched before
+   the server so its own start-up is not counted; the time from the page request alone is printed too.
+2. **damping change** (ζ typed into its box, a new value each time so nothing is cached) and **SNR change**
+   (custom SNR in dB, new each time): from the Enter key until the waveforms, the stiffness view and the
+   status line show the new result (target ≤ 0.5 s median).
+3. **pit edit**: a pit dragged to a new height (the point-draw tool's data change, as a drag sends it) until
+   the stiffness curve of that condition has changed (target ≤ 0.5 s median).
+
+Server-side compute time of each change (``updated in … ms`` in the status line) is printed beside it.
+The server is killed by its PID at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM = "/usr/bin/chromium"
+POLL_MS = 20   # page-side polling interval of the wait conditions (rAF polling of them slows a busy page)
+CONDITIONS = ("perfect", "slight", "moderate", "severe")
+FIRST_TAB = (["strip:source", "flank:source", "eq10:source"] + [f"kt:{n}:source" for n in CONDITIONS]
+             + [f"wave:{n}:source" for n in CONDITIONS])
+
+NEWEST = """const newest = (name) => { const d = Bokeh.documents[0]; if (!d) return null;
+  try { return d.get_model_by_name(name); } catch (e) { return null; } };"""
+READY = NEWEST + """ return (names) => window.Bokeh && Bokeh.documents.length > 0
+  && names.every((n) => { const s = newest(n); return s && Object.values(s.data).some((v) => v.length > 0); });"""
+STATUS = """() => { const find = (root) => { const e = root.querySelector('.gv-status'); if (e) return e;
+  for (const el of root.querySelectorAll('*')) if (el.shadowRoot) { const r = find(el.shadowRoot); if (r) return r; }
+  return null; }; const e = find(document); if (!e) return '';
+  const deep = (n) => { let t = ''; if (n.shadowRoot) t += deep(n.shadowRoot);
+    for (const c of n.childNodes) t += c.nodeType === 3 ? c.textContent
+      : (c.nodeType === 1 && c.nodeName !== 'STYLE' ? deep(c) : ''); return t; };
+  return deep(e); }"""
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _route(route) -> None:
+    host = route.request.url.split("/")[2].split(":")[0]
+    return route.continue_() if host in ("127.0.0.1", "localhost") else route.abort()
+
+
+def _fn(body: str) -> str:
+    return f"(arg) => {{ const f = (() => {{ {body} }})(); return f(arg); }}"
+
+
+def wait_changed(pg, name: str, col: str, old: list) -> None:
+    """Wait until column ``col`` of source ``name`` differs from ``old``."""
+    if os.environ.get("BENCH_DEBUG"):
+        time.sleep(3)
+        print("DEBUG", pg.evaluate(STATUS), len(old), column(pg, name, col)[:3], old[:3])
+    pg.wait_for_function("(a) => { " + NEWEST + " const s = newest(a[0]); if (!s) return false;"
+                         " const v = Array.from(s.data[a[1]]); return v.length !== a[2].length"
+                         " || v.some((x, i) => x !== a[2][i]); }", arg=[name, col, old], polling=POLL_MS, timeout=60_000)
+
+
+def column(pg, name: str, col: str) -> list:
+    return pg.evaluate("(a) => { " + NEWEST + " const s = newest(a[0]); return s ? Array.from(s.data[a[1]]) : null; }",
+                       [name, col])
+
+
+def wait_status(pg, text: str) -> str:
+    pg.wait_for_function(f"(t) => ({STATUS})().includes(t)", arg=text, polling=POLL_MS, timeout=60_000)
+    return pg.evaluate(STATUS)
+
+
+def server_ms(status: str) -> str:
+    m = re.search(r"updated in (\d+) ms", status)
+    return m.group(1) if m else "?"
+
+
+def typed(pg, css: str, value: str) -> float:
+    box = pg.locator(f"{css} input").first
+    box.fill(value)
+    t0 = time.perf_counter()
+    box.press("Enter")
+    return t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeat", type=int, default=9, help="changes of each kind (default 9)")
+    args = ap.parse_args()
+    from playwright.sync_api import sync_playwright
+
+    port = _free_port()
+    log = open(ROOT / "bench-ui-serve.log", "w")  # noqa: SIM115
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=[
+            "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking"])
+        ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
+        ctx.route("**/*", _route)
+        pg = ctx.new_page()
+        t_start = time.perf_counter()
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "panel", "serve", "app.py", "--address", "127.0.0.1", "--port", str(port),
+             "--allow-websocket-origin", f"127.0.0.1:{port}", "--liveness"],
+            cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            while True:
+                try:
+                    urllib.request.urlopen(f"http://127.0.0.1:{port}/liveness", timeout=2)
+                    break
+                except Exception:
+                    if proc.poll() is not None or time.perf_counter() - t_start > 120:
+                        raise RuntimeError("panel serve did not start; see bench-ui-serve.log") from None
+                    time.sleep(0.05)
+            t_live = time.perf_counter()
+            pg.goto(f"http://127.0.0.1:{port}/app", timeout=120_000, wait_until="commit")
+            pg.wait_for_function(_fn(READY), arg=FIRST_TAB, polling=POLL_MS, timeout=120_000)
+            pg.evaluate("() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)))")
+            t_render = time.perf_counter()
+            print(f"first full render: {t_render - t_start:.2f} s after `panel serve` started "
+                  f"(server ready after {t_live - t_start:.2f} s; page request → render {t_render - t_live:.2f} s)")
+
+            damping, snr, pits = [], [], []
+            for k in range(args.repeat):
+                z = f"{0.08 + 0.01 * k:.2f}"
+                old = column(pg, "wave:severe:source", "w")
+                t0 = typed(pg, ".gv-zeta", z)
+                wait_changed(pg, "wave:severe:source", "w", old)
+                status = wait_status(pg, f"ζ = {float(z):g}")
+                damping.append((time.perf_counter() - t0, server_ms(status)))
+            for k in range(args.repeat):
+                v = 20 - k
+                old = column(pg, "wave:severe:source", "w")
+                t0 = typed(pg, ".gv-snr-db", str(v))
+                wait_changed(pg, "wave:severe:source", "w", old)
+                status = wait_status(pg, f"SNR {v:g} dB")
+                snr.append((time.perf_counter() - t0, server_ms(status)))
+            typed(pg, ".gv-snr-db", "")
+            wait_status(pg, "no noise")
+            # a pit on tooth 10 of 'slight', then dragged to new heights
+            pg.locator(".gv-pit-condition select").select_option("slight")
+            typed(pg, ".gv-pit-tooth", "10")
+            pg.wait_for_function("(a) => { " + NEWEST + " const s = newest('strip:source'); return s && s.data.sel[10] === 1; }",
+                                 arg=None, polling=POLL_MS, timeout=60_000)
+            pg.locator(".gv-pit-add button").click()
+            pg.wait_for_function("() => { " + NEWEST + " const s = newest('flank:source');"
+                                 " return s && s.data.u_mm.length === 1; }", polling=POLL_MS, timeout=60_000)
+            for k in range(args.repeat):
+                u = 3.4 + 0.12 * k
+                old = column(pg, "kt:slight:source", "k_t")
+                t0 = time.perf_counter()
+                pg.evaluate("(u) => { " + NEWEST + " const s = newest('flank:source'); const d = {...s.data};"
+                            " d.u_mm = [u]; s.data = d; }", u)
+                wait_changed(pg, "kt:slight:source", "k_t", old)
+                pits.append((time.perf_counter() - t0, "?"))
+        finally:
+            os.killpg(proc.pid, signal.SIGTERM)
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+            log.close()
+            browser.close()
+
+    for name, xs, target in (("damping change", damping, 0.5), ("SNR change", snr, 0.5), ("pit edit", pits, 0.5)):
+        t = [x for x, _ in xs]
+        print(f"{name:15s} median {statistics.median(t):.3f} s (target ≤ {target} s); "
+              f"samples {', '.join(f'{x:.2f}' for x in t)}; server ms {', '.join(s for _, s in xs)}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,273 @@
+"""The whole dashboard of one browser session: template, teaching help, status line, URL link, downloads.
+
+:func:`build_dashboard` arranges the components (scenario panel in the sidebar; pit editor, stiffness and
+waveform views on the first tab, sharing one linked pinion-angle axis; spectrum, ranking and studies on the
+next tabs, rendered when first opened). Nothing here computes: the components read the session's
+:class:`~gearviz.ui.state.SessionState`.
+
+The scenario travels in the URL as ``?s=<zlib + base64url of Scenario.to_json()>`` (:func:`encode_scenario`),
+so a link restores the what-if; the downloads are the scenario JSON and the features and ranking as CSV.
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import csv
+import io
+import logging
+import zlib
+from collections.abc import Callable
+from typing import Any
+
+import panel as pn
+from panel.theme.fast import Fast as _Fast
+
+from ..errors import InputError
+from ..pipeline import Scenario, StudyResult
+from .pit_editor import PitEditor
+from .scenario import ScenarioPanel
+from .state import SessionState
+from .views import SpectrumView, StiffnessView, WaveformView
+
+log = logging.getLogger("gearviz.ui")
+
+
+class OfflineFast(_Fast):
+    """Panel's Fast design without its web font (the page must render offline; the system font is used)."""
+
+    _resources = {k: v for k, v in _Fast._resources.items() if k != "font"}
+
+
+OfflineFast.__name__ = "Fast"   # Panel finds the design's bundled files by the class name
+
+__all__ = ["encode_scenario", "decode_scenario", "session_state", "build_dashboard", "features_csv", "ranking_csv",
+           "HELP", "MAX_LINK_BYTES"]
+
+MAX_LINK_BYTES = 2_000_000
+"""Largest decompressed scenario accepted from a link (a guard against zip bombs)."""
+
+HELP = {
+    "pits": """**Pit editor — where is the damage?** Pick a condition and a tooth (tap the strip). The strip sits on
+the same pinion-angle axis as the plots below: box *j* is the mesh period in which tooth *j* is the newest tooth
+in contact. The flank is drawn to scale (face width × height, mm); pits must stay on the involute flank, between
+the base circle and the tip, and must not overlap. Tap to add a pit, drag to move it, select + Backspace to
+delete it, or type in the table. *Why it matters:* a pit removes width and section from the tooth, so the tooth
+bends more exactly while the contact line crosses the pit.""",
+    "stiffness": """**Mesh stiffness k_t — the cause.** Shaded: two tooth pairs share the load (stiff); white: one pair
+(soft). *Look for* the dip of a pitted condition in the periods of its pitted teeth: a pit on tooth *j* lowers
+k_t only while tooth *j* is in contact, i.e. from its entry angle for ε·360°/Z1 (the table's period *j*+1 and
+the double-pair part of period *j*+2). The largest loss is in the single-pair part, where the pitted pair carries
+the whole load (Eq. 10, cf. the paper's Table 2).""",
+    "waveform": """**Vibration y1 and its parts — the effect.** The pinion's bearing displacement over one revolution
+(static deflection removed, nm), on the same angle axis: zoom one plot and the others follow. *Look for* a
+spike where the stiffness dips. RAW is y1 without its mean; RES removes the mesh harmonics (what remains is the
+fault and the noise); DIFF also removes the first sidebands; FSB keeps only those sidebands. With these
+parameters y1 varies by only nanometres: the bearings are about ten times critically damped (SPEC §5).""",
+    "spectrum": """**Spectrum — the signature.** A periodic stiffness loss once per revolution modulates the mesh
+vibration: energy appears at the mesh harmonics f_m·h (dashed) and **sidebands spaced f_s** (shaft frequency)
+around them, growing with severity. The zoom puts the conditions side by side at every spectral line; switch to
+shaft orders to read the sidebands as 19h ± k.""",
+}
+
+
+# ---------------------------------------------------------------------------------------------------
+# URL and downloads
+# ---------------------------------------------------------------------------------------------------
+def encode_scenario(sc: Scenario) -> str:
+    """A compact, URL-safe text for ``sc``: base64url (no padding) of zlib-compressed ``Scenario.to_json()``."""
+    raw = sc.to_json(separators=(",", ":")).encode()
+    return base64.urlsafe_b64encode(zlib.compress(raw, 9)).rstrip(b"=").decode("ascii")
+
+
+def decode_scenario(text: str) -> Scenario:
+    """Inverse of :func:`encode_scenario`; raises :class:`InputError` for anything that is not a scenario link."""
+    try:
+        data = base64.urlsafe_b64decode(text.strip() + "=" * (-len(text.strip()) % 4))
+        d = zlib.decompressobj()
+        raw = d.decompress(data, MAX_LINK_BYTES)
+        if d.unconsumed_tail:
+            raise InputError("s", f"the linked scenario is larger than {MAX_LINK_BYTES} bytes")
+    except (binascii.Error, zlib.error, ValueError) as e:
+        if isinstance(e, InputError):
+            raise
+        raise InputError("s", "the link does not hold a gearviz scenario (it is truncated or altered)") from None
+    try:
+        return Scenario.from_json(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise InputError("s", "the link does not hold a gearviz scenario") from None
+    except (KeyError, TypeError, AttributeError) as e:
+        raise InputError("s", f"the linked scenario is incomplete ({type(e).__name__}: {e})") from None
+
+
+def session_state(link: str | None = None) -> SessionState:
+    """A new session's state, from the ``s`` link parameter when given (a refused link falls back to the default
+    scenario, with the reason in ``state.error``)."""
+    scenario, problem = None, ""
+    if link:
+        try:
+            scenario = decode_scenario(link)
+        except InputError as e:
+            problem = str(e)
+    state = SessionState(scenario=scenario)
+    if state.result is None:   # the linked scenario was refused by the pipeline
+        problem = state.error
+        state.submit(Scenario())
+    if problem:
+        state.error = f"the link's scenario could not be used ({problem}); showing the default scenario"
+    return state
+
+
+def features_csv(res: StudyResult) -> str:
+    """The 114 features (mean over noise seeds) per condition, with the labels as the first row."""
+    out = io.StringIO()
+    w = csv.writer(out)
+    names = [c.name for c in res.scenario.conditions]
+    w.writerow(["feature", *names])
+    w.writerow(["label", *[f"{v:.6g}" for v in res.labels]])
+    for f, row in zip(res.feature_names, res.mean_features, strict=True):
+        w.writerow([f, *[repr(float(v)) for v in row]])
+    return out.getvalue()
+
+
+def ranking_csv(res: StudyResult) -> str:
+    """The ranking rows (sorted by |PCC|; unscored features last with the reason)."""
+    out = io.StringIO()
+    cols = ["rank", "feature", "pcc", "spearman", "monotonicity", "pcc_mean", "pcc_std", "reason"]
+    w = csv.DictWriter(out, fieldnames=cols)
+    w.writeheader()
+    for k, r in enumerate(res.ranking, 1):
+        w.writerow({"rank": k, "reason": "", **r.to_dict()})
+    return out.getvalue()
+
+
+def _downloads(state: SessionState) -> pn.Column:
+    def text(fn: Callable[[], str]) -> Callable[[], io.BytesIO]:
+        def cb() -> io.BytesIO:
+            try:
+                return io.BytesIO(fn().encode("utf-8"))
+            except Exception as e:  # noqa: BLE001
+                log.exception("download failed")
+                return io.BytesIO(f"download failed: {e}\n".encode())
+        return cb
+
+    kw: dict[str, Any] = {"button_type": "default", "sizing_mode": "stretch_width", "embed": False}
+    return pn.Column(
+        pn.pane.Markdown("### Share and download", margin=(0, 5)),
+        pn.pane.Markdown("The page URL holds the scenario: copy it to share this what-if.",
+                         styles={"font-size": "12px"}, margin=(0, 10)),
+        pn.widgets.FileDownload(callback=text(lambda: state.scenario.to_json(indent=2)), filename="gearviz_scenario.json",
+                                label="scenario (JSON)", **kw),
+        pn.widgets.FileDownload(callback=text(lambda: features_csv(state.result)), filename="gearviz_features.csv",
+                                label="features (CSV)", **kw),
+        pn.widgets.FileDownload(callback=text(lambda: ranking_csv(state.result)), filename="gearviz_ranking.csv",
+                                label="ranking (CSV)", **kw),
+        sizing_mode="stretch_width")
+
+
+def _sync_url(state: SessionState) -> None:
+    """Keep ``?s=`` in the browser's address bar equal to the accepted scenario."""
+    loc = pn.state.location
+    if loc is None:
+        return
+
+    def push(*_: Any) -> None:
+        try:
+            loc.update_query(s=encode_scenario(state.scenario))
+        except Exception:  # noqa: BLE001
+            log.exception("could not update the URL")
+    state.param.watch(push, ["scenario"])
+
+
+# ---------------------------------------------------------------------------------------------------
+# The page
+# ---------------------------------------------------------------------------------------------------
+def _help(key: str) -> pn.pane.Markdown:
+    return pn.pane.Markdown(HELP[key], sizing_mode="stretch_width", css_classes=["gv-help"],
+                            styles={"font-size": "13px", "background": "#f4f8fb", "border-left": "3px solid #0072B5",
+                                    "padding": "0 10px"}, margin=(5, 10))
+
+
+def _safe(make: Callable[[], Any] | None, what: str) -> pn.viewable.Viewable:
+    if make is None:
+        return pn.pane.Alert(f"The {what} view is not available in this build yet.", alert_type="info")
+    try:
+        return pn.panel(make())
+    except Exception as e:  # noqa: BLE001 - one broken view must not take the page down
+        log.exception("%s view failed", what)
+        return pn.pane.Alert(f"The {what} view could not be built ({type(e).__name__}: {e}).", alert_type="warning")
+
+
+def _status_text(state: SessionState) -> str:
+    res = state.result
+    what = ""
+    if res is not None:
+        sc = res.scenario
+        noise = "no noise" if sc.snr_db is None else f"SNR {sc.snr_db:g} dB × {sc.seeds} seed(s)"
+        what = f" · {len(sc.conditions)} conditions · ζ = {sc.zeta:g} · {noise}"
+    if state.error:
+        return f"last change refused (see the message); showing the last valid scenario{what}"
+    return f"ok: {state.status or 'ready'}{what}"
+
+
+def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] | None = None,
+                    studies: Callable[[SessionState], Any] | None = None) -> pn.template.FastListTemplate:
+    """The template of one session.
+
+    Parameters
+    ----------
+    state
+        The session state every component reads.
+    ranking, studies
+        Factories of the feature-ranking and studies views (``None``: a placeholder).
+    """
+    scenario = ScenarioPanel(state)
+    pits, stiff, wave, spec = PitEditor(state), StiffnessView(state), WaveformView(state), SpectrumView(state)
+    # A StaticText, not a Markdown pane: a Markdown update re-sends its stylesheets, which makes Bokeh
+    # recompute the whole document's model graph (~0.3 s here). Updated once per accepted/refused change,
+    # not per pipeline stage (a synchronous change is over before the browser could show the stages).
+    status_line = pn.widgets.StaticText(value=_status_text(state), css_classes=["gv-status"], margin=(0, 10),
+                                        sizing_mode="stretch_width")
+
+    def on_status(*_: Any) -> None:
+        if state.busy:
+            return
+        text = _status_text(state)
+        if status_line.value != text:
+            status_line.value = text
+    state.param.watch(on_status, ["status", "busy", "error"])
+    scenario.loading_targets = lambda: [*pits.panes, *stiff.panes, *wave.panes, *spec.panes]
+    # Refusals are shown in place (scenario panel, pit editor); this alert only carries a problem with the link
+    # the session was opened with, until the next accepted change.
+    alert = pn.pane.Alert(f"**Link not used:** {state.error}" if state.error else "", alert_type="warning",
+                          visible=bool(state.error), css_classes=["gv-error"], sizing_mode="stretch_width")
+
+    def on_error(event: Any) -> None:
+        if not event.new and alert.visible:
+            alert.visible = False
+    state.param.watch(on_error, ["error"])
+    def section(key: str, view: Any, css: str) -> pn.Column:
+        return pn.Column(_help(key), view, css_classes=[css], sizing_mode="stretch_width")
+
+    first = pn.Column(section("pits", pits, "gv-view-pits"), section("stiffness", stiff, "gv-view-stiffness"),
+                      section("waveform", wave, "gv-view-waveform"), name="Teeth → stiffness → vibration",
+                      sizing_mode="stretch_width")
+    tabs = pn.Tabs(
+        first,
+        pn.Column(section("spectrum", spec, "gv-view-spectrum"), name="Spectrum", sizing_mode="stretch_width"),
+        pn.Column(_safe(ranking and (lambda: ranking(state)), "feature ranking"), css_classes=["gv-ranking"],
+                  name="Feature ranking", sizing_mode="stretch_width"),
+        pn.Column(_safe(studies and (lambda: studies(state)), "studies"), css_classes=["gv-studies"],
+                  name="Studies", sizing_mode="stretch_width"),
+        dynamic=True, sizing_mode="stretch_width", css_classes=["gv-tabs"])
+    _sync_url(state)
+    template = pn.template.FastListTemplate(
+        title="gearviz — spur-gear pitting lab",
+        sidebar=[pn.Column(scenario, css_classes=["gv-view-scenario"], sizing_mode="stretch_width"), _downloads(state)],
+        main=[pn.Column(status_line, alert, tabs,
+                        sizing_mode="stretch_width")], sidebar_width=360,
+        accent_base_color="#0072B5", header_background="#0072B5", font="system-ui, -apple-system, 'Segoe UI', sans-serif",
+        font_url="", theme_toggle=False, main_layout=None, design=OfflineFast)
+    template.gv = {"state": state, "scenario": scenario, "pits": pits, "stiffness": stiff, "waveform": wave,
+                   "spectrum": spec}
+    return template

@@ -1,0 +1,436 @@
+"""The scenario panel: gear pair, dynamic model, damping, noise and the health conditions of one session.
+
+The widgets are generated from the parameter classes (:class:`~gearviz.geometry.GearPair`,
+:class:`~gearviz.dynamics.DynamicsConfig`): their docs and bounds become the tooltips, and a value outside the
+bounds is refused with the same range text. Every user action submits the scenario **once**
+(:meth:`SessionState.submit <gearviz.ui.state.SessionState.submit>`); a refused change shows the reason in
+place and the widget goes back to the accepted value (the last good result stays on screen).
+
+Some settings are limited further here than in the model, to keep a shared server responsive (record length,
+sampling rate, harmonics); the reference ODE solver (15–40 s per record) is not offered.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from typing import Any
+
+import panel as pn
+import param
+
+from ..dynamics import DynamicsConfig
+from ..errors import InputError
+from ..geometry import GearPair, PairGeometry
+from ..pipeline import Condition, Scenario
+from ..pitting import LEVELS, PitLayout, preset_layout
+from .state import SessionState
+
+log = logging.getLogger("gearviz.ui")
+
+__all__ = ["ScenarioPanel", "COMMON_PAIR", "ADVANCED_PAIR", "DYNAMICS_UI", "UI_LIMITS", "check_bounds", "parse_number"]
+
+COMMON_PAIR = ("Z1", "Z2", "module_mm", "pressure_angle_deg", "face_width_mm")
+ADVANCED_PAIR = ("youngs_modulus_gpa", "poisson")
+DYNAMICS_UI = ("m1", "m2", "I1", "I2", "Im", "k1", "k2", "c1", "c2", "kp", "kg", "cp", "cg", "M1", "f_load",
+               "fs", "n_rev", "max_harmonic", "theta0")
+UI_LIMITS: dict[str, tuple[float, float]] = {"fs": (10e3, 400e3), "n_rev": (1, 16), "max_harmonic": (1, 20)}
+"""Dashboard-only limits (a shared server must stay responsive); the model itself allows more."""
+
+SNR_LEVELS = {"none": None, "10 dB": 10.0, "0 dB": 0.0, "−10 dB": -10.0}
+SIGNAL_NAMES = {"y1": "y1", "RAW": "raw", "RES": "res", "DIFF": "diff", "FSB": "fsb"}
+
+
+def parse_number(text: Any, *, allow_none: bool = False, integer: bool = False, field: str = "value") -> float | int | None:
+    """Parse a typed number ("5e8", "0.07", "", …), raising :class:`InputError` with a plain message."""
+    if text is None or (isinstance(text, str) and not text.strip()):
+        if allow_none:
+            return None
+        raise InputError(field, "a value is required")
+    try:
+        v = float(str(text).strip().replace("−", "-").replace(",", "."))
+    except ValueError:
+        raise InputError(field, f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise InputError(field, f"must be a finite number, got {text!r}")
+    if integer:
+        if not v.is_integer():
+            raise InputError(field, f"must be a whole number, got {text!r}")
+        return int(v)
+    return v
+
+
+def _bounds(p: param.Parameter, name: str) -> tuple[Any, Any, bool, bool]:
+    lo, hi = getattr(p, "bounds", None) or (None, None)
+    ilo, ihi = getattr(p, "inclusive_bounds", (True, True))
+    if name in UI_LIMITS:
+        lo, hi, ilo, ihi = UI_LIMITS[name][0], UI_LIMITS[name][1], True, True
+    return lo, hi, ilo, ihi
+
+
+def _range_text(p: param.Parameter, name: str) -> str:
+    lo, hi, ilo, ihi = _bounds(p, name)
+    if lo is None and hi is None:
+        return ""
+    return f"{'[' if ilo else '('}{'−∞' if lo is None else f'{lo:g}'}, {'∞' if hi is None else f'{hi:g}'}{']' if ihi else ')'}"
+
+
+def check_bounds(cls: type[param.Parameterized], name: str, value: Any) -> None:
+    """Raise :class:`InputError` if ``value`` is outside the bounds of ``cls.param[name]`` (or the UI limit)."""
+    if value is None:
+        return
+    p = cls.param[name]
+    lo, hi, ilo, ihi = _bounds(p, name)
+    bad = (lo is not None and (value < lo or (not ilo and value == lo))) or (
+        hi is not None and (value > hi or (not ihi and value == hi)))
+    if bad:
+        limit = " (dashboard limit)" if name in UI_LIMITS else ""
+        raise InputError(name, f"{value:g} is outside the allowed range {_range_text(p, name)}{limit}")
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float) and v.is_integer() and abs(v) < 1e5:
+        return f"{v:g}"
+    return f"{v:g}"
+
+
+class ScenarioPanel(pn.viewable.Viewer):
+    """Sidebar controls of one session; every action is one :meth:`SessionState.submit`."""
+
+    def __init__(self, state: SessionState, **params: Any) -> None:
+        super().__init__(**params)
+        self.state = state
+        self._syncing = False
+        self.loading_targets: Callable[[], list[pn.viewable.Viewable]] = list
+        """Returns the panes to mark ``loading`` during a slow change (set by the layout)."""
+        self._alert = pn.pane.Alert("", alert_type="danger", visible=False, sizing_mode="stretch_width",
+                                    css_classes=["gv-scenario-error"])
+        self._pair_w = {n: self._make(GearPair, n) for n in COMMON_PAIR + ADVANCED_PAIR}
+        self._dyn_w = {n: self._make(DynamicsConfig, n) for n in DYNAMICS_UI}
+        zp = DynamicsConfig.param["zeta"]
+        self._zeta = pn.widgets.EditableFloatSlider(
+            name="mesh damping ratio ζ", start=0.0, end=0.3, step=0.01, value=state.scenario.zeta, fixed_start=0.0,
+            fixed_end=1.0, sizing_mode="stretch_width", css_classes=["gv-zeta"])
+        self._zeta_tip = pn.widgets.TooltipIcon(
+            value=f"{zp.doc} Allowed range {_range_text(zp, 'zeta')}; the paper's damping study uses 0–0.15.", width=20)
+        self._snr = pn.widgets.RadioButtonGroup(name="noise", options=[*SNR_LEVELS, "custom"], value="none",
+                                                button_type="primary", button_style="outline", sizing_mode="stretch_width",
+                                                css_classes=["gv-snr"])
+        self._snr_db = pn.widgets.TextInput(name="SNR [dB] (custom)", value="", width=120, css_classes=["gv-snr-db"],
+                                            description="Signal-to-noise ratio of the added white noise [dB], range "
+                                                        "[−60, 200]; empty: no noise (SPEC §6)")
+        self._seeds = pn.widgets.IntInput(name="noise seeds", value=state.scenario.seeds, width=100, css_classes=["gv-seeds"],
+                                          description="Number of noise realisations (1–64); the ranking shows their "
+                                                      "mean ± spread. Ignored without noise.")
+        self._seed = pn.widgets.IntInput(name="first seed", value=state.scenario.seed, width=90,
+                                         description="Seeds used: first … first + n − 1 (reproducible noise)")
+        self._signal = pn.widgets.RadioButtonGroup.from_param(state.param.signal, options=SIGNAL_NAMES, name="signal shown",
+                                                              button_type="primary", button_style="outline",
+                                                              sizing_mode="stretch_width")
+        self._n_harm = pn.widgets.TextInput(name="mesh harmonics removed (empty: all)", value="", width=140,
+                                            description="RES = RAW without the mesh harmonics 1…n (empty: all up to Nyquist)")
+        self._sb = pn.widgets.IntInput(name="sideband orders", value=state.scenario.sideband_orders, width=110,
+                                       description="DIFF = RES without the sidebands ±1…k around each mesh harmonic")
+        self._flank = pn.widgets.TextInput(name="flank area for labels [mm²]", value="", width=140,
+                                           description="Pitted-area labels are pit area / this flank area (paper: 194 mm²)")
+        self._preset_n = pn.widgets.IntInput(name="most damaged tooth n (presets)", value=3, width=130,
+                                             description="Tooth n of the SPEC §3 presets used by 'reset to preset'")
+        self._add_cond = pn.widgets.Button(name="add condition", button_type="primary", width=130,
+                                           description="Append a healthy condition (then give it pits in the pit editor)")
+        self._conditions = pn.Column(sizing_mode="stretch_width", css_classes=["gv-conditions"])
+        self._cond_names: tuple[str, ...] = ()
+        self._tags: list[pn.widgets.StaticText] = []
+        self._name_inputs: list[pn.widgets.TextInput] = []
+
+        for n, w in self._pair_w.items():
+            w.param.watch(self._callback(lambda v, n=n: self._set_pair(n, v)), "value")
+        for n, w in self._dyn_w.items():
+            w.param.watch(self._callback(lambda v, n=n: self._set_dynamics(n, v)), "value")
+        self._zeta.param.watch(self._callback(lambda v: self._submit(zeta=float(v))), "value")  # throttled=True: on release
+        self._snr.param.watch(self._callback(self._set_snr_choice), "value")
+        self._snr_db.param.watch(self._callback(self._set_snr_text), "value")
+        self._seeds.param.watch(self._callback(lambda v: self._submit(seeds=v)), "value")
+        self._seed.param.watch(self._callback(lambda v: self._submit(seed=v)), "value")
+        self._n_harm.param.watch(self._callback(
+            lambda v: self._submit(n_harmonics=parse_number(v, allow_none=True, integer=True, field="n_harmonics"))), "value")
+        self._sb.param.watch(self._callback(lambda v: self._submit(sideband_orders=v)), "value")
+        self._flank.param.watch(self._callback(
+            lambda v: self._submit(flank_area_mm2=parse_number(v, field="flank_area_mm2"))), "value")
+        self._add_cond.on_click(self._callback(lambda _: self._add_condition()))
+        state.param.watch(self._on_scenario, ["scenario"])
+        self.sync()
+
+    # ---- widget factory ------------------------------------------------------------------------------------
+    def _make(self, cls: type[param.Parameterized], name: str) -> pn.widgets.Widget:
+        p = cls.param[name]
+        doc = (p.doc or name).strip()
+        default = p.default
+        rng = _range_text(p, name)
+        limit = " (dashboard limit)" if name in UI_LIMITS else ""
+        tip = f"{doc}. Allowed range {rng}{limit}; default {_fmt(default) or 'computed'}."
+        if getattr(p, "allow_None", False) and default is None:
+            tip += " Leave empty for the default."
+        label = f"{name} — {doc.split('[')[0].strip()}" if len(doc) < 60 else name
+        unit = doc[doc.rfind("[") + 1:doc.rfind("]")] if "[" in doc else ""
+        if unit and unit != "-":
+            label = f"{label} [{unit}]"
+        css = [f"gv-field-{name}"]
+        if isinstance(p, param.Integer):
+            return pn.widgets.IntInput(name=label, value=default, description=tip, sizing_mode="stretch_width", css_classes=css)
+        return pn.widgets.TextInput(name=label, value=_fmt(default), description=tip, sizing_mode="stretch_width",
+                                    css_classes=css)
+
+    # ---- callbacks --------------------------------------------------------------------------------------------
+    def _callback(self, fn: Callable[[Any], Any]) -> Callable[[Any], None]:
+        """Wrap a widget callback: ignore our own syncing, turn any error into a message, revert on refusal."""
+        def cb(event: Any) -> None:
+            if self._syncing:
+                return
+            try:
+                fn(getattr(event, "new", event))
+            except InputError as e:
+                self._refuse(str(e))
+            except Exception as e:  # noqa: BLE001 - never a traceback on the page
+                log.exception("scenario widget callback failed")
+                self._refuse(f"internal error ({type(e).__name__}): {e}")
+        return cb
+
+    def _refuse(self, message: str) -> None:
+        self.state.error = message
+        self.state.status = "change refused"
+        self._show_error()
+        self.sync()
+
+    def _show_error(self) -> None:
+        self._alert.object = f"**Change refused** — {self.state.error}. The last valid scenario is kept."
+        self._alert.visible = True
+
+    def _submit(self, scenario: Scenario | None = None, slow: bool = False, **changes: Any) -> None:
+        """One submit; on refusal the reason is shown here and the widgets go back to the accepted scenario.
+
+        ``slow`` (a new gear pair, record length, conditions added or removed: new stiffness curves, new
+        plots): the target panes are marked ``loading`` first and the work runs on the next tick, so the
+        browser shows the indicator while the server works. Fast changes (ζ, SNR, pits: ~0.1–0.3 s) run at
+        once, without an indicator flash.
+        """
+        sc = scenario or self.state.scenario
+        if changes and all(getattr(sc, k) == v for k, v in changes.items()) and scenario is None:
+            return
+        doc = pn.state.curdoc
+        targets = self.loading_targets() if slow else []
+        if not targets or doc is None or doc.session_context is None:
+            self._do_submit(scenario, changes)
+            return
+        for t in targets:
+            t.loading = True
+
+        def later() -> None:
+            try:
+                self._do_submit(scenario, changes)
+            except Exception:  # noqa: BLE001
+                log.exception("deferred submit failed")
+            finally:
+                for t in targets:
+                    t.loading = False
+        doc.add_next_tick_callback(later)
+
+    def _do_submit(self, scenario: Scenario | None, changes: dict[str, Any]) -> None:
+        if self.state.submit(scenario, **changes):
+            self._alert.visible = False
+        else:
+            self._show_error()
+            self.sync()
+
+    def _set_pair(self, name: str, value: Any) -> None:
+        v = parse_number(value, integer=isinstance(GearPair.param[name], param.Integer), field=name)
+        check_bounds(GearPair, name, v)
+        pair = dict(self.state.scenario.pair)
+        if pair.get(name, GearPair.param[name].default) == v:
+            return
+        pair[name] = v
+        sc = self.state.scenario
+        new_geo = sc.replace(pair=pair).geometry()      # an impossible pair is refused here, with the reason
+        n = int(parse_number(self._preset_n.value, integer=True, field="most damaged tooth n"))
+        conds = tuple(_adapt(c, sc.geometry(), new_geo, n) for c in sc.conditions)
+        self._submit(sc.replace(pair=pair, conditions=conds), slow=True)
+
+    def _set_dynamics(self, name: str, value: Any) -> None:
+        p = DynamicsConfig.param[name]
+        v = parse_number(value, allow_none=getattr(p, "allow_None", False), integer=isinstance(p, param.Integer), field=name)
+        check_bounds(DynamicsConfig, name, v)
+        dyn = dict(self.state.scenario.dynamics)
+        if dyn.get(name, p.default) == v:
+            return
+        if v is None or v == p.default:
+            dyn.pop(name, None)
+        else:
+            dyn[name] = v
+        self._submit(dynamics=dyn, slow=name in UI_LIMITS)
+
+    def _set_snr_choice(self, choice: str) -> None:
+        if choice == "custom":
+            v = parse_number(self._snr_db.value, allow_none=True, field="snr_db")
+            if v is None:
+                self._syncing = True
+                self._snr_db.value = "5"
+                self._syncing = False
+                v = 5.0
+            self._submit(snr_db=v)
+        else:
+            self._submit(snr_db=SNR_LEVELS[choice])
+
+    def _set_snr_text(self, text: str) -> None:
+        self._submit(snr_db=parse_number(text, allow_none=True, field="snr_db"))
+
+    # ---- conditions --------------------------------------------------------------------------------------------
+    def _replace_conditions(self, conds: tuple[Condition, ...]) -> None:
+        names_change = [c.name for c in conds] != [c.name for c in self.state.scenario.conditions]
+        self._submit(conditions=conds, slow=names_change)
+
+    def _rename(self, i: int, name: str) -> None:
+        name = (name or "").strip()
+        if not name:
+            raise InputError(f"conditions[{i}].name", "a condition needs a name")
+        sc = self.state.scenario
+        c = sc.conditions[i]
+        if name == c.name:
+            return
+        self._replace_conditions(sc.conditions[:i] + (Condition(name, c.layout.renamed(name), c.label),) + sc.conditions[i + 1:])
+
+    def _reset(self, i: int, level: str) -> None:
+        if level not in LEVELS:
+            return
+        sc = self.state.scenario
+        n = parse_number(self._preset_n.value, integer=True, field="most damaged tooth n")
+        c = sc.conditions[i]
+        lay = preset_layout(level, sc.geometry(), n=int(n)).renamed(c.name)
+        self._replace_conditions(sc.conditions[:i] + (Condition(c.name, lay, c.label),) + sc.conditions[i + 1:])
+
+    def _remove(self, i: int) -> None:
+        sc = self.state.scenario
+        self._replace_conditions(sc.conditions[:i] + sc.conditions[i + 1:])
+
+    def _add_condition(self) -> None:
+        sc = self.state.scenario
+        names = {c.name for c in sc.conditions}
+        k = len(sc.conditions) + 1
+        while f"condition {k}" in names:
+            k += 1
+        name = f"condition {k}"
+        self._replace_conditions(sc.conditions + (Condition(name, PitLayout.healthy(sc.geometry().pinion.Z, name=name)),))
+
+    def _condition_rows(self) -> list[pn.viewable.Viewable]:
+        rows: list[pn.viewable.Viewable] = []
+        self._tags, self._name_inputs = [], []
+        for i, c in enumerate(self.state.scenario.conditions):
+            name = pn.widgets.TextInput(value=c.name, width=120, margin=(2, 4), css_classes=[f"gv-cond-name-{i}"],
+                                        description="Rename (names must be unique); the first condition is the "
+                                                    "healthy reference")
+            preset = pn.widgets.Select(options=["reset to…", *LEVELS], value="reset to…", width=105, margin=(2, 4),
+                                       css_classes=[f"gv-cond-preset-{i}"],
+                                       description="Replace this condition's pits by a SPEC §3 preset level")
+            remove = pn.widgets.Button(name="✕", width=36, margin=(2, 4), button_type="light",
+                                       css_classes=[f"gv-cond-remove-{i}"],
+                                       description="Remove this condition (at least 3 are needed to rank features)")
+            name.param.watch(self._callback(lambda v, i=i: self._rename(i, v)), "value")
+            self._name_inputs.append(name)
+            preset.param.watch(self._callback(lambda v, i=i: self._reset(i, v)), "value")
+            remove.on_click(self._callback(lambda _, i=i: self._remove(i)))
+            tag = pn.widgets.StaticText(value=self._tag(i, c), margin=(8, 2), styles={"font-size": "11px"})
+            self._tags.append(tag)
+            rows.append(pn.Row(name, preset, remove, tag, sizing_mode="stretch_width"))
+        return rows
+
+    @staticmethod
+    def _tag(i: int, c: Condition) -> str:
+        return f"{c.layout.n_pits} pits" + (" (reference)" if i == 0 else "")
+
+    # ---- state → widgets -------------------------------------------------------------------------------------------
+    def _on_scenario(self, *_: Any) -> None:
+        self.sync()
+
+    def sync(self) -> None:
+        """Set every widget to the accepted scenario (never submits)."""
+        sc = self.state.scenario
+        self._syncing = True
+        try:
+            pair = dict(sc.pair)
+            for n, w in self._pair_w.items():
+                v = pair.get(n, GearPair.param[n].default)
+                w.value = v if isinstance(w, pn.widgets.IntInput) else _fmt(v)
+            dyn = dict(sc.dynamics)
+            for n, w in self._dyn_w.items():
+                v = dyn.get(n, DynamicsConfig.param[n].default)
+                w.value = v if isinstance(w, pn.widgets.IntInput) else _fmt(v)
+            self._zeta.value = sc.zeta
+            choice = next((k for k, v in SNR_LEVELS.items() if v == sc.snr_db), "custom")
+            self._snr.value = choice
+            self._snr_db.value = _fmt(sc.snr_db)
+            self._seeds.value = sc.seeds
+            self._seed.value = sc.seed
+            self._n_harm.value = _fmt(sc.n_harmonics)
+            self._sb.value = sc.sideband_orders
+            self._flank.value = _fmt(sc.flank_area_mm2)
+            key = tuple(c.name for c in sc.conditions)
+            if key != self._cond_names:      # new rows only when conditions are added, removed or renamed
+                self._cond_names = key
+                self._conditions.objects = self._condition_rows()
+            for i, (tag, box, c) in enumerate(zip(self._tags, self._name_inputs, sc.conditions, strict=True)):
+                text = self._tag(i, c)
+                if tag.value != text:
+                    tag.value = text
+                if box.value != c.name:
+                    box.value = c.name
+        finally:
+            self._syncing = False
+
+    def __panel__(self) -> pn.viewable.Viewable:
+        sc_help = pn.pane.Markdown("Changes apply on Enter / leaving a field. Hover ⓘ for units and ranges.",
+                                   styles={"font-size": "12px", "color": "#555"}, margin=(0, 10))
+        advanced = pn.Card(
+            pn.pane.Markdown("**Material**", margin=(0, 5)), *(self._pair_w[n] for n in ADVANCED_PAIR),
+            pn.pane.Markdown("**Dynamic model** (SPEC §5)", margin=(0, 5)), *self._dyn_w.values(),
+            pn.pane.Markdown("**Signal options** (SPEC §6)", margin=(0, 5)), pn.Row(self._n_harm, self._sb),
+            self._flank, self._seed,
+            title="advanced", collapsed=True, sizing_mode="stretch_width", css_classes=["gv-advanced"])
+        return pn.Column(
+            self._alert, sc_help,
+            pn.pane.Markdown("### Gear pair", margin=(0, 5)), *(self._pair_w[n] for n in COMMON_PAIR),
+            pn.pane.Markdown("### Operating point and noise", margin=(0, 5)), pn.Row(self._zeta, self._zeta_tip),
+            pn.pane.Markdown("noise (SNR)", margin=(0, 10)), self._snr, pn.Row(self._snr_db, self._seeds),
+            pn.pane.Markdown("signal shown", margin=(0, 10)), self._signal,
+            pn.pane.Markdown("### Health conditions", margin=(0, 5)), self._conditions,
+            pn.Row(self._add_cond, self._preset_n), advanced, sizing_mode="stretch_width")
+
+    @property
+    def widgets(self) -> dict[str, pn.widgets.Widget]:
+        """Pair and dynamics widgets by field name (for tests)."""
+        return {**self._pair_w, **self._dyn_w, "zeta": self._zeta, "snr": self._snr, "snr_db": self._snr_db,
+                "seeds": self._seeds}
+
+
+def _resize(layout: PitLayout, z1: int) -> PitLayout:
+    """The layout on a pinion of ``z1`` teeth: the pits of teeth ≥ z1 are dropped, new teeth are healthy."""
+    teeth = tuple(layout.teeth[:z1]) + tuple(() for _ in range(max(0, z1 - layout.Z1)))
+    return PitLayout(teeth=teeth, name=layout.name)
+
+
+def _adapt(c: Condition, old: PairGeometry, new: PairGeometry, n: int) -> Condition:
+    """Carry a condition over to a new gear pair.
+
+    A preset layout (SPEC §3, most damaged tooth ``n``) is rebuilt for the new geometry (its rows follow the
+    new pitch line and face width); any other layout keeps its pits (teeth beyond the new Z1 are dropped)
+    and is validated as it is.
+    """
+    if old == new:
+        return c
+    for level in LEVELS:
+        try:
+            if c.layout.teeth == preset_layout(level, old, n=n).teeth:
+                return Condition(c.name, preset_layout(level, new, n=min(n, new.pinion.Z - 1)).renamed(c.name), c.label)
+        except InputError:
+            break
+    return Condition(c.name, _resize(c.layout, new.pinion.Z), c.label)

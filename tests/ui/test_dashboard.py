@@ -1,0 +1,332 @@
+"""The dashboard in a real browser: Debian's Chromium driven by Playwright against ``panel serve app.py``.
+
+Read back from the page itself: the plotted data come from the Bokeh document (``Bokeh.documents[0]``, the
+sources are named ``kt:<condition>:source``, ``wave:<condition>:source``, …), texts from the rendered DOM
+(shadow roots included). Screenshots of every view go to ``docs/screenshot_*.png``.
+
+Tests 01–05, 07 and 08 share one page (a session, opened once: a page load takes ~10 s on the 2-core CI
+machine) and run in order: render → damping → pit → invalid pit → studies → isolation → odd values.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import urllib.parse
+from pathlib import Path
+
+import pytest
+
+from gearviz.geometry import derive
+from gearviz.pipeline import Condition, Scenario, default_conditions
+from gearviz.pitting import Pit
+from gearviz.ui.layout import decode_scenario, encode_scenario
+
+pytestmark = pytest.mark.ui
+
+DOCS = Path(__file__).resolve().parents[2] / "docs"
+LOAD_TIMEOUT = 90_000
+NAMES = ("perfect", "slight", "moderate", "severe")
+
+# the data of the newest source with that name (BokehJS keeps replaced models in its registry for a while)
+CDS = """(name) => { const d = Bokeh.documents[0]; if (!d) return null;
+  const num = (m) => parseInt(String(m.id).replace(/\\D/g, ''), 10) || 0;
+  const all = Array.from(d._all_models.values()).filter((m) => m.name === name && m.data);
+  if (!all.length) return null; const s = all.reduce((a, b) => (num(b) > num(a) ? b : a));
+  const o = {}; for (const [k, v] of Object.entries(s.data)) o[k] = Array.from(v); return o; }"""
+
+# text of the first element matching a CSS selector anywhere (shadow roots included), or of the whole page
+DEEP_TEXT = """(sel) => {
+  const deep = (n) => { let t = ''; if (n.shadowRoot) t += deep(n.shadowRoot);
+    for (const c of n.childNodes) t += c.nodeType === 3 ? c.textContent
+      : (c.nodeType === 1 && c.nodeName !== 'STYLE' && c.nodeName !== 'SCRIPT' ? deep(c) : '');
+    return t; };
+  const find = (root) => { const e = root.querySelector(sel); if (e) return e;
+    for (const el of root.querySelectorAll('*')) if (el.shadowRoot) { const r = find(el.shadowRoot); if (r) return r; }
+    return null; };
+  if (!sel) return deep(document.body);
+  const e = find(document); return e ? deep(e) : null; }"""
+
+
+# --------------------------------------------------------------------------------------------------
+# helpers
+# --------------------------------------------------------------------------------------------------
+def cds(pg, name: str) -> dict | None:
+    return pg.evaluate(CDS, name)
+
+
+def deep_text(pg, selector: str | None = None) -> str:
+    return pg.evaluate(DEEP_TEXT, selector) or ""
+
+
+def wait_until(fn, timeout: float = 30.0, what: str = "condition"):
+    t0 = time.time()
+    while True:
+        v = fn()
+        if v:
+            return v
+        if time.time() - t0 > timeout:
+            raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
+        time.sleep(0.1)
+
+
+def wait_sources(pg, names, timeout: float = 60.0) -> None:
+    wait_until(lambda: all((d := cds(pg, n)) and any(len(v) for v in d.values()) for n in names), timeout,
+               f"data sources {names}")
+
+
+def open_dashboard(pg, url: str) -> None:
+    pg.goto(url, timeout=LOAD_TIMEOUT)
+    pg.locator("canvas").first.wait_for(timeout=LOAD_TIMEOUT)
+    wait_sources(pg, ["strip:source", "eq10:source"])
+
+
+def set_input(pg, css: str, value: str) -> None:
+    box = pg.locator(f"{css} input").first
+    box.fill(value)
+    box.press("Enter")
+
+
+def click_tab(pg, name: str) -> None:
+    pg.get_by_text(name, exact=True).first.click()
+
+
+def no_traceback(pg) -> None:
+    assert "Traceback" not in deep_text(pg), "a server traceback reached the page"
+    assert not pg.js_errors, pg.js_errors
+
+
+def changed(a: list, b: list, tol: float = 1e-12) -> list[int]:
+    return [i for i, (x, y) in enumerate(zip(a, b, strict=True)) if abs(x - y) > tol * max(1.0, abs(y))]
+
+
+# --------------------------------------------------------------------------------------------------
+# one session for the first four tests
+# --------------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def dash(page_factory, app_url):
+    pg = page_factory({"width": 1400, "height": 1000})
+    open_dashboard(pg, app_url)
+    return pg
+
+
+def test_01_page_renders_every_view_with_data(dash):
+    pg = dash
+    DOCS.mkdir(exist_ok=True)
+    names = (["strip:source", "flank:source", "eq10:source"] + [f"kt:{n}:source" for n in NAMES]
+             + [f"wave:{n}:source" for n in NAMES])
+    wait_sources(pg, names)
+    assert pg.locator("canvas").count() >= 8
+    k = cds(pg, "kt:perfect:source")["k_t"]
+    assert 1.0 < min(k) < 1.2 and 1.8 < max(k) < 1.9, "healthy k_t should span ~1.12–1.86 GN/m (SPEC §4)"
+    assert len(cds(pg, "flank:source")["u_mm"]) == 36          # severe tooth n: two rows of 18
+    assert not pg.blocked or all("fonts" in u for u in pg.blocked)
+    pg.wait_for_timeout(500)
+    pg.screenshot(path=str(DOCS / "screenshot_dashboard.png"))
+    for view in ("pits", "stiffness", "waveform"):
+        pg.locator(f".gv-view-{view}").first.screenshot(path=str(DOCS / f"screenshot_{view}.png"))
+    pg.locator(".gv-view-scenario").first.screenshot(path=str(DOCS / "screenshot_scenario.png"))
+
+    click_tab(pg, "Spectrum")
+    wait_sources(pg, [f"spec:{n}:source" for n in NAMES] + [f"zoom:{n}:source" for n in NAMES])
+    f = cds(pg, "spec:perfect:source")
+    assert max(f["amp_full"]) > 0 and len(f["amp_full"]) > 1000
+    pg.wait_for_timeout(500)
+    pg.locator(".gv-view-spectrum").first.screenshot(path=str(DOCS / "screenshot_spectrum.png"))
+
+    click_tab(pg, "Feature ranking")
+    wait_until(lambda: pg.locator(".gv-ranking .tabulator-row").count() > 5, 60, "the ranking table")
+    pg.wait_for_timeout(800)
+    pg.locator(".gv-ranking").first.screenshot(path=str(DOCS / "screenshot_ranking.png"))
+    click_tab(pg, "Teeth → stiffness → vibration")
+    wait_sources(pg, ["kt:perfect:source"])
+    no_traceback(pg)
+
+
+def ranking_rows(pg, n: int = 12) -> list[str]:
+    return pg.locator(".gv-ranking .tabulator-row").all_inner_texts()[:n]
+
+
+def test_02_damping_changes_the_ranking_table(dash):
+    pg = dash
+    click_tab(pg, "Feature ranking")
+    wait_until(lambda: pg.locator(".gv-ranking .tabulator-row").count() > 5, 60, "the ranking table")
+    before = ranking_rows(pg)
+    wave_before = cds(pg, "wave:severe:source")["w"]
+    set_input(pg, ".gv-zeta", "0.15")
+    wait_until(lambda: ranking_rows(pg) != before, 30, "the ranking table to change after ζ = 0.15")
+    assert "ζ = 0.15" in deep_text(pg, ".gv-status")
+    click_tab(pg, "Teeth → stiffness → vibration")   # the tabs render when shown: the waveform follows ζ too
+    wait_until(lambda: (d := cds(pg, "wave:severe:source")) and changed(d["w"], wave_before), 30, "the waveform")
+    no_traceback(pg)
+
+
+def select_tooth(pg, condition: str, tooth: int) -> None:
+    pg.locator(".gv-pit-condition select").select_option(condition)
+    wait_until(lambda: f"{condition}: " in deep_text(pg, ".gv-view-pits"), 20, f"condition {condition} selected")
+    set_input(pg, ".gv-pit-tooth", str(tooth))
+    wait_until(lambda: cds(pg, "strip:source")["sel"][tooth] == 1, 20, f"tooth {tooth} selected")
+
+
+def test_03_a_pit_changes_the_stiffness_only_in_its_tooths_mesh_periods(dash):
+    pg, tooth = dash, 10
+    select_tooth(pg, "slight", tooth)
+    assert cds(pg, "flank:source")["u_mm"] == []
+    before = {n: cds(pg, f"kt:{n}:source") for n in NAMES}
+    eq10 = cds(pg, "eq10:source")
+    pg.locator(".gv-pit-add button").click()
+    wait_until(lambda: changed(cds(pg, "kt:slight:source")["k_t"], before["slight"]["k_t"]), 30, "k_t of 'slight'")
+    after = cds(pg, "kt:slight:source")
+    idx = changed(after["k_t"], before["slight"]["k_t"])
+    geo = derive()
+    start = math.degrees(tooth * geo.mesh_angle)
+    end = start + math.degrees(geo.contact_angle)            # tooth 10 is in contact for ε mesh periods
+    angles = [after["angle"][i] for i in idx]
+    assert start - 1e-6 <= min(angles) and max(angles) <= end + 1e-6, (min(angles), max(angles), start, end)
+    assert all(a < b for a, b in zip(after["k_t"], before["slight"]["k_t"], strict=True) if a != b), "a pit softens"
+    for n in ("perfect", "moderate", "severe"):
+        assert cds(pg, f"kt:{n}:source")["k_t"] == before[n]["k_t"], f"'{n}' must not change"
+    assert len(cds(pg, "flank:source")["u_mm"]) == 1
+    assert pg.locator(".gv-pit-table .tabulator-row").count() == 1
+    new_eq10 = cds(pg, "eq10:source")
+    rows = [(p, r) for p, r, a, b in zip(eq10["period"], eq10["row"], eq10["zvalues"], new_eq10["zvalues"], strict=True)
+            if abs(a - b) > 1e-9]
+    assert rows and {r for _, r in rows} <= {"slight · single", "slight · double"}
+    assert {p for p, _ in rows} <= {tooth + 1, tooth + 2}, rows   # Eq. 10 periods of tooth 10 (1-based)
+    no_traceback(pg)
+
+
+def test_04_an_invalid_pit_shows_a_message_and_leaves_the_plots(dash):
+    pg = dash
+    kt, wave, flank = (cds(pg, "kt:slight:source"), cds(pg, "wave:slight:source"), cds(pg, "flank:source"))
+    # 1) a radius that leaves the flank, typed into the table
+    cell = pg.locator(".gv-pit-table .tabulator-row").first.locator(".tabulator-cell[tabulator-field='radius_mm']")
+    cell.click()
+    editor = pg.locator(".gv-pit-table .tabulator-cell input[type=number]").first
+    editor.fill("5")
+    editor.press("Enter")
+    wait_until(lambda: "Pit edit refused" in deep_text(pg, ".gv-pit-error"), 20, "the refusal message")
+    msg = deep_text(pg, ".gv-pit-error")
+    assert "tooth[10].pit[0]" in msg and ("face" in msg or "flank" in msg), msg
+    wait_until(lambda: cell.inner_text().strip() == "1.000", 10, "the table to show the accepted radius")
+    assert cds(pg, "kt:slight:source") == kt and cds(pg, "wave:slight:source") == wave
+    # 2) the pit dragged above the tip (what the point-draw tool sends): refused, drawn back where it was
+    pg.evaluate("""() => { const s = Array.from(Bokeh.documents[0]._all_models.values())
+                             .filter((m) => m.name === 'flank:source').pop();
+                           const d = {...s.data}; d.u_mm = [7.2]; s.data = d; }""")
+    wait_until(lambda: cds(pg, "flank:source")["u_mm"] == flank["u_mm"], 20, "the pit to be drawn back")
+    assert "Pit edit refused" in deep_text(pg, ".gv-pit-error")
+    assert cds(pg, "kt:slight:source") == kt and cds(pg, "wave:slight:source") == wave
+    no_traceback(pg)
+
+
+def test_05_studies_view_screenshot(dash):
+    pg = dash
+    click_tab(pg, "Studies")
+    buttons = pg.get_by_role("button", name="Run studies")
+    if buttons.count():
+        buttons.first.click()
+        wait_until(lambda: pg.locator(".gv-studies canvas").count() >= 2, 90, "the studies heat maps")
+        pg.wait_for_timeout(1500)
+    pg.locator(".gv-studies").first.screenshot(path=str(DOCS / "screenshot_studies.png"))
+    no_traceback(pg)
+
+
+# --------------------------------------------------------------------------------------------------
+# links, sessions, odd values
+# --------------------------------------------------------------------------------------------------
+def _link_scenario() -> Scenario:
+    geo = derive()
+    conds = [Condition(name, c.layout.renamed(name)) for name, c in
+             zip(("healthy", "light", "medium", "heavy"), default_conditions(geo), strict=True)]
+    conds[3] = Condition("heavy", conds[3].layout.with_tooth(12, [Pit(u_mm=4.5, z_mm=10.0, radius_mm=0.8, depth_mm=0.5)]))
+    return Scenario(conditions=tuple(conds), zeta=0.12, snr_db=10.0, seeds=2)
+
+
+def open_many(pages_urls) -> None:
+    """Open several pages at once (the browser loads them in parallel), then wait until each is ready."""
+    for pg, url in pages_urls:
+        pg.goto(url, timeout=LOAD_TIMEOUT, wait_until="commit")
+    for pg, _ in pages_urls:
+        pg.locator("canvas").first.wait_for(timeout=LOAD_TIMEOUT)
+        wait_sources(pg, ["strip:source", "eq10:source"])
+
+
+def test_06_the_url_round_trips_a_scenario(page_factory, app_url):
+    sc = _link_scenario()
+    pg, broken = page_factory(), page_factory()
+    open_many([(pg, f"{app_url}?s={encode_scenario(sc)}"), (broken, f"{app_url}?s=not-a-scenario")])
+    wait_sources(pg, [f"kt:{n}:source" for n in ("healthy", "light", "medium", "heavy")])
+    assert pg.locator(".gv-zeta input").first.input_value() == "0.12"
+    assert [pg.locator(f".gv-cond-name-{i} input").first.input_value() for i in range(4)] == [
+        "healthy", "light", "medium", "heavy"]
+    assert pg.locator(".gv-seeds input").first.input_value() == "2"
+    status = deep_text(pg, ".gv-status")
+    assert "ζ = 0.12" in status and "SNR 10 dB × 2 seed(s)" in status, status
+    # an edit updates the link, which decodes to the edited scenario
+    set_input(pg, ".gv-zeta", "0.13")
+
+    def link():   # the address bar (page.url would only see the update between Playwright calls)
+        q = urllib.parse.parse_qs(pg.evaluate("() => window.location.search").lstrip("?")).get("s")
+        return q and decode_scenario(q[0])
+    got = wait_until(lambda: (s := link()) and s.zeta == 0.13 and s, 30, "the URL to follow the edit")
+    assert got == sc.replace(zeta=0.13)
+    # a broken link opens the default scenario with a message
+    assert "Link not used" in deep_text(broken, ".gv-error")
+    assert broken.locator(".gv-zeta input").first.input_value() == "0.07"
+    no_traceback(pg)
+    no_traceback(broken)
+
+
+def test_07_two_sessions_do_not_see_each_others_edits(dash, page_factory, app_url):
+    a, b = dash, page_factory()
+    click_tab(a, "Teeth → stiffness → vibration")
+    open_dashboard(b, app_url)
+    wait_sources(b, ["wave:perfect:source", "kt:moderate:source"])
+    wave_b, kt_b = cds(b, "wave:perfect:source")["w"], cds(b, "kt:moderate:source")["k_t"]
+    set_input(a, ".gv-zeta", "0.2")
+    wait_until(lambda: "ζ = 0.2" in deep_text(a, ".gv-status"), 30, "session A to accept ζ = 0.2")
+    kt_a = cds(a, "kt:moderate:source")["k_t"]
+    select_tooth(a, "moderate", 12)
+    a.locator(".gv-pit-add button").click()
+    wait_until(lambda: changed(cds(a, "kt:moderate:source")["k_t"], kt_a), 30, "session A's pit on tooth 12")
+    b.wait_for_timeout(1000)
+    assert b.locator(".gv-zeta input").first.input_value() == "0.07"
+    assert "ζ = 0.07" in deep_text(b, ".gv-status")
+    assert cds(b, "wave:perfect:source")["w"] == wave_b
+    assert cds(b, "kt:moderate:source")["k_t"] == kt_b
+    assert "moderate: 21 pits" not in deep_text(b, ".gv-view-pits")
+    no_traceback(a)
+    no_traceback(b)
+
+
+ODD = [  # (field css, typed text, part of the message, value shown afterwards)
+    (".gv-field-Z1", "5", "outside the allowed range [8, 200]", "19"),
+    (".gv-field-module_mm", "abc", "not a number", "3.2"),
+    (".gv-field-face_width_mm", "-3", "outside the allowed range", "38.1"),
+    (".gv-seeds", "0", "seeds", "1"),
+    (".gv-snr-db", "nan", "finite", ""),
+    (".gv-field-n_rev", "100000", "dashboard limit", "4"),
+    (".gv-field-I1", "-1", "outside the allowed range", ""),
+    (".gv-cond-name-1", "perfect", "unique", "slight"),
+]
+
+
+def test_08_odd_widget_values_are_refused_with_a_message_never_a_traceback(dash):
+    pg = dash   # session A of test 07: ζ = 0.2
+    pg.get_by_text("advanced", exact=True).first.click()
+    pg.locator(".gv-field-n_rev input").first.wait_for(timeout=10_000)
+    for css, text, message, shown in ODD:
+        set_input(pg, css, text)
+        wait_until(lambda m=message: m in deep_text(pg, ".gv-scenario-error"), 20, f"the refusal of {css} = {text!r}")
+        wait_until(lambda c=css, s=shown: pg.locator(f"{c} input").first.input_value() == s, 10,
+                   f"{css} to show the accepted value {shown!r}")
+        no_traceback(pg)
+    assert "ζ = 0.2" in deep_text(pg, ".gv-status")      # the last valid scenario is still on screen
+    # fewer than 3 conditions cannot be ranked: the second removal is refused
+    pg.locator(".gv-cond-remove-3 button").first.click()
+    wait_until(lambda: "3 conditions" in deep_text(pg, ".gv-status"), 30, "the removal of 'severe'")
+    pg.locator(".gv-cond-remove-2 button").first.click()
+    wait_until(lambda: "at least 3" in deep_text(pg, ".gv-scenario-error"), 20, "the refusal to go below 3")
+    assert "3 conditions" in deep_text(pg, ".gv-status")
+    no_traceback(pg)
