@@ -11,7 +11,7 @@ try:
 except ImportError:  # the ranking views are optional until they exist
     RankingView = StudiesView = None
 
-pn.extension("tabulator", sizing_mode="stretch_width", notifications=False, throttled=True)
+pn.extension("tabulator", sizing_mode="stretch_width", notifications=False)
 
 try:
     link = pn.state.session_args.get("s", [b""])[0].decode("utf-8", "replace") if pn.state.session_args else ""

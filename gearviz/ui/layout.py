@@ -226,8 +226,9 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     # A StaticText, not a Markdown pane: a Markdown update re-sends its stylesheets, which makes Bokeh
     # recompute the whole document's model graph (~0.3 s here). Updated once per accepted/refused change,
     # not per pipeline stage (a synchronous change is over before the browser could show the stages).
-    status_line = pn.widgets.StaticText(value=_status_text(state), css_classes=["gv-status"], margin=(0, 10),
-                                        sizing_mode="stretch_width")
+    # in the header: a root of its own, so a new status text re-lays out the header only, not the main area
+    status_line = pn.widgets.StaticText(value=_status_text(state), css_classes=["gv-status"], margin=(12, 10),
+                                        sizing_mode="stretch_width", styles={"color": "white", "font-size": "13px"})
 
     def on_status(*_: Any) -> None:
         if state.busy:
@@ -264,7 +265,7 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     template = pn.template.FastListTemplate(
         title="gearviz — spur-gear pitting lab",
         sidebar=[pn.Column(scenario, css_classes=["gv-view-scenario"], sizing_mode="stretch_width"), _downloads(state)],
-        main=[pn.Column(status_line, alert, tabs,
+        header=[status_line], main=[pn.Column(alert, tabs,
                         sizing_mode="stretch_width")], sidebar_width=360,
         accent_base_color="#0072B5", header_background="#0072B5", font="system-ui, -apple-system, 'Segoe UI', sans-serif",
         font_url="", theme_toggle=False, main_layout=None, design=OfflineFast)

@@ -27,11 +27,13 @@ import numpy as np
 import pandas as pd
 import panel as pn
 import param
+from bokeh import events
 
 from ..pipeline import Condition, StudyResult
 from ..pitting import PAPER_FLANK_AREA_MM2, Pit, pitted_area_fraction
+from .scenario import set_value
 from .state import SessionState
-from .views import ANGLE, _ResultView
+from .views import ANGLE, ANGLE_BORDERS, _ResultView
 
 log = logging.getLogger("gearviz.ui")
 
@@ -122,7 +124,6 @@ class PitEditor(_ResultView):
         self._delete.on_click(self._on_delete)
         self._clear.on_click(self._on_clear)
         self.param.watch(self._on_selection, ["condition", "tooth"])
-        self._tap: hv.streams.Tap | None = None
         self._draw: hv.streams.PointDraw | None = None
         self._syncing = False
         self._sync_widgets()
@@ -216,12 +217,10 @@ class PitEditor(_ResultView):
             hv.opts.Rectangles(color="pitted", cmap="Reds", clim=(0, 60), line_width=hv.dim("sel") * 3 + 0.5,
                                line_color="#555555", tools=["hover", "tap"], responsive=True, height=120,
                                yaxis=None, colorbar=True, clabel="% pitted", xlim=(0, 360), show_legend=False,
-                               hooks=[self._hook("strip", "strip", link_angle=True)], toolbar="right",
+                               hooks=[self._hook("strip", "strip", link_angle=True), self._tap_hook], toolbar="right",
                                default_tools=["xpan", "xwheel_zoom", "reset"], active_tools=["tap"]),
             hv.opts.Labels(text_font_size="8pt", text_color="#08306b"),
-            hv.opts.Overlay(title="Pinion teeth", responsive=True, height=120, show_legend=False))
-        self._tap = hv.streams.Tap(source=strip, transient=True)
-        self._tap.add_subscriber(self._on_tap)
+            hv.opts.Overlay(title="Pinion teeth", responsive=True, height=120, show_legend=False, backend_opts=ANGLE_BORDERS))
 
         pits = self._dmap(self._pits_element, lambda r: (r.scenario.conditions, self.condition, self.tooth),
                           lambda r: self._write({"flank": self._flank_columns(r)}, "flank"))
@@ -250,12 +249,12 @@ class PitEditor(_ResultView):
                 self.condition = names[min(idx, len(names) - 1)]
             if list(self._cond_select.options) != names:
                 self._cond_select.options = names
-            self._cond_select.value = self.condition
+            set_value(self._cond_select, self.condition)
             z = self._z()
             self._tooth_input.end = z - 1
             if self.tooth > z - 1:
                 self.tooth = z - 1
-            self._tooth_input.value = self.tooth
+            set_value(self._tooth_input, self.tooth)
             pits = self._current_pits()
             frame = pits_frame(pits)
             if not frame.equals(self._table.value):
@@ -299,18 +298,23 @@ class PitEditor(_ResultView):
         except Exception:  # noqa: BLE001
             log.exception("pit editor selection failed")
 
-    def _on_tap(self, x: float | None = None, y: float | None = None, **_: Any) -> None:
+    def _tap_hook(self, plot: Any, element: Any) -> None:
+        """Listen to taps on the strip's figure (a Bokeh event callback on the server, registered once per figure)."""
+        fig = plot.state
+        if getattr(fig, "_gv_tap", False):
+            return
+        fig.on_event(events.Tap, lambda ev: self._pick_at(ev.x))
+        fig._gv_tap = True
+
+    def _pick_at(self, x: float | None) -> None:
+        """Select the tooth whose box contains pinion angle ``x`` [deg] (runs in a Bokeh event callback)."""
         if x is None:
             return
-
-        def pick() -> None:
-            try:
-                z = self._z()
-                j = int(math.floor(float(x) % 360.0 / (360.0 / z)))
-                self.tooth = min(max(j, 0), z - 1)
-            except Exception:  # noqa: BLE001
-                log.exception("tooth tap failed")
-        self._locked(pick)
+        try:
+            z = self._z()
+            self.tooth = min(max(int(math.floor(float(x) % 360.0 / (360.0 / z))), 0), z - 1)
+        except Exception:  # noqa: BLE001
+            log.exception("tooth tap failed")
 
     # ---- edits ------------------------------------------------------------------------------------------------
     def _submit_pits(self, pits: Sequence[Pit]) -> bool:

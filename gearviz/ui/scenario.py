@@ -29,7 +29,8 @@ from .state import SessionState
 
 log = logging.getLogger("gearviz.ui")
 
-__all__ = ["ScenarioPanel", "COMMON_PAIR", "ADVANCED_PAIR", "DYNAMICS_UI", "UI_LIMITS", "check_bounds", "parse_number"]
+__all__ = ["ScenarioPanel", "COMMON_PAIR", "ADVANCED_PAIR", "DYNAMICS_UI", "UI_LIMITS", "check_bounds", "parse_number",
+           "set_value"]
 
 COMMON_PAIR = ("Z1", "Z2", "module_mm", "pressure_angle_deg", "face_width_mm")
 ADVANCED_PAIR = ("youngs_modulus_gpa", "poisson")
@@ -89,6 +90,12 @@ def check_bounds(cls: type[param.Parameterized], name: str, value: Any) -> None:
         raise InputError(name, f"{value:g} is outside the allowed range {_range_text(p, name)}{limit}")
 
 
+def set_value(widget: pn.widgets.Widget, value: Any) -> None:
+    """Show ``value`` in ``widget`` from the server (no event if it already shows it)."""
+    if widget.value != value:
+        widget.value = value
+
+
 def _fmt(v: Any) -> str:
     if v is None:
         return ""
@@ -111,11 +118,13 @@ class ScenarioPanel(pn.viewable.Viewer):
         self._pair_w = {n: self._make(GearPair, n) for n in COMMON_PAIR + ADVANCED_PAIR}
         self._dyn_w = {n: self._make(DynamicsConfig, n) for n in DYNAMICS_UI}
         zp = DynamicsConfig.param["zeta"]
-        self._zeta = pn.widgets.EditableFloatSlider(
-            name="mesh damping ratio ζ", start=0.0, end=0.3, step=0.01, value=state.scenario.zeta, fixed_start=0.0,
-            fixed_end=1.0, sizing_mode="stretch_width", css_classes=["gv-zeta"])
-        self._zeta_tip = pn.widgets.TooltipIcon(
-            value=f"{zp.doc} Allowed range {_range_text(zp, 'zeta')}; the paper's damping study uses 0–0.15.", width=20)
+        # a slider (submits on release, value_throttled) and a box for exact values (submits on Enter)
+        zeta_tip = f"{zp.doc}. Allowed range {_range_text(zp, 'zeta')}; the paper's damping study uses 0–0.15."
+        self._zeta_slider = pn.widgets.FloatSlider(name="", start=0.0, end=0.3, step=0.01, value=state.scenario.zeta,
+                                                   show_value=False, sizing_mode="stretch_width",
+                                                   css_classes=["gv-zeta-slider"])
+        self._zeta = pn.widgets.FloatInput(name="mesh damping ratio ζ", value=state.scenario.zeta, step=0.01, width=150,
+                                           css_classes=["gv-zeta"], description=zeta_tip)
         self._snr = pn.widgets.RadioButtonGroup(name="noise", options=[*SNR_LEVELS, "custom"], value="none",
                                                 button_type="primary", button_style="outline", sizing_mode="stretch_width",
                                                 css_classes=["gv-snr"])
@@ -149,7 +158,8 @@ class ScenarioPanel(pn.viewable.Viewer):
             w.param.watch(self._callback(lambda v, n=n: self._set_pair(n, v)), "value")
         for n, w in self._dyn_w.items():
             w.param.watch(self._callback(lambda v, n=n: self._set_dynamics(n, v)), "value")
-        self._zeta.param.watch(self._callback(lambda v: self._submit(zeta=float(v))), "value")  # throttled=True: on release
+        self._zeta.param.watch(self._callback(self._set_zeta), "value")
+        self._zeta_slider.param.watch(self._callback(self._set_zeta), "value_throttled")
         self._snr.param.watch(self._callback(self._set_snr_choice), "value")
         self._snr_db.param.watch(self._callback(self._set_snr_text), "value")
         self._seeds.param.watch(self._callback(lambda v: self._submit(seeds=v)), "value")
@@ -270,6 +280,9 @@ class ScenarioPanel(pn.viewable.Viewer):
             dyn[name] = v
         self._submit(dynamics=dyn, slow=name in UI_LIMITS)
 
+    def _set_zeta(self, value: Any) -> None:
+        self._submit(zeta=parse_number(value, field="zeta"))
+
     def _set_snr_choice(self, choice: str) -> None:
         if choice == "custom":
             v = parse_number(self._snr_db.value, allow_none=True, field="snr_db")
@@ -360,20 +373,20 @@ class ScenarioPanel(pn.viewable.Viewer):
             pair = dict(sc.pair)
             for n, w in self._pair_w.items():
                 v = pair.get(n, GearPair.param[n].default)
-                w.value = v if isinstance(w, pn.widgets.IntInput) else _fmt(v)
+                set_value(w, v if isinstance(w, pn.widgets.IntInput) else _fmt(v))
             dyn = dict(sc.dynamics)
             for n, w in self._dyn_w.items():
                 v = dyn.get(n, DynamicsConfig.param[n].default)
-                w.value = v if isinstance(w, pn.widgets.IntInput) else _fmt(v)
-            self._zeta.value = sc.zeta
-            choice = next((k for k, v in SNR_LEVELS.items() if v == sc.snr_db), "custom")
-            self._snr.value = choice
-            self._snr_db.value = _fmt(sc.snr_db)
-            self._seeds.value = sc.seeds
-            self._seed.value = sc.seed
-            self._n_harm.value = _fmt(sc.n_harmonics)
-            self._sb.value = sc.sideband_orders
-            self._flank.value = _fmt(sc.flank_area_mm2)
+                set_value(w, v if isinstance(w, pn.widgets.IntInput) else _fmt(v))
+            set_value(self._zeta, sc.zeta)
+            set_value(self._zeta_slider, min(max(sc.zeta, 0.0), 0.3))
+            set_value(self._snr, next((k for k, v in SNR_LEVELS.items() if v == sc.snr_db), "custom"))
+            set_value(self._snr_db, _fmt(sc.snr_db))
+            set_value(self._seeds, sc.seeds)
+            set_value(self._seed, sc.seed)
+            set_value(self._n_harm, _fmt(sc.n_harmonics))
+            set_value(self._sb, sc.sideband_orders)
+            set_value(self._flank, _fmt(sc.flank_area_mm2))
             key = tuple(c.name for c in sc.conditions)
             if key != self._cond_names:      # new rows only when conditions are added, removed or renamed
                 self._cond_names = key
@@ -382,24 +395,30 @@ class ScenarioPanel(pn.viewable.Viewer):
                 text = self._tag(i, c)
                 if tag.value != text:
                     tag.value = text
-                if box.value != c.name:
-                    box.value = c.name
+                set_value(box, c.name)
         finally:
             self._syncing = False
 
     def __panel__(self) -> pn.viewable.Viewable:
-        sc_help = pn.pane.Markdown("Changes apply on Enter / leaving a field. Hover ⓘ for units and ranges.",
+        sc_help = pn.pane.Markdown("Changes apply on Enter or when leaving a field; hover the (?) marks for units and ranges.",
                                    styles={"font-size": "12px", "color": "#555"}, margin=(0, 10))
-        advanced = pn.Card(
+        contents = [
             pn.pane.Markdown("**Material**", margin=(0, 5)), *(self._pair_w[n] for n in ADVANCED_PAIR),
             pn.pane.Markdown("**Dynamic model** (SPEC §5)", margin=(0, 5)), *self._dyn_w.values(),
             pn.pane.Markdown("**Signal options** (SPEC §6)", margin=(0, 5)), pn.Row(self._n_harm, self._sb),
-            self._flank, self._seed,
-            title="advanced", collapsed=True, sizing_mode="stretch_width", css_classes=["gv-advanced"])
+            self._flank, self._seed]
+        # filled when first opened: ~25 widgets fewer to build and lay out for the first page
+        advanced = pn.Card(pn.pane.Markdown("…", margin=(0, 5)), title="advanced", collapsed=True,
+                           sizing_mode="stretch_width", css_classes=["gv-advanced"])
+
+        def open_advanced(event: Any) -> None:
+            if not event.new and len(advanced.objects) == 1:
+                advanced.objects = contents
+        advanced.param.watch(open_advanced, "collapsed")
         return pn.Column(
             self._alert, sc_help,
             pn.pane.Markdown("### Gear pair", margin=(0, 5)), *(self._pair_w[n] for n in COMMON_PAIR),
-            pn.pane.Markdown("### Operating point and noise", margin=(0, 5)), pn.Row(self._zeta, self._zeta_tip),
+            pn.pane.Markdown("### Operating point and noise", margin=(0, 5)), self._zeta, self._zeta_slider,
             pn.pane.Markdown("noise (SNR)", margin=(0, 10)), self._snr, pn.Row(self._snr_db, self._seeds),
             pn.pane.Markdown("signal shown", margin=(0, 10)), self._signal,
             pn.pane.Markdown("### Health conditions", margin=(0, 5)), self._conditions,

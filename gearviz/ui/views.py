@@ -35,6 +35,7 @@ import numpy as np
 import panel as pn
 import param
 from bokeh.models import Range1d
+from panel.io.document import unlocked
 
 from ..pipeline import StudyResult
 from ..signals import amplitude_spectrum, order_spectrum
@@ -42,6 +43,10 @@ from ..stiffness import MeshStiffness, ReductionTable, reduction_table, sample_r
 from .state import SessionState
 
 hv.extension("bokeh", logo=False)
+# Plain canvas, not WebGL (HoloViews' default): the plots hold a few thousand points, which canvas draws in a
+# few ms, while WebGL without a GPU (headless, VMs, many laptops' software GL) spends ~80 ms per plot
+# blitting every repaint. Process-wide, so every plot of the dashboard behaves the same.
+hv.renderer("bokeh").webgl = False
 
 log = logging.getLogger("gearviz.ui")
 
@@ -217,6 +222,10 @@ def angle_range(state: SessionState) -> Range1d:
     return shared_range(state, "angle")
 
 
+ANGLE_BORDERS = {"plot.min_border_left": 150, "plot.min_border_right": 170}
+"""Equal frame borders for every plot on the pinion-angle axis, so their frames line up on the page."""
+
+
 def angle_ticks(z: int) -> list[tuple[float, str]]:
     """x ticks at the angles where the pinion's teeth enter mesh [deg] (a grid line per mesh period)."""
     d = 360.0 / z
@@ -360,10 +369,11 @@ class _ResultView(pn.viewable.Viewer):
             if src is None or src.document is None or not set(src.data) <= set(cols):
                 return False
             targets.append((src, {k: cols[k] for k in src.data}))
-        for src, cols in targets:
-            src.data = cols
-        for name in columns:
-            self._apply(name, group)
+        with unlocked():
+            for src, cols in targets:
+                src.data = cols
+            for name in columns:
+                self._apply(name, group)
         return True
 
     def _on_change(self, *_: Any) -> None:
@@ -387,31 +397,35 @@ class _ResultView(pn.viewable.Viewer):
         if res is None:
             return
         try:
-            key = self._structure(res)
-            if self._doc is None and pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
-                self._doc = pn.state.curdoc
-            if key != self._key:
-                self._entries, self._handles = [], {}
-                objs = self._build(res)
-                if len(objs) != len(self._panes):
-                    self._panes = [self._new_pane() for _ in objs]
-                    self._holder.objects = list(self._panes)
-                for pane, obj in zip(self._panes, objs, strict=True):
-                    pane.object = obj
-                self._key = key
-            else:
-                for e in self._entries:
-                    k = e.content(res)
-                    if k != e.last:
-                        e.last = k
-                        if e.patch is None or not e.patch(res):
-                            e.stream.event()
+            with unlocked():   # widget callbacks run without the document lock: let Panel dispatch our model edits
+                self._update(res)
             self._message.visible = False
         except Exception as e:  # noqa: BLE001 - a view must never put a traceback on the page
             log.exception("%s failed", type(self).__name__)
             self._key = None
             self._message.object = f"This view could not be drawn ({type(e).__name__}: {e}); the rest of the page is unaffected."
             self._message.visible = True
+
+    def _update(self, res: StudyResult) -> None:
+        key = self._structure(res)
+        if self._doc is None and pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
+            self._doc = pn.state.curdoc
+        if key != self._key:
+            self._entries, self._handles = [], {}
+            objs = self._build(res)
+            if len(objs) != len(self._panes):
+                self._panes = [self._new_pane() for _ in objs]
+                self._holder.objects = list(self._panes)
+            for pane, obj in zip(self._panes, objs, strict=True):
+                pane.object = obj
+            self._key = key
+        else:
+            for e in self._entries:
+                k = e.content(res)
+                if k != e.last:
+                    e.last = k
+                    if e.patch is None or not e.patch(res):
+                        e.stream.event()
 
     @property
     def panes(self) -> list[pn.pane.HoloViews]:
@@ -455,7 +469,8 @@ class StiffnessView(_ResultView):
         return hv.Overlay([hv.Curve((d["angle"], d["k_t"], d["teeth"]), ANGLE, [KT, TEETH], label=c.name)
                            for c, d in zip(res.scenario.conditions, cols.values(), strict=True)])
 
-    def _table(self, res: StudyResult) -> hv.Overlay:
+    def _cells(self, res: StudyResult) -> tuple[list[int], list[str], list[float], list[str], list[str]]:
+        """Eq. 10 cells: period, row, δ [%], its label and the label's ink (white on dark cells)."""
         ref = res.stiffness[0]
         rows, cols, vals = [], [], []
         for cond, ks in list(zip(res.scenario.conditions, res.stiffness, strict=True))[1:]:
@@ -464,12 +479,40 @@ class StiffnessView(_ResultView):
                 rows += [f"{cond.name} · {part}"] * len(v)
                 cols += list(range(1, len(v) + 1))
                 vals += list(v)
-        self._lims["eq10"] = {"c": (0.0, max(1.0, max(vals, default=1.0)))}
+        top = max(1.0, max(vals, default=1.0))
+        self._lims["eq10"] = {"c": (0.0, top)}
         text = [f"{v:.1f}" if v >= 0.05 else "" for v in vals]
-        top = self._lims["eq10"]["c"][1]
         ink = ["white" if v > 0.55 * top else "black" for v in vals]
+        return cols, rows, vals, text, ink
+
+    def _table(self, res: StudyResult) -> hv.Overlay:
+        cols, rows, vals, text, ink = self._cells(res)
         return (hv.HeatMap((cols, rows, vals), [PERIOD, ROW], DELTA)
                 * hv.Labels((cols, rows, text, ink), [PERIOD, ROW], ["text", "ink"]))
+
+    def _patch_table(self, res: StudyResult) -> bool:
+        """New δ values into the heat map and label sources, cell by cell in their own (sorted) order."""
+        heat, labels = self._handles.get("eq10", {}).get("source"), self._handles.get("eq10text", {}).get("source")
+        if heat is None or labels is None or "zvalues" not in heat.data or "text" not in labels.data:
+            return False
+        cols, rows, vals, text, ink = self._cells(res)
+        cell = {(int(p), r): k for k, (p, r) in enumerate(zip(cols, rows, strict=True))}
+        try:
+            hk = [cell[(int(p), r)] for p, r in zip(heat.data["period"], heat.data["row"], strict=True)]
+            lk = [cell[(int(p), r)] for p, r in zip(labels.data["period"], labels.data["row"], strict=True)]
+        except KeyError:
+            return False
+        hd = dict(heat.data)
+        hd["zvalues"] = np.array([vals[k] for k in hk])
+        if "delta" in hd:
+            hd["delta"] = [DELTA.pprint_value(vals[k]) for k in hk]
+        ld = dict(labels.data)
+        ld["text"] = [text[k] for k in lk]
+        if "ink" in ld:
+            ld["ink"] = [ink[k] for k in lk]
+        if "text_color" in ld:
+            ld["text_color"] = [ink[k] for k in lk]
+        return self._write({"eq10": hd, "eq10text": ld}, "eq10")
 
     def _build(self, res: StudyResult) -> tuple[Any, ...]:
         geo = res.stiffness[0].geo
@@ -481,14 +524,15 @@ class StiffnessView(_ResultView):
                                 line_width=2, hooks=[self._hook("kt", "kt", link_angle=True)]))
         plot = (zones(geo) * curves).opts(hv.opts.Overlay(
             title="Mesh stiffness k_t over one pinion revolution (shaded: two tooth pairs in contact)",
-            legend_position="right", responsive=True, height=300, xlim=(0, 360), xticks=angle_ticks(geo.pinion.Z),
-            xlabel=f"{ANGLE.label} ({ANGLE.unit})", ylabel=f"{KT.label} ({KT.unit})"))
+            legend_position="top_right", legend_cols=len(names), responsive=True, height=320, xlim=(0, 360),
+            xticks=angle_ticks(geo.pinion.Z), legend_opts={"background_fill_alpha": 0.85},
+            xlabel=f"{ANGLE.label} ({ANGLE.unit})", ylabel=f"{KT.label} ({KT.unit})", backend_opts=ANGLE_BORDERS))
         n_rows = 2 * (len(names) - 1)
-        table = self._dmap(self._table, lambda r: r.stiffness).opts(
+        table = self._dmap(self._table, lambda r: r.stiffness, self._patch_table).opts(
             hv.opts.HeatMap(cmap="Reds", colorbar=True, tools=["hover"], responsive=True, height=90 + 24 * n_rows,
                             xticks=list(range(1, geo.pinion.Z + 1)), invert_yaxis=True, hooks=[self._hook("eq10", "eq10")],
                             title=f"Stiffness reduction per mesh period vs '{names[0]}' (Eq. 10, cf. paper Table 2)"),
-            hv.opts.Labels(text_font_size="8pt", text_color="ink"))
+            hv.opts.Labels(text_font_size="8pt", text_color="ink", hooks=[self._hook("eq10text", "eq10")]))
         return plot, table
 
 
@@ -555,10 +599,12 @@ class WaveformView(_ResultView):
         plots = []
         for i, cond in enumerate(res.scenario.conditions):
             curve = self._dmap(self._one(i), lambda r, i=i: (id(self._source(r, i)), self._common_y(r)), self._patch(i))
+            last = i == len(res.scenario.conditions) - 1   # one x label under the stack of small multiples
             plots.append(curve.opts(hv.opts.Curve(
-                color=condition_color(i), tools=["hover"], responsive=True, height=160, show_grid=True, xlim=(0, 360),
-                xticks=angle_ticks(geo.pinion.Z), hooks=[self._hook("wave", "wave", link_angle=True, link_y="wave")],
-                title=cond.name)))
+                color=condition_color(i), tools=["hover"], responsive=True, height=200 if last else 170, show_grid=True,
+                xlim=(0, 360), xticks=angle_ticks(geo.pinion.Z), xlabel=f"{ANGLE.label} ({ANGLE.unit})" if last else "",
+                hooks=[self._hook("wave", "wave", link_angle=True, link_y="wave")], title=cond.name,
+                backend_opts=ANGLE_BORDERS)))
         return tuple(plots)
 
 

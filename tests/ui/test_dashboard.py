@@ -125,7 +125,10 @@ def test_01_page_renders_every_view_with_data(dash):
     pg.screenshot(path=str(DOCS / "screenshot_dashboard.png"))
     for view in ("pits", "stiffness", "waveform"):
         pg.locator(f".gv-view-{view}").first.screenshot(path=str(DOCS / f"screenshot_{view}.png"))
+    pg.set_viewport_size({"width": 1400, "height": 1700})   # the whole sidebar
+    pg.wait_for_timeout(800)
     pg.locator(".gv-view-scenario").first.screenshot(path=str(DOCS / "screenshot_scenario.png"))
+    pg.set_viewport_size({"width": 1400, "height": 1000})
 
     click_tab(pg, "Spectrum")
     wait_sources(pg, [f"spec:{n}:source" for n in NAMES] + [f"zoom:{n}:source" for n in NAMES])
@@ -137,7 +140,7 @@ def test_01_page_renders_every_view_with_data(dash):
     click_tab(pg, "Feature ranking")
     wait_until(lambda: pg.locator(".gv-ranking .tabulator-row").count() > 5, 60, "the ranking table")
     pg.wait_for_timeout(800)
-    pg.locator(".gv-ranking").first.screenshot(path=str(DOCS / "screenshot_ranking.png"))
+    pg.locator(".gv-ranking").first.screenshot(path=str(DOCS / "screenshot_tab_ranking.png"))
     click_tab(pg, "Teeth → stiffness → vibration")
     wait_sources(pg, ["kt:perfect:source"])
     no_traceback(pg)
@@ -151,14 +154,29 @@ def test_02_damping_changes_the_ranking_table(dash):
     pg = dash
     click_tab(pg, "Feature ranking")
     wait_until(lambda: pg.locator(".gv-ranking .tabulator-row").count() > 5, 60, "the ranking table")
+    pg.wait_for_timeout(1000)                       # let the table settle (sort, formatting)
     before = ranking_rows(pg)
     wave_before = cds(pg, "wave:severe:source")["w"]
     set_input(pg, ".gv-zeta", "0.15")
+    wait_until(lambda: "ζ = 0.15" in deep_text(pg, ".gv-status"), 30, "ζ = 0.15 to be accepted")
     wait_until(lambda: ranking_rows(pg) != before, 30, "the ranking table to change after ζ = 0.15")
-    assert "ζ = 0.15" in deep_text(pg, ".gv-status")
     click_tab(pg, "Teeth → stiffness → vibration")   # the tabs render when shown: the waveform follows ζ too
     wait_until(lambda: (d := cds(pg, "wave:severe:source")) and changed(d["w"], wave_before), 30, "the waveform")
     no_traceback(pg)
+
+
+STRIP_FRAME = """() => { const out = []; const walk = (v) => { if (!v) return;
+    if (v.model && v.model.type === 'Figure' && v.model.title && v.model.title.text.startsWith('Pinion teeth')) {
+      const r = v.el.getBoundingClientRect();
+      out.push([r.left + v.frame.bbox.left, r.top + v.frame.bbox.top, v.frame.bbox.width, v.frame.bbox.height]); }
+    for (const c of (v.child_views || [])) walk(c); };
+  (Bokeh.index.values ? [...Bokeh.index.values()] : Object.values(Bokeh.index)).forEach(walk); return out.pop() || null; }"""
+
+
+def tap_tooth(pg, tooth: int, z1: int = 19) -> None:
+    """Click the middle of tooth ``tooth``'s box on the strip (its frame spans 0–360°)."""
+    x, y, w, h = pg.evaluate(STRIP_FRAME)
+    pg.mouse.click(x + w * (tooth + 0.5) / z1, y + h / 2)
 
 
 def select_tooth(pg, condition: str, tooth: int) -> None:
@@ -193,6 +211,11 @@ def test_03_a_pit_changes_the_stiffness_only_in_its_tooths_mesh_periods(dash):
             if abs(a - b) > 1e-9]
     assert rows and {r for _, r in rows} <= {"slight · single", "slight · double"}
     assert {p for p, _ in rows} <= {tooth + 1, tooth + 2}, rows   # Eq. 10 periods of tooth 10 (1-based)
+    # tapping the strip picks a tooth too
+    tap_tooth(pg, 12)
+    wait_until(lambda: cds(pg, "strip:source")["sel"][12] == 1, 20, "tooth 12 picked by a tap")
+    assert pg.locator(".gv-pit-tooth input").first.input_value() == "12"
+    select_tooth(pg, "slight", tooth)
     no_traceback(pg)
 
 
@@ -223,12 +246,12 @@ def test_04_an_invalid_pit_shows_a_message_and_leaves_the_plots(dash):
 def test_05_studies_view_screenshot(dash):
     pg = dash
     click_tab(pg, "Studies")
-    buttons = pg.get_by_role("button", name="Run studies")
-    if buttons.count():
-        buttons.first.click()
-        wait_until(lambda: pg.locator(".gv-studies canvas").count() >= 2, 90, "the studies heat maps")
-        pg.wait_for_timeout(1500)
-    pg.locator(".gv-studies").first.screenshot(path=str(DOCS / "screenshot_studies.png"))
+    run = pg.get_by_text("Run studies", exact=True)
+    run.first.wait_for(timeout=30_000)
+    run.first.click()
+    wait_until(lambda: pg.locator(".gv-studies canvas").count() >= 2, 90, "the studies heat maps")
+    pg.wait_for_timeout(1500)
+    pg.locator(".gv-studies").first.screenshot(path=str(DOCS / "screenshot_tab_studies.png"))
     no_traceback(pg)
 
 
