@@ -265,8 +265,7 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     template = pn.template.FastListTemplate(
         title="gearviz — spur-gear pitting lab",
         sidebar=[pn.Column(scenario, css_classes=["gv-view-scenario"], sizing_mode="stretch_width"), _downloads(state)],
-        header=[status_line], main=[pn.Column(alert, tabs,
-                        sizing_mode="stretch_width")], sidebar_width=360,
+        header=[status_line], main=[pn.Column(alert, tabs, sizing_mode="stretch_width")], sidebar_width=360,
         accent_base_color="#0072B5", header_background="#0072B5", font="system-ui, -apple-system, 'Segoe UI', sans-serif",
         font_url="", theme_toggle=False, main_layout=None, design=OfflineFast)
     template.gv = {"state": state, "scenario": scenario, "pits": pits, "stiffness": stiff, "waveform": wave,
