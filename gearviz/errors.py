@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from typing import Any
+
 
 class InputError(ValueError):
     """A request the model cannot honour.
@@ -38,3 +41,11 @@ def check_range(field: str, value: float, lo: float | None = None, hi: float | N
         hi_s = "inf" if hi is None else f"{hi:g}"
         raise InputError(field, f"{v:g}{unit} is outside the allowed range {left}{lo_s}, {hi_s}{right}{unit}")
     return v
+
+
+def parse_json(text: str, field: str) -> Any:
+    """``json.loads(text)``, or :class:`InputError` naming ``field`` and where the text stops being JSON."""
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as e:
+        raise InputError(field, f"not valid JSON: {e.msg} at position {e.pos}") from None

@@ -27,7 +27,6 @@ normalised trend (Eq. 20) runs from the first to the last condition.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
@@ -38,7 +37,7 @@ import numpy as np
 from .cache import BoundedCache
 from .dynamics import DynamicsConfig, DynamicsParams, DynamicsResult
 from .dynamics import simulate as simulate_dynamics
-from .errors import InputError, check_range
+from .errors import InputError, check_range, parse_json
 from .features import FEATURE_NAMES, feature_matrix
 from .geometry import GearPair, PairGeometry, derive
 from .pitting import LEVELS, PAPER_FLANK_AREA_MM2, PitLayout, pitted_area_fraction, preset_layout, validate_layout
@@ -203,11 +202,7 @@ class Scenario:
 
     @classmethod
     def from_json(cls, text: str) -> Scenario:
-        try:
-            d = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise InputError("scenario", f"not valid JSON: {e.msg}") from None
-        return cls.from_dict(d)
+        return cls.from_dict(parse_json(text, "scenario"))
 
 
 @dataclass(frozen=True)
@@ -357,6 +352,3 @@ def shared_pipeline() -> Pipeline:
         _SHARED = Pipeline()
     return _SHARED
 
-
-def _finite(x: float) -> bool:
-    return isinstance(x, (int, float)) and math.isfinite(x)

@@ -37,7 +37,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, parse_json
 from .geometry import PairGeometry
 
 __all__ = [
@@ -161,11 +161,7 @@ class PitLayout:
 
     @classmethod
     def from_json(cls, text: str) -> PitLayout:
-        try:
-            d = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise InputError("layout", f"not valid JSON: {e.msg} at position {e.pos}") from None
-        return cls.from_dict(d)
+        return cls.from_dict(parse_json(text, "layout"))
 
 
 def pit_row(n: int, u_mm: float, face_width_mm: float, radius_mm: float = 1.0, depth_mm: float = 1.0) -> tuple[Pit, ...]:

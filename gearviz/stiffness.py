@@ -27,7 +27,6 @@ at θ_j is at line-of-action abscissa s = s_start + Rb1(θ − θ_j).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -387,7 +386,3 @@ def sample_revolution(points_per_period: int, geo: PairGeometry) -> np.ndarray:
     n = points_per_period * geo.pinion.Z
     return np.arange(n) * (2 * np.pi / n)
 
-
-def layouts_keys(layouts: Sequence[PitLayout]) -> list[tuple[PitKey, ...]]:
-    """Stiffness keys of several layouts (for caching in the pipeline)."""
-    return [tuple(tooth_pit_arrays(p) for p in lay.teeth) for lay in layouts]
