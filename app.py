@@ -4,18 +4,13 @@ import logging
 
 import panel as pn
 
-from gearviz.ui.layout import build_dashboard, session_state
-
-try:
-    from gearviz.ui.ranking_view import RankingView, StudiesView
-except ImportError:  # the ranking views are optional until they exist
-    RankingView = StudiesView = None
+from gearviz.ui.layout import build_dashboard, serve, session_state
 
 pn.extension("tabulator", sizing_mode="stretch_width", notifications=False)
 
 try:
     link = pn.state.session_args.get("s", [b""])[0].decode("utf-8", "replace") if pn.state.session_args else ""
-    build_dashboard(session_state(link or None), ranking=RankingView, studies=StudiesView).servable()
+    serve(build_dashboard(session_state(link or None)))
 except Exception as e:  # noqa: BLE001 - a message, never a traceback, on the page
     logging.getLogger("gearviz.ui").exception("dashboard failed to build")
     pn.pane.Alert(f"The dashboard could not be built ({type(e).__name__}); see the server log.", alert_type="danger").servable()

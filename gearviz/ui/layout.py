@@ -21,6 +21,7 @@ from collections.abc import Callable
 from typing import Any
 
 import panel as pn
+import panel.io.resources as _pn_resources
 from panel.theme.fast import Fast as _Fast
 
 from ..errors import InputError
@@ -41,8 +42,12 @@ class OfflineFast(_Fast):
 
 OfflineFast.__name__ = "Fast"   # Panel finds the design's bundled files by the class name
 
-__all__ = ["encode_scenario", "decode_scenario", "session_state", "build_dashboard", "features_csv", "ranking_csv",
-           "HELP", "MAX_LINK_BYTES"]
+# Panel ships MathJax (1.8 MB of JavaScript, ≈ 0.2 s of the first render here) with every page that holds a
+# Markdown pane, in case it contains LaTeX. The dashboard's texts hold none, so the bundle is left out.
+_pn_resources._panel_use_mathjax = lambda roots: False
+
+__all__ = ["encode_scenario", "decode_scenario", "session_state", "build_dashboard", "serve", "features_csv",
+           "ranking_csv", "HELP", "MAX_LINK_BYTES"]
 
 MAX_LINK_BYTES = 2_000_000
 """Largest decompressed scenario accepted from a link (a guard against zip bombs)."""
@@ -210,8 +215,20 @@ def _status_text(state: SessionState) -> str:
     return f"ok: {state.status or 'ready'}{what}"
 
 
-def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] | None = None,
-                    studies: Callable[[SessionState], Any] | None = None) -> pn.template.FastListTemplate:
+def ranking_view(state: SessionState) -> Any:
+    """The feature-ranking view (imported when its tab is first opened: it brings HoloViews, ≈ 1 s)."""
+    from .ranking_view import RankingView
+    return RankingView(state)
+
+
+def studies_view(state: SessionState) -> Any:
+    """The damping and noise studies view (imported when its tab is first opened)."""
+    from .ranking_view import StudiesView
+    return StudiesView(state)
+
+
+def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] | None = ranking_view,
+                    studies: Callable[[SessionState], Any] | None = studies_view) -> pn.template.FastListTemplate:
     """The template of one session.
 
     Parameters
@@ -219,7 +236,8 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     state
         The session state every component reads.
     ranking, studies
-        Factories of the feature-ranking and studies views (``None``: a placeholder).
+        Factories of the feature-ranking and studies views, called when their tab is first shown
+        (``None``: a placeholder).
     """
     scenario = ScenarioPanel(state)
     pits, stiff, wave, spec = PitEditor(state), StiffnessView(state), WaveformView(state), SpectrumView(state)
@@ -250,15 +268,20 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     def section(key: str, view: Any, css: str) -> pn.Column:
         return pn.Column(_help(key), view, css_classes=[css], sizing_mode="stretch_width")
 
+    def later(make: Callable[[], Any]) -> pn.param.ParamFunction:
+        """Content built the first time its tab is shown (the tabs are dynamic), not with the page."""
+        return pn.param.ParamFunction(make, lazy=True, sizing_mode="stretch_width")
+
     first = pn.Column(section("pits", pits, "gv-view-pits"), section("stiffness", stiff, "gv-view-stiffness"),
                       section("waveform", wave, "gv-view-waveform"), name="Teeth → stiffness → vibration",
                       sizing_mode="stretch_width")
     tabs = pn.Tabs(
         first,
-        pn.Column(section("spectrum", spec, "gv-view-spectrum"), name="Spectrum", sizing_mode="stretch_width"),
-        pn.Column(_safe(ranking and (lambda: ranking(state)), "feature ranking"), css_classes=["gv-ranking"],
+        pn.Column(later(lambda: section("spectrum", spec, "gv-view-spectrum")), name="Spectrum",
+                  sizing_mode="stretch_width"),
+        pn.Column(later(lambda: _safe(ranking and (lambda: ranking(state)), "feature ranking")), css_classes=["gv-ranking"],
                   name="Feature ranking", sizing_mode="stretch_width"),
-        pn.Column(_safe(studies and (lambda: studies(state)), "studies"), css_classes=["gv-studies"],
+        pn.Column(later(lambda: _safe(studies and (lambda: studies(state)), "studies")), css_classes=["gv-studies"],
                   name="Studies", sizing_mode="stretch_width"),
         dynamic=True, sizing_mode="stretch_width", css_classes=["gv-tabs"])
     _sync_url(state)
@@ -271,3 +294,17 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     template.gv = {"state": state, "scenario": scenario, "pits": pits, "stiffness": stiff, "waveform": wave,
                    "spectrum": spec}
     return template
+
+
+def serve(page: pn.viewable.Viewable) -> None:
+    """Add ``page`` to the session's document (``.servable()``) with one model-graph walk for the whole page.
+
+    Without the freeze Bokeh walks the whole document again for each of the template's roots (≈ 0.6 s a
+    session here).
+    """
+    doc = pn.state.curdoc
+    if doc is None:
+        page.servable()
+        return
+    with doc.models.freeze():
+        page.servable()

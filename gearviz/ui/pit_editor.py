@@ -22,18 +22,19 @@ import math
 from collections.abc import Hashable, Sequence
 from typing import Any
 
-import holoviews as hv
 import numpy as np
 import pandas as pd
 import panel as pn
 import param
 from bokeh import events
+from bokeh.models import BasicTicker, ColorBar, DataRange1d, LinearColorMapper, PointDrawTool, Range1d
+from bokeh.palettes import Reds256
 
 from ..pipeline import Condition, StudyResult
 from ..pitting import PAPER_FLANK_AREA_MM2, Pit, pitted_area_fraction
+from .figures import FigureView, angle_figure, hover, plain_figure
 from .scenario import set_value
 from .state import SessionState
-from .views import ANGLE, ANGLE_BORDERS, _ResultView
 
 log = logging.getLogger("gearviz.ui")
 
@@ -41,10 +42,8 @@ __all__ = ["PitEditor", "pits_frame", "free_spot"]
 
 PIT_COLUMNS = ("u_mm", "z_mm", "radius_mm", "depth_mm")
 PIT_TITLES = {"u_mm": "u [mm]", "z_mm": "z [mm]", "radius_mm": "r [mm]", "depth_mm": "δ [mm]"}
-Z_DIM = hv.Dimension("z_mm", label="across the face width z", unit="mm")
-"""Flank axes: z across the face width, u the height along the tooth centre line from the root section (SPEC §2)."""
-U_DIM = hv.Dimension("u_mm", label="height u", unit="mm")
-FRACTION = hv.Dimension("pitted", label="pitted area", unit="% of flank")
+STRIP_TOP = 60.0
+"""Pitted-area percentage at the dark end of the tooth strip's colour scale."""
 
 
 def pits_frame(pits: Sequence[Pit]) -> pd.DataFrame:
@@ -82,14 +81,13 @@ def _pits_from_columns(data: dict[str, Sequence[float]], x: str = "z_mm", y: str
                      depth_mm=num(ds[i], 1.0)) for i in range(n))
 
 
-class PitEditor(_ResultView):
-    """Tooth strip, flank drawing (PointDraw) and pit table for one condition and tooth."""
+class PitEditor(FigureView):
+    """Tooth strip, flank drawing (Bokeh point-draw tool) and pit table for one condition and tooth."""
 
     condition = param.String(default="", doc="Name of the condition being edited")
     tooth = param.Integer(default=3, bounds=(0, None), doc="Pinion tooth being edited (0-based)")
 
     _watch = ("result",)
-    _n_panes = 2
 
     def __init__(self, state: SessionState, **params: Any) -> None:
         super().__init__(state, **params)
@@ -124,7 +122,6 @@ class PitEditor(_ResultView):
         self._delete.on_click(self._on_delete)
         self._clear.on_click(self._on_clear)
         self.param.watch(self._on_selection, ["condition", "tooth"])
-        self._draw: hv.streams.PointDraw | None = None
         self._syncing = False
         self._sync_widgets()
 
@@ -145,38 +142,86 @@ class PitEditor(_ResultView):
         return res.stiffness[0].geo
 
     # ---- plots ---------------------------------------------------------------------------------------------
+    def _build(self, res: StudyResult) -> list[Any]:
+        geo = res.stiffness[0].geo
+        z = geo.pinion.Z
+        self._tooth_input.end = z - 1
+        return [self._build_strip(z), self._build_flank(geo)]
+
+    def _build_strip(self, z: int) -> Any:
+        fig = angle_figure(self.state, "Pinion teeth", 130, None, z=z, y_range=Range1d(0.0, 1.0),
+                           tools="xpan,xwheel_zoom,reset")
+        src = self.source("strip", ("left", "right", "bottom", "top", "mid", "label", "pitted", "tooth", "pits", "sel",
+                                    "line_width", "line_color", "ink"))
+        cmap = LinearColorMapper(palette=Reds256[::-1], low=0.0, high=STRIP_TOP)
+        boxes = fig.quad("left", "right", "top", "bottom", source=src, fill_color={"field": "pitted", "transform": cmap},
+                         line_color="line_color", line_width="line_width", name="strip")
+        fig.text("mid", 0.5, text="label", source=src, text_align="center", text_baseline="middle",
+                 text_font_size="8pt", text_color="ink")
+        fig.add_tools(hover([boxes], [("tooth", "@tooth"), ("pits", "@pits"), ("pitted area", "@pitted{0.0} % of flank")]))
+        fig.add_layout(ColorBar(color_mapper=cmap, title="% pitted", width=10, ticker=BasicTicker(desired_num_ticks=4)),
+                       "right")
+        fig.yaxis.visible = False
+        fig.ygrid.visible = False
+        fig.on_event(events.Tap, lambda ev: self._pick_at(ev.x))
+        self._strip_fig = fig
+        return fig
+
+    def _build_flank(self, geo: Any) -> Any:
+        """The tooth flank to scale: root block, involute flank, base/pitch/tip lines, and the pits (draggable)."""
+        t = geo.pinion
+        base, pitch, tip, L = t.base_height * 1e3, t.pitch_height * 1e3, t.tip_height * 1e3, geo.L * 1e3
+        fig = plain_figure("Tooth flank", 300, "across the face width z (mm)", "height u (mm)", tools="pan,wheel_zoom,reset",
+                           match_aspect=True, x_range=DataRange1d(), y_range=DataRange1d())
+        frame = fig.quad(left=[0.0, 0.0], right=[L, L], bottom=[0.0, base], top=[base, tip],
+                         fill_color=["#d9d9d9", "#fff7e6"], line_color=["#999999", "#555555"], line_width=[1.0, 1.5])
+        fig.segment(x0=[0.0] * 3, y0=[base, pitch, tip], x1=[L] * 3, y1=[base, pitch, tip], line_color="#1f77b4",
+                    line_dash="dashed", line_width=1.2)
+        fig.text(x=[L + 0.4] * 3 + [L * 0.01], y=[base, pitch, tip, base / 2],
+                 text=[f"base {base:.2f} mm", f"pitch {pitch:.2f} mm", f"tip {tip:.2f} mm",
+                       "root–base block (no pits in the model)"], text_align="left", text_baseline="middle",
+                 text_font_size="8pt", text_color="#333333")
+        room = fig.scatter(x=[-0.5, 1.25 * L], y=[-0.3, tip + 0.4], alpha=0.0)   # room for the line labels
+        fig.x_range.renderers = fig.y_range.renderers = [frame, room]
+        src = self.source("flank", PIT_COLUMNS)
+        pits = fig.circle("z_mm", "u_mm", radius="radius_mm", source=src, fill_color="#b2182b", fill_alpha=0.55,
+                          line_color="#67000d", name="flank")
+        fig.add_tools(hover([pits], [("z", "@z_mm{0.00} mm"), ("u", "@u_mm{0.00} mm"), ("radius", "@radius_mm{0.00} mm"),
+                                     ("depth", "@depth_mm{0.00} mm")]))
+        draw = PointDrawTool(renderers=[pits], empty_value=1.0, add=True, drag=True,
+                             description="Pits: tap to add, drag to move, select + Backspace to delete")
+        fig.add_tools(draw)
+        fig.toolbar.active_tap = draw
+        fig.toolbar.active_drag = draw
+        src.on_change("data", self._on_draw)
+        self._flank_fig = fig
+        return fig
+
+    def _refresh(self, res: StudyResult) -> None:
+        key = (res.scenario.conditions, self.condition, self.tooth)
+        self.put("strip", key, lambda: self._strip_columns(res))
+        self.put("flank", key, lambda: {c: pits_frame(self._current_pits())[c].to_numpy() for c in PIT_COLUMNS})
+        sc = res.scenario
+        cond = sc.conditions[self._cond_index()]
+        titles = ((self._strip_fig, f"Pinion teeth of '{cond.name}' (tap one to edit it; colour: pitted % of the "
+                                    f"{sc.flank_area_mm2:g} mm² flank)"), (self._flank_fig, self._flank_title(res)))
+        for fig, title in titles:
+            if fig.title.text != title:
+                fig.title.text = title
+
     def _strip_columns(self, res: StudyResult) -> dict[str, Any]:
         sc = res.scenario
         z = sc.geometry().pinion.Z
         d = 360.0 / z
         cond = sc.conditions[self._cond_index()]
-        frac = pitted_area_fraction(cond.layout, sc.flank_area_mm2) * 100.0
         j = np.arange(z)
         sel = (j == self.tooth).astype(float)
-        npits = np.array([len(t) for t in cond.layout.teeth])
         x0, x1 = j * d + 0.06 * d, (j + 1) * d - 0.06 * d
-        self._lims["strip"] = {"c": (0.0, 60.0)}
-        self._texts["strip"] = {"title": f"Pinion teeth of '{cond.name}' (tap one to edit it; colour: "
-                                                      f"pitted % of the {sc.flank_area_mm2:g} mm² flank)"}
-        return {"left": x0, "right": x1, "bottom": np.zeros(z), "top": np.ones(z), "angle": x0,
-                "strip_y0": np.zeros(z), "strip_x1": x1, "strip_y1": np.ones(z), "pitted": frac, "tooth": j,
-                "pits": npits, "sel": sel, "color": frac, "line_width": 0.5 + 3.0 * sel,
-                "line_color": np.where(sel > 0, "#08306b", "#777777")}
-
-    def _strip(self, res: StudyResult) -> hv.Overlay:
-        c = self._strip_columns(res)
-        rects = hv.Rectangles((c["angle"], c["strip_y0"], c["strip_x1"], c["strip_y1"], c["pitted"], c["tooth"],
-                               c["pits"], c["sel"]), [ANGLE, "strip_y0", "strip_x1", "strip_y1"],
-                              [FRACTION, hv.Dimension("tooth"), hv.Dimension("pits", label="pits"), "sel"])
-        mid = 0.5 * (c["angle"] + c["strip_x1"])
-        labels = hv.Labels((mid, np.full(mid.size, 0.5), [str(t) for t in c["tooth"]]), [ANGLE, "strip_y0"], "text")
-        return rects * labels
-
-    def _flank_columns(self, res: StudyResult) -> dict[str, Any]:
-        f = pits_frame(self._current_pits())
-        self._texts["flank"] = {"title": self._flank_title(res)}
-        return {"z_mm": f["z_mm"].to_numpy(), "u_mm": f["u_mm"].to_numpy(), "radius": f["radius_mm"].to_numpy(),
-                "radius_mm": f["radius_mm"].to_numpy(), "depth_mm": f["depth_mm"].to_numpy()}
+        pitted = pitted_area_fraction(cond.layout, sc.flank_area_mm2) * 100.0
+        return {"left": x0, "right": x1, "bottom": np.zeros(z), "top": np.ones(z), "mid": 0.5 * (x0 + x1),
+                "label": [str(k) for k in j], "pitted": pitted, "ink": np.where(pitted > 0.45 * STRIP_TOP, "white", "#08306b"),
+                "tooth": j, "pits": np.array([len(t) for t in cond.layout.teeth]), "sel": sel,
+                "line_width": 0.5 + 3.0 * sel, "line_color": np.where(sel > 0, "#08306b", "#777777")}
 
     def _flank_title(self, res: StudyResult) -> str:
         cond = res.scenario.conditions[self._cond_index()]
@@ -184,58 +229,6 @@ class PitEditor(_ResultView):
         area = sum(p.area_mm2 for p in pits)
         return (f"'{cond.name}', tooth {self.tooth}: {len(pits)} pits, {area:.1f} mm² "
                 f"({100 * area / res.scenario.flank_area_mm2:.1f} % of the flank), to scale")
-
-    def _pits_element(self, res: StudyResult) -> hv.Points:
-        c = self._flank_columns(res)
-        return hv.Points((c["z_mm"], c["u_mm"], c["radius_mm"], c["depth_mm"]), [Z_DIM, U_DIM],
-                         [hv.Dimension("radius_mm", label="radius", unit="mm"),
-                          hv.Dimension("depth_mm", label="depth", unit="mm")])
-
-    def _flank_frame(self, res: StudyResult) -> hv.Overlay:
-        """The static drawing: root block, involute flank, base/pitch/tip lines with their heights."""
-        geo = res.stiffness[0].geo
-        t = geo.pinion
-        base, pitch, tip, L = t.base_height * 1e3, t.pitch_height * 1e3, t.tip_height * 1e3, geo.L * 1e3
-        root = hv.Rectangles([(0, 0, L, base)], [Z_DIM, U_DIM, "fz1", "fu1"]).opts(
-            color="#d9d9d9", line_color="#999999", alpha=0.8)
-        flank = hv.Rectangles([(0, base, L, tip)], [Z_DIM, U_DIM, "fz1", "fu1"]).opts(
-            color="#fff7e6", line_color="#555555", line_width=1.5)
-        lines = hv.Segments([(0, base, L, base), (0, pitch, L, pitch), (0, tip, L, tip)],
-                            [Z_DIM, U_DIM, "lz1", "lu1"]).opts(color="#1f77b4", line_dash="dashed", line_width=1.2)
-        text = hv.Labels(([L + 0.4] * 3 + [L * 0.01], [base, pitch, tip, base / 2],
-                          [f"base {base:.2f} mm", f"pitch {pitch:.2f} mm", f"tip {tip:.2f} mm",
-                           "root–base block (no pits in the model)"]), [Z_DIM, U_DIM], "text").opts(
-            text_align="left", text_baseline="middle", text_font_size="8pt", text_color="#333333")
-        return root * flank * lines * text
-
-    def _build(self, res: StudyResult) -> tuple[Any, ...]:
-        geo = res.stiffness[0].geo
-        z = geo.pinion.Z
-        strip = self._dmap(self._strip, lambda r: (r.scenario.conditions, self.condition, self.tooth),
-                           lambda r: self._write({"strip": self._strip_columns(r)}, "strip"))
-        strip = strip.opts(
-            hv.opts.Rectangles(color="pitted", cmap="Reds", clim=(0, 60), line_width=hv.dim("sel") * 3 + 0.5,
-                               line_color="#555555", tools=["hover", "tap"], responsive=True, height=120,
-                               yaxis=None, colorbar=True, clabel="% pitted", xlim=(0, 360), show_legend=False,
-                               hooks=[self._hook("strip", "strip", link_angle=True), self._tap_hook], toolbar="right",
-                               default_tools=["xpan", "xwheel_zoom", "reset"], active_tools=["tap"]),
-            hv.opts.Labels(text_font_size="8pt", text_color="#08306b"),
-            hv.opts.Overlay(title="Pinion teeth", responsive=True, height=120, show_legend=False, backend_opts=ANGLE_BORDERS))
-
-        pits = self._dmap(self._pits_element, lambda r: (r.scenario.conditions, self.condition, self.tooth),
-                          lambda r: self._write({"flank": self._flank_columns(r)}, "flank"))
-        pits = pits.opts(hv.opts.Points(radius=hv.dim("radius_mm"), color="#b2182b", alpha=0.55, line_color="#67000d",
-                                        tools=["hover"], hooks=[self._hook("flank", "flank")], responsive=True))
-        self._draw = hv.streams.PointDraw(source=pits, empty_value=1.0, add=True, drag=True,
-                                          tooltip="Pits: tap to add, drag to move, select + Backspace to delete")
-        self._draw.add_subscriber(self._on_draw)
-        L, tip = geo.L * 1e3, geo.pinion.tip_height * 1e3
-        (x0, x1), (y0, y1) = (-0.5, 1.2 * L), (-0.3, tip + 0.4)   # room on the right for the line labels
-        # responsive with equal data scales (data_aspect=1): one mm is as long across the face as up the tooth
-        flank = (self._flank_frame(res) * pits).opts(hv.opts.Overlay(
-            title="Tooth flank", responsive=True, data_aspect=1, xlim=(x0, x1), ylim=(y0, y1), show_legend=False))
-        self._tooth_input.end = z - 1
-        return strip, flank
 
     # ---- widget sync ----------------------------------------------------------------------------------------
     def _sync_widgets(self) -> None:
@@ -298,14 +291,6 @@ class PitEditor(_ResultView):
         except Exception:  # noqa: BLE001
             log.exception("pit editor selection failed")
 
-    def _tap_hook(self, plot: Any, element: Any) -> None:
-        """Listen to taps on the strip's figure (a Bokeh event callback on the server, registered once per figure)."""
-        fig = plot.state
-        if getattr(fig, "_gv_tap", False):
-            return
-        fig.on_event(events.Tap, lambda ev: self._pick_at(ev.x))
-        fig._gv_tap = True
-
     def _pick_at(self, x: float | None) -> None:
         """Select the tooth whose box contains pinion angle ``x`` [deg] (runs in a Bokeh event callback)."""
         if x is None:
@@ -346,15 +331,14 @@ class PitEditor(_ResultView):
         res = self.state.result
         if res is None:
             return
-        if not self._write({"flank": self._flank_columns(res)}, "flank"):
-            for e in self._entries:
-                e.stream.event()
+        self.invalidate("flank")
+        self._refresh(res)
 
-    def _on_draw(self, data: dict | None = None, **_: Any) -> None:
-        if self._syncing or not data:
+    def _on_draw(self, attr: str, old: Any, new: dict) -> None:
+        """The point-draw tool's edit (a tap, the end of a drag, a deletion): one submit."""
+        if self._writing or self._syncing or new is None:
             return
-        pits = _pits_from_columns(data)
-        self._locked(lambda: self._submit_pits(pits))
+        self._submit_pits(_pits_from_columns(new))
 
     def _on_table_edit(self, event: Any) -> None:
         if self._syncing:
@@ -381,7 +365,7 @@ class PitEditor(_ResultView):
             super().update()
         controls = pn.Row(self._cond_select, self._tooth_input, self._add, self._delete, self._clear,
                           sizing_mode="stretch_width")
-        return pn.Column(controls, self._alert, self._message, self._panes[0], self._panes[1],
+        return pn.Column(controls, self._alert, self._message, self._holder,
                          pn.Row(self._table, self._info, sizing_mode="stretch_width"), sizing_mode="stretch_width")
 
     @property

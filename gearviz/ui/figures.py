@@ -1,0 +1,224 @@
+"""Plain Bokeh figures for the views, and the base class of a view that owns them.
+
+Why not HoloViews here: a browser session builds its figures afresh, and HoloViews spent ≈ 1.5 s of the
+first tab's ≈ 2.5 s per session turning its 22 elements into Bokeh models (measured, docs/notes.md). The
+views below build the same figures with ``bokeh.plotting`` in ≈ 0.1 s and update them by writing new
+columns into their named data sources (≈ 1 ms a plot, the user's zoom is kept).
+
+Conventions every view keeps (the browser tests and the benchmark read the page by them):
+
+* a data source is named ``<renderer>:source`` (``kt:<condition>:source``, ``wave:<condition>:source``,
+  ``strip:source``, ``flank:source``, ``eq10:source``, ``spec:<condition>:source``, ``zoom:<condition>:source``);
+* every per-revolution figure uses the session's one pinion-angle range (:func:`angle_range`), so a zoom on
+  one zooms all, and the same frame borders (:data:`ANGLE_BORDERS`), so their frames line up on the page.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import weakref
+from collections.abc import Callable, Hashable, Sequence
+from typing import Any
+
+import panel as pn
+from bokeh.models import ColumnDataSource, HoverTool, Model, PrintfTickFormatter, Range1d
+from bokeh.plotting import figure
+from panel.io.document import unlocked
+
+from ..pipeline import StudyResult
+from .state import SessionState
+
+log = logging.getLogger("gearviz.ui")
+
+__all__ = ["FigureView", "angle_range", "shared_range", "angle_figure", "plain_figure", "hover", "padded",
+           "set_range", "ANGLE_LABEL", "ANGLE_BORDERS"]
+
+ANGLE_LABEL = "pinion angle (deg)"
+ANGLE_BORDERS = {"min_border_left": 80, "min_border_right": 120}
+"""Equal frame borders for every figure on the pinion-angle axis (room for a colour bar on the right)."""
+TOOLS = "xpan,xwheel_zoom,xbox_zoom,reset,save"
+
+_SHARED_RANGES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def shared_range(state: SessionState, key: str) -> Range1d:
+    """A Bokeh range shared by the figures of one session that show the same quantity (linked zoom).
+
+    ``"angle"`` is the pinion-angle axis [deg] of the tooth strip, the stiffness and every waveform plot.
+    """
+    per = _SHARED_RANGES.setdefault(state, {})
+    if key not in per:
+        per[key] = (Range1d(start=0.0, end=360.0, bounds=(0.0, 360.0), reset_start=0.0, reset_end=360.0)
+                    if key == "angle" else Range1d(start=0.0, end=1.0))
+    return per[key]
+
+
+def angle_range(state: SessionState) -> Range1d:
+    """The pinion-angle range [deg] shared by every per-revolution figure of one session."""
+    return shared_range(state, "angle")
+
+
+def padded(lo: float, hi: float, pad: float = 0.06) -> tuple[float, float]:
+    """``(lo, hi)`` widened by ``pad`` of the span (a flat or non-finite range gets a sensible one)."""
+    lo, hi = float(lo), float(hi)
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return 0.0, 1.0
+    span = hi - lo if hi > lo else max(abs(hi), 1e-12)
+    return lo - pad * span, hi + pad * span
+
+
+def set_range(rng: Range1d, lim: tuple[float, float]) -> None:
+    """Set a range (and what its reset tool returns to), if it differs."""
+    lo, hi = float(lim[0]), float(lim[1])
+    if (rng.start, rng.end, rng.reset_start, rng.reset_end) != (lo, hi, lo, hi):
+        rng.update(start=lo, end=hi, reset_start=lo, reset_end=hi)
+
+
+def plain_figure(title: str, height: int, x_label: str | None, y_label: str | None, *, tools: str = TOOLS,
+                 **kw: Any) -> figure:
+    """A stretch-width canvas figure with grid, axis labels (units in brackets) and the toolbar on the right.
+
+    Canvas, not WebGL: the plots hold a few thousand points, which canvas draws in a few ms, while WebGL
+    without a GPU (headless, VMs, many laptops' software GL) spends ~80 ms per plot on every repaint.
+    """
+    fig = figure(title=title, height=height, sizing_mode="stretch_width", tools=tools, toolbar_location="right",
+                 output_backend="canvas", **kw)
+    fig.xaxis.axis_label = x_label
+    fig.yaxis.axis_label = y_label
+    fig.toolbar.logo = None
+    fig.title.text_font_size = "12px"
+    return fig
+
+
+def angle_figure(state: SessionState, title: str, height: int, y_label: str | None, *, x_label: bool = True,
+                 z: int = 19, **kw: Any) -> figure:
+    """A figure on the session's shared pinion-angle axis, one x tick per mesh period (``360/z`` deg)."""
+    fig = plain_figure(title, height, ANGLE_LABEL if x_label else None, y_label, x_range=angle_range(state),
+                       **ANGLE_BORDERS, **kw)
+    fig.xaxis.ticker = [360.0 * j / z for j in range(z + 1)]
+    fig.xaxis.formatter = PrintfTickFormatter(format="%.0f")
+    return fig
+
+
+def hover(renderers: Sequence[Model], tooltips: list[tuple[str, str]], mode: str = "mouse") -> HoverTool:
+    """A hover tool for ``renderers`` (labels with units)."""
+    return HoverTool(renderers=list(renderers), tooltips=tooltips, mode=mode)
+
+
+class FigureView(pn.viewable.Viewer):
+    """A view of ``state.result`` drawn in plain Bokeh figures.
+
+    Subclasses give :meth:`_structure` (what, when it changes, needs new figures), :meth:`_build` (the
+    figures, their sources made by :meth:`source`) and :meth:`_refresh` (the data, written with :meth:`put`).
+    A result with the same structure only rewrites the sources whose content key changed.
+    """
+
+    _watch: tuple[str, ...] = ("result",)
+
+    def __init__(self, state: SessionState, **params: Any) -> None:
+        super().__init__(**params)
+        self.state = state
+        self._key: Hashable = None
+        self._sources: dict[str, ColumnDataSource] = {}
+        self._last: dict[str, tuple[Any, ...]] = {}
+        self._writing = False
+        self._message = pn.pane.Alert("", alert_type="warning", visible=False, sizing_mode="stretch_width")
+        self._panes: list[pn.pane.Bokeh] = []
+        self._holder = pn.Column(sizing_mode="stretch_width")
+        self._controls: list[pn.viewable.Viewable] = []
+        state.param.watch(self._on_change, list(self._watch))
+
+    # subclasses -------------------------------------------------------------------------------------
+    def _structure(self, res: StudyResult) -> Hashable:
+        raise NotImplementedError
+
+    def _build(self, res: StudyResult) -> list[Model]:
+        raise NotImplementedError
+
+    def _refresh(self, res: StudyResult) -> None:
+        raise NotImplementedError
+
+    # machinery --------------------------------------------------------------------------------------
+    def source(self, name: str, columns: Sequence[str]) -> ColumnDataSource:
+        """A new, empty data source ``<name>:source`` with ``columns`` (filled by :meth:`put`)."""
+        src = ColumnDataSource({c: [] for c in columns}, name=f"{name}:source")
+        self._sources[name] = src
+        self._last.pop(name, None)
+        return src
+
+    def put(self, name: str, key: tuple[Any, ...], compute: Callable[[], dict[str, Any]]) -> bool:
+        """Write ``compute()`` into source ``name`` unless ``key`` equals the key of its current data.
+
+        ``key`` holds what the data are made of (objects compared by identity and kept alive with the key,
+        so an identity is never reused while it is compared). Returns whether anything was written.
+        """
+        old = self._last.get(name)
+        if old is not None and len(old) == len(key) and all(a is b or _eq(a, b) for a, b in zip(old, key, strict=True)):
+            return False
+        data = compute()
+        src = self._sources[name]
+        self._writing = True
+        try:
+            src.data = data
+        finally:
+            self._writing = False
+        self._last[name] = key
+        return True
+
+    def invalidate(self, name: str) -> None:
+        """Forget the key of source ``name`` (its next :meth:`put` writes)."""
+        self._last.pop(name, None)
+
+    def _on_change(self, *_: Any) -> None:
+        self.update()
+
+    def update(self) -> None:
+        """Show the current result: new figures on a structural change, else new data where it changed."""
+        res = self.state.result
+        if res is None:
+            return
+        try:
+            with unlocked():   # widget callbacks run without the document lock: let Panel dispatch our model edits
+                key = self._structure(res)
+                if key != self._key:
+                    self._sources, self._last = {}, {}
+                    figs = self._build(res)
+                    self._refresh(res)
+                    self._show(figs)
+                    self._key = key
+                else:
+                    self._refresh(res)
+            self._message.visible = False
+        except Exception as e:  # noqa: BLE001 - a view must never put a traceback on the page
+            log.exception("%s failed", type(self).__name__)
+            self._key = None
+            self._message.object = (f"This view could not be drawn ({type(e).__name__}: {e}); "
+                                    "the rest of the page is unaffected.")
+            self._message.visible = True
+
+    def _show(self, figs: list[Model]) -> None:
+        if len(figs) == len(self._panes):
+            for pane, fig in zip(self._panes, figs, strict=True):
+                pane.object = fig
+        else:
+            self._panes = [pn.pane.Bokeh(f, sizing_mode="stretch_width") for f in figs]
+            self._holder.objects = list(self._panes)
+
+    @property
+    def panes(self) -> list[pn.Column]:
+        """What to mark ``loading`` during a slow change: the column holding the figures (Panel's Bokeh pane
+        itself cannot show a loading spinner: it fails on the figure's style sheets)."""
+        return [self._holder]
+
+    def __panel__(self) -> pn.viewable.Viewable:
+        if self._key is None:
+            self.update()
+        return pn.Column(*self._controls, self._message, self._holder, sizing_mode="stretch_width")
+
+
+def _eq(a: Any, b: Any) -> bool:
+    try:
+        return bool(a == b)
+    except (TypeError, ValueError):   # arrays and the like: identity only
+        return False
