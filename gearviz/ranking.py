@@ -18,11 +18,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
+from numpy.typing import ArrayLike
 
 from .errors import InputError
 
-__all__ = ["Score", "check_labels", "rank_features", "normalised_trend", "monotonicity", "pearson"]
+__all__ = ["Score", "check_labels", "rank_features", "normalised_trend", "monotonicity", "pearson", "average_ranks"]
 
 
 @dataclass(frozen=True)
@@ -79,7 +79,7 @@ def rank_features(names: Sequence[str], values: np.ndarray, labels: Sequence[flo
     zero-mean signal); they get no score, with that reason.
 
     Vectorised over features: Pearson by Eq. 19 on every row, Spearman as Pearson of the average ranks
-    (``scipy.stats.rankdata``, what ``spearmanr`` computes). Features without a score follow the scored
+    (:func:`average_ranks`, what ``scipy.stats.spearmanr`` computes). Features without a score follow the scored
     ones, in their original order. Ties keep feature order.
     """
     values = np.asarray(values, dtype=float)
@@ -91,7 +91,7 @@ def rank_features(names: Sequence[str], values: np.ndarray, labels: Sequence[flo
     scale = np.max(np.abs(safe), axis=1)
     constant = np.ptp(safe, axis=1) <= 1e-12 * scale
     pcc = _pearson_rows(safe, y)
-    rho = _pearson_rows(stats.rankdata(safe, axis=1), stats.rankdata(y))
+    rho = _pearson_rows(average_ranks(safe), average_ranks(y))
     d = np.diff(safe[:, np.argsort(y, kind="stable")], axis=1)
     mono = np.abs(np.sum(d > 0, axis=1) - np.sum(d < 0, axis=1)) / d.shape[1]
     zero = np.zeros(len(names), bool) if negligible is None else np.asarray(negligible, bool)
@@ -107,6 +107,24 @@ def rank_features(names: Sequence[str], values: np.ndarray, labels: Sequence[flo
             scores.append(Score(n, float(pcc[i]), float(rho[i]) if np.isfinite(rho[i]) else None, float(mono[i])))
     scored = sorted((s for s in scores if s.pcc is not None), key=lambda s: -abs(s.pcc))
     return scored + [s for s in scores if s.pcc is None]
+
+
+def average_ranks(a: ArrayLike) -> np.ndarray:
+    """1-based ranks along the last axis, ties given the mean of their ranks (``scipy.stats.rankdata``'s
+    "average" method, the ranks Spearman's ρ correlates; written out so that gearviz does not import
+    ``scipy.stats``, ≈ 0.5 s)."""
+    a = np.asarray(a, dtype=float)
+    order = np.argsort(a, axis=-1, kind="stable")
+    srt = np.take_along_axis(a, order, axis=-1)
+    n = a.shape[-1]
+    out = np.empty(a.shape, dtype=float)
+    flat_o, flat_s, flat_r = order.reshape(-1, n), srt.reshape(-1, n), out.reshape(-1, n)
+    for o, v, r in zip(flat_o, flat_s, flat_r, strict=True):
+        new = np.r_[True, v[1:] != v[:-1]]
+        starts = np.flatnonzero(new)
+        ends = np.r_[starts[1:], n]
+        r[o] = ((starts + ends + 1) / 2.0)[np.cumsum(new) - 1]
+    return out
 
 
 def _pearson_rows(v: np.ndarray, y: np.ndarray) -> np.ndarray:

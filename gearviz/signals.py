@@ -45,7 +45,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.fft
-import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
@@ -372,15 +371,25 @@ def order_spectrum(x: ArrayLike, n_rev: int) -> tuple[NDArray[np.float64], NDArr
 
 
 def envelope(x: ArrayLike) -> NDArray[np.float64]:
-    """Envelope ``|x + jH(x)|`` of the analytic signal (``scipy.signal.hilbert``), along the last axis.
+    """Envelope ``|x + jH(x)|`` of the analytic signal, along the last axis.
 
-    Used on FSB for NB4 (SPEC §7, F35–F36). The Hilbert transform is the FFT one, so the record is
-    treated as periodic, which the order-domain records are.
+    Used on FSB for NB4 (SPEC §7, F35–F36). The analytic signal is the FFT one (Marple 1999, the algorithm of
+    ``scipy.signal.hilbert``, checked against it in the tests): the spectrum's positive frequencies doubled,
+    the negative ones zeroed, DC and Nyquist kept. The record is treated as periodic, which the order-domain
+    records are. (Written out here so that importing gearviz does not import ``scipy.signal``, ≈ 0.9 s.)
     """
     a = np.asarray(x, dtype=float)
     if a.ndim < 1 or a.shape[-1] < 2:
         raise InputError("x", "needs at least 2 samples along its last axis")
-    return np.abs(scipy.signal.hilbert(a, axis=-1))
+    n = a.shape[-1]
+    h = np.zeros(n)
+    h[0] = 1.0
+    if n % 2 == 0:
+        h[n // 2] = 1.0
+        h[1:n // 2] = 2.0
+    else:
+        h[1:(n + 1) // 2] = 2.0
+    return np.abs(scipy.fft.ifft(scipy.fft.fft(a, axis=-1) * h, axis=-1))
 
 
 # --------------------------------------------------------------------------------------------------

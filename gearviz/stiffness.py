@@ -31,7 +31,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy import integrate
 
 from .geometry import PairGeometry, ToothGeometry
 from .pitting import PitLayout, tooth_pit_arrays
@@ -217,6 +216,8 @@ def tooth_compliance_quad(t: ToothGeometry, E: float, nu: float, L: float, alpha
     edges = [e for e in _pit_edges_alpha(t, pits) if -a1 < e < a2]
     kw = dict(epsabs=0.0, epsrel=epsrel, limit=400, points=edges or None)
     root = _root_block(t, E, nu, L, np.array([a1]))
+    from scipy import integrate  # the reference only: not imported with gearviz
+
     vals = [integrate.quad(f, -a1, a2, **kw)[0] for f in (fb, fs, fa)]
     return Compliances(bending=root.bending + vals[0], shear=root.shear + vals[1], axial=root.axial + vals[2])
 

@@ -22,7 +22,6 @@ from typing import Any
 
 import panel as pn
 import panel.io.resources as _pn_resources
-from panel.theme.fast import Fast as _Fast
 
 from ..errors import InputError
 from ..pipeline import Scenario, StudyResult
@@ -33,14 +32,6 @@ from .views import SpectrumView, StiffnessView, WaveformView
 
 log = logging.getLogger("gearviz.ui")
 
-
-class OfflineFast(_Fast):
-    """Panel's Fast design without its web font (the page must render offline; the system font is used)."""
-
-    _resources = {k: v for k, v in _Fast._resources.items() if k != "font"}
-
-
-OfflineFast.__name__ = "Fast"   # Panel finds the design's bundled files by the class name
 
 # Panel ships MathJax (1.8 MB of JavaScript, ≈ 0.2 s of the first render here) with every page that holds a
 # Markdown pane, in case it contains LaTeX. The dashboard's texts hold none, so the bundle is left out.
@@ -228,7 +219,7 @@ def studies_view(state: SessionState) -> Any:
 
 
 def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] | None = ranking_view,
-                    studies: Callable[[SessionState], Any] | None = studies_view) -> pn.template.FastListTemplate:
+                    studies: Callable[[SessionState], Any] | None = studies_view) -> pn.template.VanillaTemplate:
     """The template of one session.
 
     Parameters
@@ -285,12 +276,12 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
                   name="Studies", sizing_mode="stretch_width"),
         dynamic=True, sizing_mode="stretch_width", css_classes=["gv-tabs"])
     _sync_url(state)
-    template = pn.template.FastListTemplate(
+    # Vanilla, not Fast: the same page renders ≈ 0.2 s sooner (no FAST web components), and it loads no web font
+    template = pn.template.VanillaTemplate(
         title="gearviz — spur-gear pitting lab",
         sidebar=[pn.Column(scenario, css_classes=["gv-view-scenario"], sizing_mode="stretch_width"), _downloads(state)],
         header=[status_line], main=[pn.Column(alert, tabs, sizing_mode="stretch_width")], sidebar_width=360,
-        accent_base_color="#0072B5", header_background="#0072B5", font="system-ui, -apple-system, 'Segoe UI', sans-serif",
-        font_url="", theme_toggle=False, main_layout=None, design=OfflineFast)
+        header_background="#0072B5")
     template.gv = {"state": state, "scenario": scenario, "pits": pits, "stiffness": stiff, "waveform": wave,
                    "spectrum": spec}
     return template

@@ -57,3 +57,12 @@ def test_bad_labels_are_refused(labels):
     with pytest.raises(InputError) as e:
         rank_features(["a"], np.ones((1, 4)) * [1, 2, 3, 4], labels)
     assert e.value.field == "labels"
+
+
+def test_average_ranks_equal_scipy_rankdata_with_ties() -> None:
+    from gearviz.ranking import average_ranks
+    rng = np.random.default_rng(3)
+    a = rng.integers(0, 4, (40, 7)).astype(float)      # many ties
+    np.testing.assert_array_equal(average_ranks(a), stats.rankdata(a, axis=1))
+    np.testing.assert_array_equal(average_ranks(a[0]), stats.rankdata(a[0]))
+    np.testing.assert_array_equal(average_ranks([2.0, 2.0, 2.0]), [2.0, 2.0, 2.0])
