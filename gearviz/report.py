@@ -25,10 +25,10 @@ from bokeh.resources import INLINE
 from .pipeline import StudyResult
 from .ranking import normalised_trend
 from .signals import amplitude_spectrum
-from .stiffness import sample_revolution
-from .studies import StudyTable
+from .stiffness import reduction_table, sample_revolution
+from .studies import StudyTable, recommended_features, stable_features
 
-__all__ = ["write_report", "figures"]
+__all__ = ["write_report", "report_html", "scenario_report", "figures"]
 
 _W = 1100
 _SIG = ("raw", "res", "diff", "fsb")
@@ -120,22 +120,31 @@ body{font-family:sans-serif;margin:0}.gv{border-collapse:collapse;margin:6px 0 1
 h1,h2{font-family:sans-serif;color:#234}</style>"""
 
 
-def write_report(path: str | Path, res: StudyResult, table2: Mapping[str, Mapping[str, Sequence[float]]],
-                 damping: StudyTable, noise: StudyTable, stable: Sequence[Mapping], recommended: Sequence[str]) -> Path:
-    """Write the standalone report to ``path`` (Bokeh JS inlined; no network needed to open it)."""
+def report_html(res: StudyResult, table2: Mapping[str, Mapping[str, Sequence[float]]], damping: StudyTable,
+                noise: StudyTable, stable: Sequence[Mapping], recommended: Sequence[str],
+                table_title: str = "Stiffness reduction per mesh period (Eq. 10, paper Table 2), %") -> str:
+    """The standalone report as one HTML text (Bokeh JS inlined; no network needed to open it).
+
+    ``table2`` maps a condition to its ``{"single": [...], "double": [...]}`` reductions per mesh period [%].
+    """
     hv.extension("bokeh", logo=False)
     opts = [hv.opts.Curve(width=_W, height=320, tools=["hover"], show_grid=True),
             hv.opts.Spikes(width=_W, height=320, tools=["hover"]),
             hv.opts.HeatMap(width=_W, height=420),
             hv.opts.Overlay(legend_position="right", width=_W, height=320)]
     sc = res.scenario
+    geo = sc.geometry()
+    noise_text = "no noise" if sc.snr_db is None else f"SNR {sc.snr_db:g} dB, {sc.seeds} seed(s)"
+    periods = max((len(v) for parts in table2.values() for v in parts.values()), default=0)
     intro = Div(width=_W, text=_CSS + (
         "<h1>gearviz: pitting propagation study</h1>"
-        f"<p>Default gear pair (Z1 = 19, Z2 = 31, m = 3.2 mm), ζ = {sc.zeta}, conditions "
-        f"{', '.join(c.name for c in sc.conditions)} with labels {', '.join(f'{v:.3f}' for v in res.labels)} "
-        "(largest pitted-area fraction). Model and equations: SPEC.md; paper: Liang, Liu, Pan and Zuo.</p>"
-        "<h2>Stiffness reduction per mesh period (Eq. 10, paper Table 2), %</h2>" + _table(
-            ["level", "part", *map(str, range(1, 9))],
+        f"<p>Gear pair Z1 = {geo.pinion.Z}, Z2 = {geo.gear.Z}, m = {geo.pinion.m * 1e3:g} mm, face width "
+        f"{geo.L * 1e3:g} mm; ζ = {sc.zeta:g}, {html.escape(noise_text)}; conditions "
+        f"{html.escape(', '.join(c.name for c in sc.conditions))} with labels "
+        f"{', '.join(f'{v:.3f}' for v in res.labels)} (largest pitted-area fraction). Model and equations: "
+        "SPEC.md; paper: Liang, Liu, Pan and Zuo.</p>"
+        f"<h2>{html.escape(table_title)}</h2>" + _table(
+            ["condition", "part", *map(str, range(1, periods + 1))],
             [[lvl, part, *vals] for lvl, parts in table2.items() for part, vals in parts.items()])))
     blocks: list = [intro]
     for heading, fig in figures(res, damping, noise):
@@ -143,7 +152,7 @@ def write_report(path: str | Path, res: StudyResult, table2: Mapping[str, Mappin
         blocks.append(hv.render(fig.opts(*opts), backend="bokeh"))
     ranked = [r for r in res.ranking if r.pcc is not None]
     blocks.append(Div(width=_W, text=(
-        "<h2>Ranking (no noise, top 30 by |PCC|)</h2>" + _table(
+        f"<h2>Ranking ({html.escape(noise_text)}, top 30 by |PCC|)</h2>" + _table(
             ["rank", "feature", "PCC", "Spearman", "monotonicity"],
             [[i + 1, r.feature, r.pcc, r.spearman, r.monotonicity] for i, r in enumerate(ranked[:30])])
         + "<h2>Stable features (worst |PCC| over the SNR levels)</h2>" + _table(
@@ -155,7 +164,24 @@ def write_report(path: str | Path, res: StudyResult, table2: Mapping[str, Mappin
     # links as files or CDN URLs; the report uses only Bokeh's own models (inlined), so drop every link and keep
     # the page self-contained and offline
     doc = re.sub(r'<script[^>]*\ssrc="[^"]*"[^>]*></script>\n?', "", doc)
-    doc = re.sub(r'<link[^>]*\shref="[^"]*"[^>]*>\n?', "", doc)
+    return re.sub(r'<link[^>]*\shref="[^"]*"[^>]*>\n?', "", doc)
+
+
+def write_report(path: str | Path, res: StudyResult, table2: Mapping[str, Mapping[str, Sequence[float]]],
+                 damping: StudyTable, noise: StudyTable, stable: Sequence[Mapping], recommended: Sequence[str]) -> Path:
+    """Write :func:`report_html` to ``path``."""
     path = Path(path)
-    path.write_text(doc, encoding="utf-8")
+    path.write_text(report_html(res, table2, damping, noise, stable, recommended), encoding="utf-8")
     return path
+
+
+def scenario_report(res: StudyResult, damping: StudyTable, noise: StudyTable) -> str:
+    """The report of any scenario (what the dashboard downloads): its own Eq. 10 table over one revolution
+    (every condition against the first, period 1 starting when tooth 0 enters mesh) and its studies."""
+    ref = res.stiffness[0]
+    table = {c.name: reduction_table(ks, ref, start_tooth=0, n_periods=ref.geo.pinion.Z).to_dict()
+             for c, ks in list(zip(res.scenario.conditions, res.stiffness, strict=True))[1:]}
+    stable = stable_features(noise)
+    return report_html(res, table, damping, noise, stable, recommended_features(damping, noise),
+                       table_title=f"Stiffness reduction per mesh period vs '{res.scenario.conditions[0].name}' "
+                                   "(Eq. 10; period p starts when tooth p − 1 enters mesh), %")

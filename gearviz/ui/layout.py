@@ -11,11 +11,13 @@ so a link restores the what-if; the downloads are the scenario JSON and the feat
 
 from __future__ import annotations
 
+import asyncio
 import base64
 import binascii
 import csv
 import io
 import logging
+import time
 import zlib
 from collections.abc import Callable
 from typing import Any
@@ -153,12 +155,53 @@ def _downloads(state: SessionState) -> pn.Column:
         pn.pane.Markdown("The page URL holds the scenario: copy it to share this what-if.",
                          styles={"font-size": "12px"}, margin=(0, 10)),
         pn.widgets.FileDownload(callback=text(lambda: state.scenario.to_json(indent=2)), filename="gearviz_scenario.json",
-                                label="scenario (JSON)", **kw),
+                                label="scenario (JSON)", css_classes=["gv-dl-scenario"], **kw),
         pn.widgets.FileDownload(callback=text(lambda: features_csv(state.result)), filename="gearviz_features.csv",
-                                label="features (CSV)", **kw),
+                                label="features (CSV)", css_classes=["gv-dl-features"], **kw),
         pn.widgets.FileDownload(callback=text(lambda: ranking_csv(state.result)), filename="gearviz_ranking.csv",
-                                label="ranking (CSV)", **kw),
-        sizing_mode="stretch_width")
+                                label="ranking (CSV)", css_classes=["gv-dl-ranking"], **kw),
+        *_report_controls(state), sizing_mode="stretch_width")
+
+
+def _report_controls(state: SessionState) -> list[pn.viewable.Viewable]:
+    """"build report" → the studies of the scenario on screen and the standalone report (≈ 10 s, with a spinner),
+    then "save report" downloads it. A later change of scenario withdraws the report (it would be stale)."""
+    build = pn.widgets.Button(name="build report (HTML)", button_type="primary", sizing_mode="stretch_width",
+                              css_classes=["gv-report-build"],
+                              description="The report of `gearviz reproduce` for the scenario on screen: every figure, "
+                                          "Eq. 10 table, ranking, damping and noise studies; one offline HTML file")
+    save = pn.widgets.FileDownload(filename="gearviz_report.html", label="save report", button_type="success",
+                                   sizing_mode="stretch_width", embed=False, visible=False, css_classes=["gv-report-save"])
+    note = pn.widgets.StaticText(value="", css_classes=["gv-report-note"], styles={"font-size": "12px"},
+                                 sizing_mode="stretch_width")
+
+    async def on_build(_: Any) -> None:
+        build.loading, build.disabled, save.visible = True, True, False
+        note.value = "running the damping and noise studies and drawing the report (≈ 10 s) …"
+        await asyncio.sleep(0.05)   # let the page show the spinner before the work blocks this session
+        t0 = time.perf_counter()
+        try:
+            from ..report import scenario_report
+            state.run_studies()
+            if state.damping is None or state.noise is None:
+                raise RuntimeError(state.error or "the studies did not run")
+            page = scenario_report(state.result, state.damping, state.noise)
+            save.file = io.BytesIO(page.encode("utf-8"))
+            save.visible = True
+            note.value = f"report ready: {len(page) / 1e6:.1f} MB, built in {time.perf_counter() - t0:.1f} s"
+        except Exception as e:  # noqa: BLE001 - a message, never a traceback
+            log.exception("report failed")
+            note.value = f"the report could not be built ({type(e).__name__}: {e})"
+        finally:
+            build.loading, build.disabled = False, False
+
+    def on_scenario(*_: Any) -> None:
+        if save.visible:
+            save.visible = False
+            note.value = "the scenario changed: build the report again"
+    build.on_click(on_build)
+    state.param.watch(on_scenario, ["scenario"])
+    return [build, save, note]
 
 
 def _sync_url(state: SessionState) -> None:

@@ -10,6 +10,7 @@ machine) and run in order: render → damping → pit → invalid pit → studie
 
 from __future__ import annotations
 
+import html
 import math
 import time
 import urllib.parse
@@ -352,4 +353,36 @@ def test_08_odd_widget_values_are_refused_with_a_message_never_a_traceback(dash)
     pg.locator(".gv-cond-remove-2 button").first.click()
     wait_until(lambda: "at least 3" in deep_text(pg, ".gv-scenario-error"), 20, "the refusal to go below 3")
     assert "3 conditions" in deep_text(pg, ".gv-status")
+    no_traceback(pg)
+
+
+def _download(pg, css: str) -> str:
+    with pg.expect_download(timeout=60_000) as info:
+        pg.locator(f"{css} button, {css} a").first.click()
+    return Path(info.value.path()).read_text(encoding="utf-8")
+
+
+def test_09_downloads_hold_the_scenario_on_screen(page_factory, app_url):
+    sc = Scenario(zeta=0.11)
+    pg = page_factory()
+    open_dashboard(pg, f"{app_url}?s={encode_scenario(sc)}")
+    wait_until(lambda: "ζ = 0.11" in deep_text(pg, ".gv-status"), 30, "the linked scenario")
+    # scenario JSON, features and ranking CSV
+    assert Scenario.from_json(_download(pg, ".gv-dl-scenario")) == sc
+    feats = _download(pg, ".gv-dl-features").splitlines()
+    assert feats[0] == "feature,perfect,slight,moderate,severe" and feats[1].startswith("label,0,")
+    assert len(feats) == 2 + 114
+    rank = _download(pg, ".gv-dl-ranking").splitlines()
+    assert rank[0].startswith("rank,feature,pcc,spearman,monotonicity") and len(rank) == 1 + 114
+    # the report: built on demand (studies + figures), then saved; it describes this scenario
+    pg.locator(".gv-report-build button").first.click()
+    wait_until(lambda: "report ready" in deep_text(pg, ".gv-report-note"), 120, "the report to be built")
+    report = html.unescape(_download(pg, ".gv-report-save"))   # the texts sit HTML-escaped in the document JSON
+    assert report.startswith("<!DOCTYPE html>") and "<h1>gearviz: pitting propagation study</h1>" in report
+    assert "ζ = 0.11" in report or "\\u03b6 = 0.11" in report
+    assert "Stiffness reduction per mesh period vs" in report and "perfect" in report
+    assert "Recommended features" in report and "Damping effect" in report
+    # a change of scenario withdraws the (now stale) report
+    set_input(pg, ".gv-zeta", "0.12")
+    wait_until(lambda: "build the report again" in deep_text(pg, ".gv-report-note"), 30, "the stale report withdrawn")
     no_traceback(pg)
