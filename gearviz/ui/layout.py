@@ -35,6 +35,15 @@ from .views import SpectrumView, StiffnessView, WaveformView
 log = logging.getLogger("gearviz.ui")
 
 
+class OfflineVanilla(pn.template.VanillaTemplate):
+    """Panel's Vanilla template without its web font (Lato from Google): the page must render offline, and a
+    style sheet on an unreachable host holds the page's first paint; the system font is used."""
+
+    _resources = {"css": {}}
+
+
+OfflineVanilla.__name__ = "VanillaTemplate"   # Panel finds the template's bundled files by the class name
+
 # Panel ships MathJax (1.8 MB of JavaScript, ≈ 0.2 s of the first render here) with every page that holds a
 # Markdown pane, in case it contains LaTeX. The dashboard's texts hold none, so the bundle is left out.
 _pn_resources._panel_use_mathjax = lambda roots: False
@@ -262,7 +271,7 @@ def studies_view(state: SessionState) -> Any:
 
 
 def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] | None = ranking_view,
-                    studies: Callable[[SessionState], Any] | None = studies_view) -> pn.template.VanillaTemplate:
+                    studies: Callable[[SessionState], Any] | None = studies_view) -> OfflineVanilla:
     """The template of one session.
 
     Parameters
@@ -320,7 +329,7 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
         dynamic=True, sizing_mode="stretch_width", css_classes=["gv-tabs"])
     _sync_url(state)
     # Vanilla, not Fast: the same page renders ≈ 0.2 s sooner (no FAST web components), and it loads no web font
-    template = pn.template.VanillaTemplate(
+    template = OfflineVanilla(
         title="gearviz — spur-gear pitting lab",
         sidebar=[pn.Column(scenario, css_classes=["gv-view-scenario"], sizing_mode="stretch_width"), _downloads(state)],
         header=[status_line], main=[pn.Column(alert, tabs, sizing_mode="stretch_width")], sidebar_width=360,
