@@ -303,6 +303,8 @@ class WaveformView(FigureView):
             if fig is None or not overlaid:
                 fig = angle_figure(self.state, cond.name, 320 if overlaid else (200 if last else 170), None,
                                    x_label=overlaid or last, z=z, y_range=shared_range(self.state, "wave"))
+                if not overlaid:
+                    fig.yaxis.ticker.desired_num_ticks = 4
                 self._figs.append(fig)
             r = fig.line("angle", "w", source=self.source(f"wave:{cond.name}", ("angle", "w", "tooth")),
                          color=condition_color(i), line_width=1.5, name=f"wave:{cond.name}")

@@ -126,6 +126,15 @@ def test_01_page_renders_every_view_with_data(dash):
     pg.screenshot(path=str(DOCS / "screenshot_dashboard.png"))
     for view in ("pits", "stiffness", "waveform"):
         pg.locator(f".gv-view-{view}").first.screenshot(path=str(DOCS / f"screenshot_{view}.png"))
+    # the waveforms as one figure per condition (same sources, same shared ranges), and back
+    assert [t for t in figure_titles(pg) if t.startswith("Vibration RAW of every condition")]
+    pg.locator(".gv-wave-arrangement").get_by_text("one per condition").click()
+    wait_until(lambda: {f"{n}: RAW" for n in NAMES} <= set(figure_titles(pg)), 20, "one waveform figure per condition")
+    wait_sources(pg, [f"wave:{n}:source" for n in NAMES])
+    pg.wait_for_timeout(500)
+    pg.locator(".gv-view-waveform").first.screenshot(path=str(DOCS / "screenshot_waveform_multiples.png"))
+    pg.locator(".gv-wave-arrangement").get_by_text("overlaid").click()
+    wait_until(lambda: not {f"{n}: RAW" for n in NAMES} & set(figure_titles(pg)), 20, "the overlaid waveforms")
     pg.set_viewport_size({"width": 1400, "height": 1700})   # the whole sidebar
     pg.wait_for_timeout(800)
     pg.locator(".gv-view-scenario").first.screenshot(path=str(DOCS / "screenshot_scenario.png"))
@@ -172,6 +181,17 @@ STRIP_FRAME = """() => { const out = []; const walk = (v) => { if (!v) return;
       out.push([r.left + v.frame.bbox.left, r.top + v.frame.bbox.top, v.frame.bbox.width, v.frame.bbox.height]); }
     for (const c of (v.child_views || [])) walk(c); };
   (Bokeh.index.values ? [...Bokeh.index.values()] : Object.values(Bokeh.index)).forEach(walk); return out.pop() || null; }"""
+
+
+FIGURE_TITLES = """() => { const out = []; const walk = (v) => { if (!v) return;
+    if (v.model && v.model.type === 'Figure' && v.model.title) out.push(v.model.title.text);
+    for (const c of (v.child_views || [])) walk(c); };
+  (Bokeh.index.values ? [...Bokeh.index.values()] : Object.values(Bokeh.index)).forEach(walk); return out; }"""
+
+
+def figure_titles(pg) -> list[str]:
+    """Titles of the figures on the page now (live views only)."""
+    return pg.evaluate(FIGURE_TITLES)
 
 
 def tap_tooth(pg, tooth: int, z1: int = 19) -> None:
