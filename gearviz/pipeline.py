@@ -160,6 +160,8 @@ class Scenario:
         names = [c.name for c in self.conditions]
         if len(set(names)) != len(names):
             raise InputError("conditions", f"condition names must be unique, got {names}")
+        # the gear pair and the dynamics overrides against their bounds now (memoised), not at the first run
+        self.dynamics_params()
 
     def replace(self, **changes: Any) -> Scenario:
         return replace(self, **changes)

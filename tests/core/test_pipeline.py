@@ -102,3 +102,11 @@ def test_same_quantity_on_zero_mean_signals_ranks_together(base):
         assert pcc[std] == pytest.approx(pcc[rms], abs=1e-9)
         between = [f for f, i in pos.items() if min(pos[std], pos[rms]) < i < max(pos[std], pos[rms])]
         assert all(pcc[f] == pytest.approx(pcc[std], abs=1e-9) for f in between)
+
+
+@pytest.mark.parametrize("kw, field", [({"pair": {"Z1": 5}}, "Z1"), ({"pair": {"module_mm": -1.0}}, "module_mm"),
+                                       ({"dynamics": {"fs": 10.0}}, "fs")])
+def test_scenario_checks_pair_and_dynamics_overrides_when_built(kw, field):
+    with pytest.raises(InputError) as e:
+        Scenario(**kw)
+    assert field in str(e.value)
