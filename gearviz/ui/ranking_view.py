@@ -41,7 +41,10 @@ from ..ranking import normalised_trend
 from ..studies import StudyTable, damping_insensitive, recommended_features, stable_features
 from .state import SessionState
 
-hv.extension("bokeh")
+hv.extension("bokeh", logo=False)
+# Plain canvas, not WebGL (HoloViews' default), as for the other views: WebGL without a GPU (headless, VMs, many
+# laptops' software GL) spends ~80 ms per plot on every repaint.
+hv.renderer("bokeh").webgl = False
 
 log = logging.getLogger("gearviz.ui")
 
