@@ -1,0 +1,88 @@
+"""The plain-Bokeh views in process (no browser): named sources, what a change rewrites, linked ranges."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gearviz.pipeline import Scenario
+from gearviz.ui.figures import angle_range
+from gearviz.ui.pit_editor import PitEditor
+from gearviz.ui.state import SessionState
+from gearviz.ui.views import SpectrumView, StiffnessView, WaveformView, stiffness_curve
+
+NAMES = ("perfect", "slight", "moderate", "severe")
+
+
+def _views(state: SessionState) -> tuple[PitEditor, StiffnessView, WaveformView, SpectrumView]:
+    views = PitEditor(state), StiffnessView(state), WaveformView(state), SpectrumView(state)
+    for v in views:
+        v.__panel__()
+    return views
+
+
+def _data(view, name: str) -> dict:
+    return view._sources[name].data
+
+
+def test_sources_are_named_and_hold_the_result():
+    state = SessionState(scenario=Scenario())
+    pits, stiff, wave, spec = _views(state)
+    assert set(stiff._sources) == {f"kt:{n}" for n in NAMES} | {"eq10"}
+    assert {f"wave:{n}" for n in NAMES} == set(wave._sources)
+    assert stiff._sources["kt:severe"].name == "kt:severe:source"
+    deg, k, _, _ = stiffness_curve(state.result.stiffness[3])
+    np.testing.assert_array_equal(_data(stiff, "kt:severe")["k_t"], k)
+    assert len(_data(pits, "flank")["u_mm"]) == 36          # severe tooth 3: two rows of 18 pits
+    assert list(_data(pits, "strip")["sel"]).index(1.0) == 3
+    eq10 = _data(stiff, "eq10")
+    assert len(eq10["zvalues"]) == 2 * 3 * 19 and max(eq10["zvalues"]) > 50   # severe single-pair ≈ 56.6 %
+    assert {f"spec:{n}" for n in NAMES} <= set(spec._sources)
+
+
+def test_a_damping_change_rewrites_the_waveforms_but_not_the_stiffness():
+    state = SessionState(scenario=Scenario())
+    pits, stiff, wave, _ = _views(state)
+    kt = {n: _data(stiff, f"kt:{n}") for n in NAMES}
+    waves = {n: _data(wave, f"wave:{n}")["w"] for n in NAMES}
+    strip = _data(pits, "strip")
+    assert state.submit(zeta=0.12)
+    for n in NAMES:
+        assert _data(stiff, f"kt:{n}") is kt[n], f"k_t of {n} does not depend on ζ and must not be resent"
+        assert not np.array_equal(_data(wave, f"wave:{n}")["w"], waves[n])
+    assert _data(pits, "strip") is strip
+
+
+def test_a_pit_edit_rewrites_only_its_condition_and_a_refused_one_nothing():
+    state = SessionState(scenario=Scenario())
+    pits, stiff, _, _ = _views(state)
+    pits.condition, pits.tooth = "slight", 10
+    kt = {n: _data(stiff, f"kt:{n}") for n in NAMES}
+    src = pits._sources["flank"]
+    src.data = {"z_mm": [10.0], "u_mm": [4.0], "radius_mm": [1.0], "depth_mm": [1.0]}   # what a tap sends
+    assert state.result.scenario.conditions[1].layout.teeth[10]
+    assert _data(stiff, "kt:slight") is not kt["slight"]
+    assert all(_data(stiff, f"kt:{n}") is kt[n] for n in ("perfect", "moderate", "severe"))
+    good = state.scenario
+    src.data = {"z_mm": [10.0], "u_mm": [40.0], "radius_mm": [1.0], "depth_mm": [1.0]}  # dragged off the flank
+    assert state.scenario is good and "tooth[10].pit[0]" in pits._alert.object
+    assert list(_data(pits, "flank")["u_mm"]) == [4.0]          # drawn back where it was
+
+
+def test_per_revolution_figures_share_one_angle_range_per_session():
+    a, b = SessionState(scenario=Scenario()), SessionState(scenario=Scenario())
+    va, vb = _views(a), _views(b)
+    figs_a = [va[0]._strip_fig, *(p.object for p in va[1].panes[0].objects[:1]), *va[2]._figs]
+    assert all(f.x_range is angle_range(a) for f in figs_a)
+    assert vb[2]._figs[0].x_range is angle_range(b) is not angle_range(a)
+
+
+def test_the_waveforms_switch_between_one_figure_and_one_per_condition():
+    state = SessionState(scenario=Scenario())
+    wave = WaveformView(state)
+    wave.__panel__()
+    assert len(wave._figs) == 1 and len(wave._figs[0].renderers) == 4
+    data = _data(wave, "wave:severe")["w"]
+    wave.arrangement = "one per condition"
+    assert len(wave._figs) == 4 and [f.title.text for f in wave._figs] == [f"{n}: RAW" for n in NAMES]
+    np.testing.assert_array_equal(_data(wave, "wave:severe")["w"], data)
+    assert len({id(f.y_range) for f in wave._figs}) == 1       # one common scale
