@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 from collections.abc import Callable
 from typing import Any
 
@@ -145,6 +146,11 @@ class ScenarioPanel(pn.viewable.Viewer):
                                        description="DIFF = RES without the sidebands ±1…k around each mesh harmonic")
         self._flank = pn.widgets.TextInput(name="flank area for labels [mm²]", value="", width=140,
                                            description="Pitted-area labels are pit area / this flank area (paper: 194 mm²)")
+        self._labels = pn.widgets.TextInput(
+            name="damage labels (empty: pitted area)", value="", sizing_mode="stretch_width", css_classes=["gv-labels"],
+            description="One number per condition, in order, e.g. 0, 1, 2, 3 for the propagation stages; empty: each "
+                        "condition's largest pitted-area fraction (SPEC §8). The ranking correlates the features with "
+                        "these labels.")
         self._preset_n = pn.widgets.IntInput(name="most damaged tooth n (presets)", value=3, width=130,
                                              description="Tooth n of the SPEC §3 presets used by 'reset to preset'")
         self._add_cond = pn.widgets.Button(name="add condition", button_type="primary", width=130,
@@ -167,6 +173,7 @@ class ScenarioPanel(pn.viewable.Viewer):
         self._n_harm.param.watch(self._callback(
             lambda v: self._submit(n_harmonics=parse_number(v, allow_none=True, integer=True, field="n_harmonics"))), "value")
         self._sb.param.watch(self._callback(lambda v: self._submit(sideband_orders=v)), "value")
+        self._labels.param.watch(self._callback(self._set_labels), "value")
         self._flank.param.watch(self._callback(
             lambda v: self._submit(flank_area_mm2=parse_number(v, field="flank_area_mm2"))), "value")
         self._add_cond.on_click(self._callback(lambda _: self._add_condition()))
@@ -322,6 +329,17 @@ class ScenarioPanel(pn.viewable.Viewer):
         lay = preset_layout(level, sc.geometry(), n=int(n)).renamed(c.name)
         self._replace_conditions(sc.conditions[:i] + (Condition(c.name, lay, c.label),) + sc.conditions[i + 1:])
 
+    def _set_labels(self, text: str) -> None:
+        """Labels of the conditions from "0, 1, 2, 3" (one number each), or none (pitted area) when empty."""
+        sc = self.state.scenario
+        parts = [p for p in re.split(r"[,;\s]+", (text or "").strip()) if p]
+        if parts and len(parts) != len(sc.conditions):
+            raise InputError("labels", f"give one number per condition ({len(sc.conditions)}, in order), got {len(parts)}")
+        labels = ([float(parse_number(p, field=f"labels[{i}]")) for i, p in enumerate(parts)] if parts
+                  else [None] * len(sc.conditions))
+        self._replace_conditions(tuple(Condition(c.name, c.layout, lab)
+                                       for c, lab in zip(sc.conditions, labels, strict=True)))
+
     def _remove(self, i: int) -> None:
         sc = self.state.scenario
         self._replace_conditions(sc.conditions[:i] + sc.conditions[i + 1:])
@@ -357,9 +375,9 @@ class ScenarioPanel(pn.viewable.Viewer):
             rows.append(pn.Row(name, preset, remove, tag, sizing_mode="stretch_width"))
         return rows
 
-    @staticmethod
-    def _tag(i: int, c: Condition) -> str:
-        return f"{c.layout.n_pits} pits" + (" (reference)" if i == 0 else "")
+    def _tag(self, i: int, c: Condition) -> str:
+        label = self.state.scenario.labels()[i] if i < len(self.state.scenario.conditions) else float("nan")
+        return f"{c.layout.n_pits} pits, label {label:.3g}" + (" (reference)" if i == 0 else "")
 
     # ---- state → widgets -------------------------------------------------------------------------------------------
     def _on_scenario(self, *_: Any) -> None:
@@ -387,6 +405,8 @@ class ScenarioPanel(pn.viewable.Viewer):
             set_value(self._n_harm, _fmt(sc.n_harmonics))
             set_value(self._sb, sc.sideband_orders)
             set_value(self._flank, _fmt(sc.flank_area_mm2))
+            given = any(c.label is not None for c in sc.conditions)
+            set_value(self._labels, ", ".join(f"{v:g}" for v in sc.labels()) if given else "")
             key = tuple(c.name for c in sc.conditions)
             if key != self._cond_names:      # new rows only when conditions are added, removed or renamed
                 self._cond_names = key
@@ -406,7 +426,7 @@ class ScenarioPanel(pn.viewable.Viewer):
             pn.pane.Markdown("**Material**", margin=(0, 5)), *(self._pair_w[n] for n in ADVANCED_PAIR),
             pn.pane.Markdown("**Dynamic model** (SPEC §5)", margin=(0, 5)), *self._dyn_w.values(),
             pn.pane.Markdown("**Signal options** (SPEC §6)", margin=(0, 5)), pn.Row(self._n_harm, self._sb),
-            self._flank, self._seed]
+            self._flank, self._seed, pn.pane.Markdown("**Ranking**", margin=(0, 5)), self._labels]
         # filled when first opened: ~25 widgets fewer to build and lay out for the first page
         advanced = pn.Card(pn.pane.Markdown("…", margin=(0, 5)), title="advanced", collapsed=True,
                            sizing_mode="stretch_width", css_classes=["gv-advanced"])
