@@ -151,6 +151,8 @@ class StiffnessFunction(Protocol):
 # Parameters
 # ---------------------------------------------------------------------------------------------------
 _POS = (False, True)   # (lower open, upper closed)
+MAX_RECORD_SAMPLES = 50_000_000
+"""Largest record [samples] a simulation accepts (≈ 3 GB of states): beyond it the arrays cannot be allocated."""
 
 
 class DynamicsConfig(param.Parameterized):
@@ -161,32 +163,30 @@ class DynamicsConfig(param.Parameterized):
     :meth:`DynamicsParams.from_config`.
     """
 
-    m1 = Number(0.700, bounds=(0.0, 1e3), inclusive_bounds=_POS, unit="kg", doc="Pinion mass m1 [kg]")
-    m2 = Number(1.822, bounds=(0.0, 1e3), inclusive_bounds=_POS, unit="kg", doc="Gear mass m2 [kg]")
-    k1 = Number(5.0e8, bounds=(0.0, 1e12), inclusive_bounds=_POS, unit="N/m",
-                 doc="Pinion bearing stiffness k1 (y) [N/m]")
-    k2 = Number(5.0e8, bounds=(0.0, 1e12), inclusive_bounds=_POS, unit="N/m",
-                 doc="Gear bearing stiffness k2 (y) [N/m]")
+    # Lower bounds: physical minima, not zero: a mass of 1e-320 kg is positive but overflows the model's matrices
+    m1 = Number(0.700, bounds=(1e-3, 1e3), unit="kg", doc="Pinion mass m1 [kg]")
+    m2 = Number(1.822, bounds=(1e-3, 1e3), unit="kg", doc="Gear mass m2 [kg]")
+    k1 = Number(5.0e8, bounds=(1e3, 1e12), unit="N/m", doc="Pinion bearing stiffness k1 (y) [N/m]")
+    k2 = Number(5.0e8, bounds=(1e3, 1e12), unit="N/m", doc="Gear bearing stiffness k2 (y) [N/m]")
     c1 = Number(4.0e5, bounds=(0.0, 1e8), unit="N·s/m", doc="Pinion bearing damping c1 (y) [N·s/m]")
     c2 = Number(4.0e5, bounds=(0.0, 1e8), unit="N·s/m", doc="Gear bearing damping c2 (y) [N·s/m]")
-    kp = Number(4.0e7, bounds=(0.0, 1e10), inclusive_bounds=_POS, unit="N·m/rad",
-                 doc="Motor–pinion coupling torsional stiffness kp [N·m/rad]")
-    kg = Number(4.0e7, bounds=(0.0, 1e10), inclusive_bounds=_POS, unit="N·m/rad",
-                 doc="Gear–load coupling torsional stiffness kg [N·m/rad]")
+    kp = Number(4.0e7, bounds=(1.0, 1e10), unit="N·m/rad", doc="Motor–pinion coupling torsional stiffness kp [N·m/rad]")
+    kg = Number(4.0e7, bounds=(1.0, 1e10), unit="N·m/rad", doc="Gear–load coupling torsional stiffness kg [N·m/rad]")
     cp = Number(3.0e4, bounds=(0.0, 1e7), unit="N·m·s/rad",
                  doc="Motor–pinion coupling torsional damping cp [N·m·s/rad]")
     cg = Number(3.0e4, bounds=(0.0, 1e7), unit="N·m·s/rad",
                  doc="Gear–load coupling torsional damping cg [N·m·s/rad]")
-    M1 = Number(11.9, bounds=(0.0, 1e4), unit="N·m", doc="Motor torque M1, constant [N·m]")
-    f_load = Number(18.4, bounds=(0.0, 1e3), inclusive_bounds=_POS, unit="Hz",
+    M1 = Number(11.9, bounds=(0.01, 1e4), unit="N·m",
+                 doc="Motor torque M1, constant [N·m]; the model keeps the teeth in contact, so it needs a load")
+    f_load = Number(18.4, bounds=(0.01, 1e3), unit="Hz",
                      doc="Load (gear) shaft speed, imposed [Hz]; the pinion turns at f_load·Z2/Z1")
     zeta = Number(0.07, bounds=(0.0, 1.0), unit="",
                    doc="Mesh damping ratio ζ [-]: c_t = 2ζ√(m_e/k̄)·k_t (SPEC §5, resolved Eq. 21)")
-    I1 = Number(None, allow_None=True, bounds=(0.0, 10.0), inclusive_bounds=_POS, unit="kg·m²",
+    I1 = Number(None, allow_None=True, bounds=(1e-9, 10.0), unit="kg·m²",
                  doc="Pinion inertia [kg·m²]; None: solid disc at the pitch radius, m1·R1²/2")
-    I2 = Number(None, allow_None=True, bounds=(0.0, 10.0), inclusive_bounds=_POS, unit="kg·m²",
+    I2 = Number(None, allow_None=True, bounds=(1e-9, 10.0), unit="kg·m²",
                  doc="Gear inertia [kg·m²]; None: solid disc at the pitch radius, m2·R2²/2")
-    Im = Number(1.0e-3, bounds=(0.0, 10.0), inclusive_bounds=_POS, unit="kg·m²",
+    Im = Number(1.0e-3, bounds=(1e-9, 10.0), unit="kg·m²",
                  doc="Motor inertia Im [kg·m²] (not in the paper; the vibration size depends strongly on it)")
     fs = Number(100e3, bounds=(0.0, 1e7), inclusive_bounds=_POS, unit="Hz",
                  doc="Sampling rate [Hz]; the record uses the nearest rate with a whole number of samples "
@@ -295,6 +295,11 @@ class DynamicsParams:
         if not self.fs > fmin:
             raise InputError("fs", f"{self.fs:g} Hz must exceed 2·max_harmonic·f_mesh = 2·{self.max_harmonic}·"
                                    f"{self.f_mesh:.4g} Hz = {fmin:.6g} Hz")
+        samples = self.n_rev * (self.fs / self.f_shaft)
+        if not samples <= MAX_RECORD_SAMPLES:
+            raise InputError("f_load", f"the record would hold {samples:.3g} samples (n_rev · fs / pinion speed "
+                                       f"{self.f_shaft:.4g} Hz), more than {MAX_RECORD_SAMPLES:.0e}: raise f_load "
+                                       "or lower fs or n_rev")
 
     # ---- construction --------------------------------------------------------------------------
     @classmethod

@@ -153,8 +153,8 @@ class Scenario:
         if not float(seeds).is_integer():
             raise InputError("seeds", f"must be a whole number in [1, 64], got {self.seeds!r}")
         object.__setattr__(self, "seeds", int(seeds))
-        object.__setattr__(self, "flank_area_mm2", check_range("flank_area_mm2", self.flank_area_mm2, 0.0, 1e6,
-                                                               lo_open=True, unit=" mm²"))
+        object.__setattr__(self, "flank_area_mm2", check_range("flank_area_mm2", self.flank_area_mm2, 0.01, 1e6,
+                                                               unit=" mm²"))
         if len(self.conditions) < 3:
             raise InputError("conditions", f"need at least 3 health conditions to rank features, got {len(self.conditions)}")
         names = [c.name for c in self.conditions]

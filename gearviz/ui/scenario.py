@@ -299,8 +299,10 @@ class ScenarioPanel(pn.viewable.Viewer):
                 self._syncing = False
                 v = 5.0
             self._submit(snr_db=v)
-        else:
+        elif choice in SNR_LEVELS:
             self._submit(snr_db=SNR_LEVELS[choice])
+        else:
+            raise InputError("snr", f"unknown noise choice {choice!r}; allowed: {', '.join([*SNR_LEVELS, 'custom'])}")
 
     def _set_snr_text(self, text: str) -> None:
         self._submit(snr_db=parse_number(text, allow_none=True, field="snr_db"))

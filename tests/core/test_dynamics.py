@@ -430,3 +430,10 @@ def test_undamped_system_is_rejected():
     with pytest.raises(InputError) as e:
         simulate(SMOOTH, KBAR, p)
     assert e.value.field == "damping"
+
+
+def test_a_record_too_long_to_allocate_is_refused_naming_the_field():
+    from gearviz.dynamics import MAX_RECORD_SAMPLES
+    with pytest.raises(InputError) as e:
+        params(f_load=0.01, fs=1e7, n_rev=1000)
+    assert e.value.field == "f_load" and f"{MAX_RECORD_SAMPLES:.0e}" in str(e.value)

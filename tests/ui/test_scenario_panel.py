@@ -37,3 +37,44 @@ def test_bad_labels_are_refused_with_the_reason_and_the_box_shows_the_accepted_o
     assert message in state.error and state.scenario is good
     assert panel._alert.visible and message in panel._alert.object
     assert panel._labels.value == ""
+
+
+ODD_TEXT = ["", " ", "abc", "nan", "inf", "-inf", "1e308", "-1e308", "0", "-0", "1,5", "١٢", "1e-320", "5e-324", "None"]
+ODD_INT = [0, -1, 10**9, -(10**9)]
+
+
+def test_every_scenario_field_takes_any_text_without_an_escaping_error():
+    """Each text field of the sidebar, fed odd text: accepted (a valid scenario) or refused with a message naming
+    the field; never an exception out of the widget callback, and the state always holds a valid result."""
+    state = SessionState(scenario=Scenario())
+    panel = ScenarioPanel(state)
+    boxes = {**{n: w for n, w in panel.widgets.items() if hasattr(w, "value_input") or isinstance(w.value, str)},
+             "labels": panel._labels, "n_harmonics": panel._n_harm, "flank_area_mm2": panel._flank}
+    for name, box in boxes.items():
+        if not isinstance(box.value, str):
+            continue
+        for text in ODD_TEXT:
+            before = state.scenario
+            box.value = text
+            assert state.result is not None and state.result.scenario == state.scenario
+            assert "internal error" not in state.error, (name, text, state.error)   # a reason, naming the field
+            if state.scenario is before and state.error:
+                assert panel._alert.visible, (name, text)
+            if state.scenario != Scenario():
+                state.submit(Scenario())                       # back to the default for the next value
+            panel._alert.visible = False
+            state.error = ""
+
+
+def test_every_integer_field_takes_any_number_without_an_escaping_error():
+    state = SessionState(scenario=Scenario())
+    panel = ScenarioPanel(state)
+    ints = {n: w for n, w in panel.widgets.items() if isinstance(w.value, int) and not isinstance(w.value, bool)}
+    assert {"Z1", "Z2", "seeds"} <= set(ints)
+    for name, box in ints.items():
+        for v in ODD_INT:
+            box.value = v
+            assert state.result is not None and state.result.scenario == state.scenario, (name, v)
+            assert state.scenario == Scenario() or state.error == "", (name, v)
+            if state.scenario != Scenario():
+                state.submit(Scenario())
