@@ -42,6 +42,7 @@ __all__ = ["PitEditor", "pits_frame", "free_spot"]
 
 PIT_COLUMNS = ("u_mm", "z_mm", "radius_mm", "depth_mm")
 PIT_TITLES = {"u_mm": "u [mm]", "z_mm": "z [mm]", "radius_mm": "r [mm]", "depth_mm": "δ [mm]"}
+COPY_PROMPT, COPY_ALL = "choose a tooth…", "every other tooth"
 STRIP_TOP = 60.0
 """Pitted-area percentage at the dark end of the tooth strip's colour scale."""
 
@@ -106,6 +107,11 @@ class PitEditor(FigureView):
                                          description="Delete the pits selected in the table")
         self._clear = pn.widgets.Button(name="clear tooth", button_type="light", width=100, css_classes=["gv-pit-clear"],
                                         description="Remove every pit of this tooth")
+        self._copy = pn.widgets.Select(name="copy these pits to", options=[COPY_PROMPT], value=COPY_PROMPT, width=150,
+                                       css_classes=["gv-pit-copy"],
+                                       description="Replace the pits of another tooth of this condition (or of every "
+                                                   "other tooth) by a copy of this tooth's pits")
+        self._copy.param.watch(self._on_copy, "value")
         # StaticText, not Markdown: a Markdown update makes Bokeh recompute the whole document (~0.3 s)
         self._info = pn.widgets.StaticText(value="", margin=(0, 10), sizing_mode="stretch_width")
         self._alert = pn.pane.Alert("", alert_type="danger", visible=False, sizing_mode="stretch_width",
@@ -248,6 +254,10 @@ class PitEditor(FigureView):
             if self.tooth > z - 1:
                 self.tooth = z - 1
             set_value(self._tooth_input, self.tooth)
+            options = self._copy_options()
+            if list(self._copy.options) != options:
+                self._copy.options = options
+            set_value(self._copy, COPY_PROMPT)
             pits = self._current_pits()
             frame = pits_frame(pits)
             if not frame.equals(self._table.value):
@@ -304,14 +314,20 @@ class PitEditor(FigureView):
     # ---- edits ------------------------------------------------------------------------------------------------
     def _submit_pits(self, pits: Sequence[Pit]) -> bool:
         """Replace the selected tooth's pits; one submit. Refused → message here and the last valid layout back."""
+        return self._submit_teeth({self.tooth: tuple(pits)})
+
+    def _submit_teeth(self, teeth: dict[int, tuple[Pit, ...]]) -> bool:
+        """Replace the pits of the given teeth of the edited condition; one submit (see :meth:`_submit_pits`)."""
         try:
             sc = self.state.scenario
             i = self._cond_index()
             cond = sc.conditions[i]
-            if tuple(pits) == tuple(cond.layout.teeth[self.tooth]):
+            layout = cond.layout
+            for j, pits in teeth.items():
+                layout = layout.with_tooth(j, pits)
+            if layout.teeth == cond.layout.teeth:
                 return True
-            new = Condition(cond.name, cond.layout.with_tooth(self.tooth, pits), cond.label)
-            conditions = sc.conditions[:i] + (new,) + sc.conditions[i + 1:]
+            conditions = sc.conditions[:i] + (Condition(cond.name, layout, cond.label),) + sc.conditions[i + 1:]
             ok = self.state.submit(conditions=conditions)
         except Exception as e:  # noqa: BLE001 - never a traceback on the page
             log.exception("pit edit failed")
@@ -360,10 +376,29 @@ class PitEditor(FigureView):
     def _on_clear(self, *_: Any) -> None:
         self._submit_pits(())
 
+    def _copy_options(self) -> list[str]:
+        return [COPY_PROMPT, COPY_ALL, *(f"tooth {j}" for j in range(self._z()) if j != self.tooth)]
+
+    def _on_copy(self, event: Any) -> None:
+        """Copy the edited tooth's pits onto another tooth (or every other tooth) of the same condition."""
+        if self._syncing or event.new in (None, COPY_PROMPT):
+            return
+        try:
+            pits = self._current_pits()
+            z = self._z()
+            targets = [j for j in range(z) if j != self.tooth] if event.new == COPY_ALL else [int(event.new.split()[-1])]
+            self._submit_teeth({j: pits for j in targets if 0 <= j < z})
+        except Exception:  # noqa: BLE001 - never a traceback on the page
+            log.exception("pit copy failed")
+        finally:
+            self._syncing = True
+            self._copy.value = COPY_PROMPT
+            self._syncing = False
+
     def __panel__(self) -> pn.viewable.Viewable:
         if self._key is None:
             super().update()
-        controls = pn.Row(self._cond_select, self._tooth_input, self._add, self._delete, self._clear,
+        controls = pn.Row(self._cond_select, self._tooth_input, self._add, self._delete, self._clear, self._copy,
                           sizing_mode="stretch_width")
         return pn.Column(controls, self._alert, self._message, self._holder,
                          pn.Row(self._table, self._info, sizing_mode="stretch_width"), sizing_mode="stretch_width")

@@ -86,3 +86,20 @@ def test_the_waveforms_switch_between_one_figure_and_one_per_condition():
     assert len(wave._figs) == 4 and [f.title.text for f in wave._figs] == [f"{n}: RAW" for n in NAMES]
     np.testing.assert_array_equal(_data(wave, "wave:severe")["w"], data)
     assert len({id(f.y_range) for f in wave._figs}) == 1       # one common scale
+
+
+def test_the_pit_editor_copies_a_tooths_pits_to_another_tooth_or_to_every_tooth():
+    state = SessionState(scenario=Scenario())
+    pits, stiff, _, _ = _views(state)
+    pits.condition, pits.tooth = "slight", 3
+    src = state.scenario.conditions[1].layout.teeth[3]
+    assert src and not state.scenario.conditions[1].layout.teeth[10]
+    kt = _data(stiff, "kt:slight")["k_t"]
+    pits._copy.value = "tooth 10"
+    lay = state.scenario.conditions[1].layout
+    assert lay.teeth[10] == src and lay.teeth[3] == src and pits._copy.value.startswith("choose")
+    assert not np.array_equal(_data(stiff, "kt:slight")["k_t"], kt)
+    assert "tooth 3" not in pits._copy.options                  # not onto itself
+    pits._copy.value = "every other tooth"
+    assert all(t == src for t in state.scenario.conditions[1].layout.teeth)
+    assert state.scenario.conditions[0].layout.n_pits == 0       # other conditions untouched
