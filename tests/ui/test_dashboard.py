@@ -4,7 +4,7 @@ Read back from the page itself: the plotted data come from the Bokeh document (`
 sources are named ``kt:<condition>:source``, ``wave:<condition>:source``, …), texts from the rendered DOM
 (shadow roots included). Screenshots of every view go to ``docs/screenshot_*.png``.
 
-Tests 01–05, 07 and 08 share one page (a session, opened once: a page load takes ~10 s on the 2-core CI
+Tests 01–05, 07 and 08 share one page (a session, opened once: a page load takes ~4–6 s on the 2-core CI
 machine) and run in order: render → damping → pit → invalid pit → studies → isolation → odd values.
 """
 
