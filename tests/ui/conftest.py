@@ -23,6 +23,25 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def wait_for_liveness(port: int, alive=lambda: True, timeout: float = 60.0, what: str = "the panel server") -> None:
+    """Poll ``/liveness`` on loopback until it answers; fail if ``alive()`` turns False or after ``timeout``."""
+    deadline = time.time() + timeout
+    while True:
+        try:
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/liveness", timeout=2)
+            return
+        except Exception:
+            if not alive() or time.time() > deadline:
+                raise RuntimeError(f"{what} did not start") from None
+            time.sleep(0.2)
+
+
+@pytest.fixture(scope="session")
+def liveness():
+    """:func:`wait_for_liveness`, for test modules that start their own server."""
+    return wait_for_liveness
+
+
 @pytest.fixture(scope="session")
 def app_url():
     """`panel serve app.py` on loopback; yields the app URL; the server is killed by PID afterwards."""
@@ -34,15 +53,7 @@ def app_url():
         cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     url = f"http://127.0.0.1:{port}/app"
     try:
-        deadline = time.time() + 60
-        while True:
-            try:
-                urllib.request.urlopen(f"http://127.0.0.1:{port}/liveness", timeout=2)
-                break
-            except Exception:
-                if proc.poll() is not None or time.time() > deadline:
-                    raise RuntimeError("panel serve did not start; see test-results-serve.log") from None
-                time.sleep(0.3)
+        wait_for_liveness(port, alive=lambda: proc.poll() is None, what="panel serve (see test-results-serve.log)")
         yield url
     finally:
         os.killpg(proc.pid, signal.SIGTERM)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import socket
 import threading
 import time
-import urllib.request
 from pathlib import Path
 
 import numpy as np
@@ -58,7 +57,7 @@ class Sessions:
 
 
 @pytest.fixture(scope="module")
-def served():
+def served(liveness):
     """Both components on their own routes (`/ranking`, `/studies`), on loopback; stopped afterwards."""
     port = _free_port()
     sessions = Sessions()
@@ -66,15 +65,7 @@ def served():
                       address="127.0.0.1", port=port, threaded=True, show=False,
                       websocket_origin=[f"127.0.0.1:{port}"], liveness=True)
     try:
-        deadline = time.time() + 30
-        while True:
-            try:
-                urllib.request.urlopen(f"http://127.0.0.1:{port}/liveness", timeout=2)
-                break
-            except Exception:
-                if time.time() > deadline:
-                    raise RuntimeError("panel server did not start") from None
-                time.sleep(0.2)
+        liveness(port, timeout=30)
         yield f"http://127.0.0.1:{port}", sessions
     finally:
         server.stop()
