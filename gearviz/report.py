@@ -135,13 +135,15 @@ def report_html(res: StudyResult, table2: Mapping[str, Mapping[str, Sequence[flo
     sc = res.scenario
     geo = sc.geometry()
     noise_text = "no noise" if sc.snr_db is None else f"SNR {sc.snr_db:g} dB, {sc.seeds} seed(s)"
+    label_text = ("given per condition" if any(c.label is not None for c in sc.conditions)
+                  else "largest pitted-area fraction")
     periods = max((len(v) for parts in table2.values() for v in parts.values()), default=0)
     intro = Div(width=_W, text=_CSS + (
         "<h1>gearviz: pitting propagation study</h1>"
         f"<p>Gear pair Z1 = {geo.pinion.Z}, Z2 = {geo.gear.Z}, m = {geo.pinion.m * 1e3:g} mm, face width "
         f"{geo.L * 1e3:g} mm; ζ = {sc.zeta:g}, {html.escape(noise_text)}; conditions "
         f"{html.escape(', '.join(c.name for c in sc.conditions))} with labels "
-        f"{', '.join(f'{v:.3f}' for v in res.labels)} (largest pitted-area fraction). Model and equations: "
+        f"{', '.join(f'{v:.3f}' for v in res.labels)} ({label_text}). Model and equations: "
         "SPEC.md; paper: Liang, Liu, Pan and Zuo.</p>"
         f"<h2>{html.escape(table_title)}</h2>" + _table(
             ["condition", "part", *map(str, range(1, periods + 1))],

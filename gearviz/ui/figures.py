@@ -123,6 +123,7 @@ class FigureView(pn.viewable.Viewer):
         self._sources: dict[str, ColumnDataSource] = {}
         self._last: dict[str, tuple[Any, ...]] = {}
         self._writing = False
+        self._shown = False
         self._message = pn.pane.Alert("", alert_type="warning", visible=False, sizing_mode="stretch_width")
         self._panes: list[pn.pane.Bokeh] = []
         self._holder = pn.Column(sizing_mode="stretch_width")
@@ -171,7 +172,14 @@ class FigureView(pn.viewable.Viewer):
         self._last.pop(name, None)
 
     def _on_change(self, *_: Any) -> None:
-        self.update()
+        if self._shown:   # a view on a tab never opened does no work; it draws when first shown
+            self.update()
+
+    def _first_show(self) -> None:
+        """Called by ``__panel__``: from now on the view follows the state."""
+        self._shown = True
+        if self._key is None:
+            self.update()
 
     def update(self) -> None:
         """Show the current result: new figures on a structural change, else new data where it changed."""
@@ -212,8 +220,7 @@ class FigureView(pn.viewable.Viewer):
         return [self._holder]
 
     def __panel__(self) -> pn.viewable.Viewable:
-        if self._key is None:
-            self.update()
+        self._first_show()
         return pn.Column(*self._controls, self._message, self._holder, sizing_mode="stretch_width")
 
 

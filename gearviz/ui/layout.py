@@ -173,7 +173,7 @@ def _downloads(state: SessionState) -> pn.Column:
 
 
 def _report_controls(state: SessionState) -> list[pn.viewable.Viewable]:
-    """"build report" → the studies of the scenario on screen and the standalone report (≈ 10 s, with a spinner),
+    """"build report" → the studies of the scenario on screen and the standalone report (≈ 6 s, with a spinner),
     then "save report" downloads it. A later change of scenario withdraws the report (it would be stale)."""
     build = pn.widgets.Button(name="build report (HTML)", button_type="primary", sizing_mode="stretch_width",
                               css_classes=["gv-report-build"],
@@ -186,7 +186,7 @@ def _report_controls(state: SessionState) -> list[pn.viewable.Viewable]:
 
     async def on_build(_: Any) -> None:
         build.loading, build.disabled, save.visible = True, True, False
-        note.value = "running the damping and noise studies and drawing the report (≈ 10 s) …"
+        note.value = "running the damping and noise studies and drawing the report (≈ 6 s) …"
         await asyncio.sleep(0.05)   # let the page show the spinner before the work blocks this session
         t0 = time.perf_counter()
         try:

@@ -206,7 +206,7 @@ class PitEditor(FigureView):
     def _refresh(self, res: StudyResult) -> None:
         key = (res.scenario.conditions, self.condition, self.tooth)
         self.put("strip", key, lambda: self._strip_columns(res))
-        self.put("flank", key, lambda: {c: pits_frame(self._current_pits())[c].to_numpy() for c in PIT_COLUMNS})
+        self.put("flank", key, lambda: {c: col.to_numpy() for c, col in pits_frame(self._current_pits()).items()})
         sc = res.scenario
         cond = sc.conditions[self._cond_index()]
         titles = ((self._strip_fig, f"Pinion teeth of '{cond.name}' (tap one to edit it; colour: pitted % of the "
@@ -396,8 +396,7 @@ class PitEditor(FigureView):
             self._syncing = False
 
     def __panel__(self) -> pn.viewable.Viewable:
-        if self._key is None:
-            super().update()
+        self._first_show()
         controls = pn.Row(self._cond_select, self._tooth_input, self._add, self._delete, self._clear, self._copy,
                           sizing_mode="stretch_width")
         return pn.Column(controls, self._alert, self._message, self._holder,

@@ -103,3 +103,12 @@ def test_the_pit_editor_copies_a_tooths_pits_to_another_tooth_or_to_every_tooth(
     pits._copy.value = "every other tooth"
     assert all(t == src for t in state.scenario.conditions[1].layout.teeth)
     assert state.scenario.conditions[0].layout.n_pits == 0       # other conditions untouched
+
+
+def test_a_view_never_shown_does_no_work_until_it_is_shown():
+    state = SessionState(scenario=Scenario())
+    spec = SpectrumView(state)                  # like the Spectrum tab before it is first opened
+    assert state.submit(zeta=0.12)
+    assert spec._key is None and not spec._sources
+    spec.__panel__()
+    assert {f"spec:{n}" for n in NAMES} <= set(spec._sources)
