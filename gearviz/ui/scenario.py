@@ -372,13 +372,13 @@ class ScenarioPanel(pn.viewable.Viewer):
             self._name_inputs.append(name)
             preset.param.watch(self._callback(lambda v, i=i: self._reset(i, v)), "value")
             remove.on_click(self._callback(lambda _, i=i: self._remove(i)))
-            tag = pn.widgets.StaticText(value=self._tag(i, c), margin=(8, 2), styles={"font-size": "11px"})
+            tag = pn.widgets.StaticText(value="", margin=(8, 2), styles={"font-size": "11px"})   # filled by sync()
             self._tags.append(tag)
             rows.append(pn.Row(name, preset, remove, tag, sizing_mode="stretch_width"))
         return rows
 
-    def _tag(self, i: int, c: Condition) -> str:
-        label = self.state.scenario.labels()[i] if i < len(self.state.scenario.conditions) else float("nan")
+    @staticmethod
+    def _tag(i: int, c: Condition, label: float) -> str:
         return f"{c.layout.n_pits} pits, label {label:.3g}" + (" (reference)" if i == 0 else "")
 
     # ---- state → widgets -------------------------------------------------------------------------------------------
@@ -407,14 +407,15 @@ class ScenarioPanel(pn.viewable.Viewer):
             set_value(self._n_harm, _fmt(sc.n_harmonics))
             set_value(self._sb, sc.sideband_orders)
             set_value(self._flank, _fmt(sc.flank_area_mm2))
+            labels = sc.labels()
             given = any(c.label is not None for c in sc.conditions)
-            set_value(self._labels, ", ".join(f"{v:g}" for v in sc.labels()) if given else "")
+            set_value(self._labels, ", ".join(f"{v:g}" for v in labels) if given else "")
             key = tuple(c.name for c in sc.conditions)
             if key != self._cond_names:      # new rows only when conditions are added, removed or renamed
                 self._cond_names = key
                 self._conditions.objects = self._condition_rows()
             for i, (tag, box, c) in enumerate(zip(self._tags, self._name_inputs, sc.conditions, strict=True)):
-                text = self._tag(i, c)
+                text = self._tag(i, c, labels[i])
                 if tag.value != text:
                     tag.value = text
                 set_value(box, c.name)
