@@ -21,7 +21,7 @@ import numpy as np
 
 from .dynamics import DynamicsConfig, DynamicsParams, DynamicsResult
 from .dynamics import simulate as simulate_dynamics
-from .errors import InputError
+from .errors import InputError, check_int
 from .geometry import GearPair, PairGeometry
 from .pitting import LEVELS, PitLayout, preset_layout, validate_layout
 from .signals import SignalSet, make_signals
@@ -93,7 +93,7 @@ def _layout(layout: PitLayout | str | None, geo: PairGeometry, tooth: int) -> Pi
     if isinstance(layout, str):
         if layout not in LEVELS:
             raise InputError("level", f"{layout!r} is not one of {', '.join(LEVELS)}")
-        return preset_layout(layout, geo, n=tooth)
+        return preset_layout(layout, geo, n=check_int("tooth", tooth, 0, geo.pinion.Z - 1))
     return validate_layout(layout, geo)
 
 

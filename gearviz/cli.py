@@ -9,23 +9,12 @@ from collections.abc import Sequence
 
 from .errors import InputError
 
-__all__ = ["main", "table2"]
-
-
-def table2(n: int = 3) -> dict[str, dict[str, list[float]]]:
-    """Eq. 10 reduction table (paper Table 2) of the three presets for the default pair, in percent."""
-    from .geometry import derive
-    from .pitting import preset_layout
-    from .stiffness import mesh_stiffness, reduction_table
-
-    geo = derive()
-    perfect = mesh_stiffness(geo)
-    start = (n - 3) % geo.pinion.Z
-    return {lvl: reduction_table(mesh_stiffness(geo, preset_layout(lvl, geo, n=n)), perfect, start_tooth=start).to_dict()
-            for lvl in ("slight", "moderate", "severe")}
+__all__ = ["main"]
 
 
 def _cmd_table2(args: argparse.Namespace) -> int:
+    from .reproduce import table2
+
     tab = table2(args.tooth)
     if args.json:
         print(json.dumps(tab))
@@ -64,10 +53,15 @@ def _snr(text: str) -> float | None:
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .api import simulate
+    from .outpaths import check_out_file
 
+    out = check_out_file(args.out, ".npz")
     sim = simulate(layout=args.level, zeta=args.zeta, snr_db=args.snr, seed=args.seed, method=args.method,
                    tooth=args.tooth, dynamics={"n_rev": args.revs, "fs": args.fs})
-    out = sim.to_npz(args.out)
+    try:
+        sim.to_npz(out)
+    except OSError as e:
+        raise InputError("--out", f"cannot write {out}: {e.strerror or e}") from None
     r = sim.record
     print(f"{args.level}: {r.n_rev} revolutions at {r.fs:.1f} Hz ({r.t.size} samples, method {r.method}); "
           f"mean y1 {r.y1.mean() * 1e6:.4f} µm (static {r.y1_static * 1e6:.4f} µm), "
@@ -93,10 +87,12 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
 
 def _add_reproduce(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("reproduce", help="re-run the paper's study: tables, rankings, studies and report.html")
-    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--out", required=True, help="output directory (new or empty, unless --force)")
+    p.add_argument("--force", action="store_true", help="write into a non-empty output directory")
     p.add_argument("--seeds", type=int, default=5, help="noise seeds per SNR level (default 5)")
     p.add_argument("--scheduler", default=None,
-                   help="run the study sweeps on Dask: 'local' for a LocalCluster or a scheduler address")
+                   help="run the study sweeps on Dask: 'local' for a LocalCluster or a scheduler address "
+                        "(tcp://host:8786; one that does not answer within 10 s is an error)")
     p.set_defaults(func=lambda a: __import__("gearviz.reproduce", fromlist=["main"]).main(a))
 
 
@@ -109,6 +105,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return args.func(args)
     except InputError as e:
         print(f"gearviz: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:  # a file that could not be written after the checks (disk full, removed folder)
+        print(f"gearviz: error: {e.strerror or e}{f': {e.filename}' if e.filename else ''}", file=sys.stderr)
         return 2
 
 

@@ -107,8 +107,8 @@ import numpy as np
 import param
 from numpy.typing import NDArray
 
-from .errors import InputError, check_range
-from .params import Integer, Number
+from .errors import InputError, check_int, check_range
+from .params import Integer, Number, check_param
 
 __all__ = [
     "STATE_NAMES",
@@ -151,8 +151,9 @@ class StiffnessFunction(Protocol):
 # Parameters
 # ---------------------------------------------------------------------------------------------------
 _POS = (False, True)   # (lower open, upper closed)
-MAX_RECORD_SAMPLES = 50_000_000
-"""Largest record [samples] a simulation accepts (≈ 3 GB of states): beyond it the arrays cannot be allocated."""
+MAX_RECORD_SAMPLES = 2_000_000
+"""Largest record [samples] a simulation accepts (its ten states take 160 MB; the signals and features of a
+scenario several times that)."""
 
 
 class DynamicsConfig(param.Parameterized):
@@ -211,21 +212,9 @@ _CONFIG_FIELDS = ("m1", "m2", "k1", "k2", "c1", "c2", "kp", "kg", "cp", "cg", "M
                   "I1", "I2", "Im", "fs", "n_rev", "max_harmonic", "theta0", "method", "solver")
 
 
-def _check_param(name: str, value: Any) -> float:
-    """Validate ``value`` against the bounds of ``DynamicsConfig.<name>`` (one source of the ranges)."""
-    p = DynamicsConfig.param[name]
-    (lo, hi), (ilo, ihi) = p.bounds, p.inclusive_bounds
-    return check_range(name, value, lo, hi, lo_open=not ilo, hi_open=not ihi,
-                       unit=f" {p.unit}" if getattr(p, "unit", "") else "")
-
-
-def _check_int(name: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(name, f"must be a whole number, got {value!r}")
-    if not float(value).is_integer():
-        raise InputError(name, f"must be a whole number, got {value!r}")
-    _check_param(name, value)
-    return int(value)
+def _check_param(name: str, value: Any) -> Any:
+    """``value`` checked against ``DynamicsConfig.<name>`` (type, bounds, choices: one source of the ranges)."""
+    return check_param(DynamicsConfig, name, value)
 
 
 @dataclass(frozen=True)
@@ -269,19 +258,12 @@ class DynamicsParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             name, v = f.name, getattr(self, f.name)
-            if name in ("method", "solver"):
-                objs = DynamicsConfig.param[name].objects
-                if v not in objs:
-                    raise InputError(name, f"must be one of {list(objs)}, got {v!r}")
-                continue
-            if name in ("n_rev", "max_harmonic"):
-                val: float | int = _check_int(name, v)
-            elif name in ("Z1", "Z2"):
-                if isinstance(v, bool) or not float(v).is_integer() or int(v) < 8:
-                    raise InputError(name, f"number of teeth must be a whole number ≥ 8, got {v!r}")
-                val = int(v)
+            if name in ("Z1", "Z2"):
+                val: Any = check_int(name, v, 8, 400)
             elif name in ("Rb1", "Rb2"):
-                val = check_range(name, v, 0.0, 10.0, lo_open=True, unit=" m")
+                val = check_range(name, v, 1e-4, 10.0, unit=" m")
+            elif name in ("I1", "I2") and v is None:
+                raise InputError(name, "must be a number here (resolve None with DynamicsConfig.snapshot)")
             else:
                 val = _check_param(name, v)
             object.__setattr__(self, name, val)
@@ -328,6 +310,11 @@ class DynamicsParams:
         return DynamicsParams(**kw)
 
     # ---- derived quantities --------------------------------------------------------------------
+    @property
+    def n_samples(self) -> int:
+        """Samples in the record, ``n_rev · S`` (:func:`record_grid`)."""
+        return self.n_rev * record_grid(self)[0]
+
     @property
     def f_shaft(self) -> float:
         """Pinion speed f1 = f_load·Z2/Z1 [Hz] (shaft frequency f_s of the paper)."""
@@ -909,7 +896,7 @@ def _periodic_start(M_total: NDArray[np.float64]) -> tuple[NDArray[np.float64], 
     Phi, c = M_total[:_NX, :_NX], M_total[:_NX, _NX]
     rho = float(np.abs(np.linalg.eigvals(Phi)).max())
     if not rho < 1.0 - 1e-6:
-        raise InputError("damping", f"the system has no unique attracting periodic steady state (spectral "
+        raise InputError("zeta", f"the system has no unique attracting periodic steady state (spectral "
                                     f"radius of the one-revolution map {rho:.9g}, must be below 1 − 1e-6); add "
                                     f"damping (c1, c2, cp, cg, zeta)")
     x0 = np.linalg.solve(np.eye(_NX) - Phi, c)

@@ -27,7 +27,7 @@ import numpy as np
 import param
 
 from .errors import InputError
-from .params import Integer, Number
+from .params import Integer, Number, check_param
 
 __all__ = ["GearPair", "ToothGeometry", "PairGeometry", "derive", "involute"]
 
@@ -218,23 +218,17 @@ def derive(*, Z1: int = 19, Z2: int = 31, module_mm: float = 3.2, pressure_angle
            face_width_mm: float = 38.1, youngs_modulus_gpa: float = 206.8, poisson: float = 0.3) -> PairGeometry:
     """Derive the pair geometry of SPEC §2, or raise :class:`InputError` naming the field at fault.
 
-    Checks: integer tooth counts ≥ 8, positive sizes, root circle below base circle (the model's
+    Checks: every value against :class:`GearPair`'s bounds (type and range), root circle below base circle (the model's
     cantilever starts at the base circle), no interference (contact starts above the pinion's and
     the gear's base circles), and contact ratio ε in (1, 2) as Eq. 9 assumes (one or two pairs).
     """
-    for name, z in (("Z1", Z1), ("Z2", Z2)):
-        if isinstance(z, bool) or not float(z).is_integer():
-            raise InputError(name, f"number of teeth must be a whole number, got {z!r}")
-        if int(z) < 8:
-            raise InputError(name, f"number of teeth must be at least 8, got {int(z)}")
-    for name, v, lo, hi in (("module_mm", module_mm, 0.0, 50.0),
-                            ("pressure_angle_deg", pressure_angle_deg, 10.0, 35.0),
-                            ("face_width_mm", face_width_mm, 0.0, 1000.0),
-                            ("youngs_modulus_gpa", youngs_modulus_gpa, 0.0, 2000.0),
-                            ("poisson", poisson, 0.0, 0.5)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v)) or not (lo < v < hi) and not (
-                name == "poisson" and v == 0.0):
-            raise InputError(name, f"{v!r} is outside the allowed range ({lo:g}, {hi:g})")
+    Z1 = check_param(GearPair, "Z1", Z1)
+    Z2 = check_param(GearPair, "Z2", Z2)
+    module_mm = check_param(GearPair, "module_mm", module_mm)
+    pressure_angle_deg = check_param(GearPair, "pressure_angle_deg", pressure_angle_deg)
+    face_width_mm = check_param(GearPair, "face_width_mm", face_width_mm)
+    youngs_modulus_gpa = check_param(GearPair, "youngs_modulus_gpa", youngs_modulus_gpa)
+    poisson = check_param(GearPair, "poisson", poisson)
     m = module_mm * 1e-3
     a0 = math.radians(pressure_angle_deg)
     g1 = _tooth(int(Z1), m, a0, "Z1")

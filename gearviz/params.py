@@ -11,9 +11,9 @@ from typing import Any
 
 import param
 
-from .errors import InputError
+from .errors import InputError, check_int, check_range, excerpt
 
-__all__ = ["Number", "Integer", "range_text"]
+__all__ = ["Number", "Integer", "range_text", "check_param"]
 
 
 def range_text(bounds: tuple[Any, Any], inclusive: tuple[bool, bool], unit: str = "") -> str:
@@ -24,6 +24,29 @@ def range_text(bounds: tuple[Any, Any], inclusive: tuple[bool, bool], unit: str 
     lo_s = "-inf" if lo is None else f"{lo:g}"
     hi_s = "inf" if hi is None else f"{hi:g}"
     return f"{left}{lo_s}, {hi_s}{right}{(' ' + unit) if unit else ''}"
+
+
+def check_param(owner: type[param.Parameterized], name: str, value: Any, field: str | None = None) -> Any:
+    """Check ``value`` against the schema of ``owner.<name>`` (type, bounds, choices) and return it normalised.
+
+    The one check of a parameter value that did not come through a widget (JSON, links, the Python API): the
+    bounds are the parameter's own, so the widgets, the CLI help and this check never disagree. ``field`` is
+    the name shown in the error (default ``name``).
+    """
+    p = owner.param[name]
+    field = field or name
+    if value is None and p.allow_None:
+        return None
+    if isinstance(p, param.Selector):
+        if not any(value == o and type(value) is type(o) for o in p.objects):
+            raise InputError(field, f"must be one of {', '.join(map(repr, p.objects))}, got {excerpt(value)}")
+        return value
+    unit = f" {p.unit}" if getattr(p, "unit", "") else ""
+    lo, hi = p.bounds or (None, None)
+    if isinstance(p, param.Integer):
+        return check_int(field, value, lo, hi, unit=unit)
+    ilo, ihi = p.inclusive_bounds
+    return check_range(field, value, lo, hi, lo_open=not ilo, hi_open=not ihi, unit=unit)
 
 
 class _Checked:

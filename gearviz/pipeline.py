@@ -37,12 +37,13 @@ import numpy as np
 from .cache import BoundedCache
 from .dynamics import DynamicsConfig, DynamicsParams, DynamicsResult
 from .dynamics import simulate as simulate_dynamics
-from .errors import InputError, check_range, parse_json
+from .errors import InputError, check_int, check_range, excerpt, parse_json
 from .features import FEATURE_NAMES, feature_matrix
 from .geometry import GearPair, PairGeometry, derive
+from .params import check_param
 from .pitting import LEVELS, PAPER_FLANK_AREA_MM2, PitLayout, pitted_area_fraction, preset_layout, validate_layout
 from .ranking import Score, check_labels, rank_features
-from .signals import SignalSet, make_signals
+from .signals import SNR_RANGE_DB, SignalSet, make_signals
 from .stiffness import MeshStiffness, mean_healthy_stiffness, mesh_stiffness
 
 __all__ = ["Condition", "Scenario", "Pipeline", "StudyResult", "FeatureScore", "shared_pipeline",
@@ -52,6 +53,13 @@ PAIR_FIELDS: tuple[str, ...] = tuple(n for n in GearPair.param if n != "name")
 DYNAMICS_FIELDS: tuple[str, ...] = tuple(n for n in DynamicsConfig.param if n not in ("name", "zeta"))
 
 Progress = Callable[[str, float], None]
+
+#: Per-scenario limits (also the per-session limits of a shared server, docs/deploy.md).
+MAX_CONDITIONS = 12
+MAX_SEEDS = 64
+MAX_NAME_CHARS = 40
+#: Largest total analysed: samples per record × conditions × noise seeds.
+MAX_WORK_SAMPLES = 40_000_000
 
 
 @dataclass(frozen=True)
@@ -65,12 +73,35 @@ class Condition:
     def to_dict(self) -> dict:
         return {"name": self.name, "label": self.label, "layout": self.layout.to_dict()}
 
-    @classmethod
-    def from_dict(cls, d: Mapping) -> Condition:
-        lab = d.get("label")
-        return cls(name=str(d["name"]), layout=PitLayout.from_dict(d["layout"]),
-                   label=None if lab is None else float(lab))
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip() or len(self.name) > MAX_NAME_CHARS:
+            raise InputError("condition name", f"must be a non-empty text of at most {MAX_NAME_CHARS} characters, "
+                                               f"got {excerpt(self.name)}")
+        if not isinstance(self.layout, PitLayout):
+            raise InputError(f"{self.name}.layout", f"must be a PitLayout, got {type(self.layout).__name__}")
+        if self.label is not None:
+            object.__setattr__(self, "label", check_range(f"{self.name}.label", self.label))
 
+    @classmethod
+    def from_dict(cls, d: Any, where: str = "condition") -> Condition:
+        if not isinstance(d, Mapping):
+            raise InputError(where, f"must be an object with 'name', 'layout' and optionally 'label', got {excerpt(d)}")
+        unknown = set(d) - {"name", "label", "layout"}
+        if unknown:
+            raise InputError(where, f"unknown keys {excerpt(sorted(map(str, unknown)))}; allowed: name, label, layout")
+        if "name" not in d or "layout" not in d:
+            raise InputError(where, "a condition needs a 'name' and a 'layout'")
+        name = d["name"]
+        if not isinstance(name, str):
+            raise InputError(f"{where}.name", f"must be a text, got {excerpt(name)}")
+        layout = d["layout"]
+        if not isinstance(layout, Mapping):
+            raise InputError(f"{name}.layout", f"must be an object with 'Z1' and 'teeth', got {excerpt(layout)}")
+        try:
+            lay = PitLayout.from_dict(layout)
+        except InputError as e:
+            raise InputError(f"{name}.{e.field}", e.message) from None
+        return cls(name=name, layout=lay, label=d.get("label"))
 
 @lru_cache(maxsize=64)
 def _geometry(pair: tuple[tuple[str, Any], ...]) -> PairGeometry:
@@ -98,12 +129,20 @@ def default_conditions(geo: PairGeometry | None = None, n: int = 3) -> tuple[Con
     return tuple(Condition(lvl, preset_layout(lvl, geo, n=n)) for lvl in LEVELS)
 
 
-def _freeze(d: Mapping[str, Any] | Sequence[tuple[str, Any]] | None, allowed: Sequence[str], what: str):
-    items = dict(d or {})
-    for k in items:
+def _freeze(d: Any, owner: type, allowed: Sequence[str], what: str) -> tuple[tuple[str, Any], ...]:
+    """Overrides as a sorted tuple of (field, value), each checked against ``owner``'s parameter schema."""
+    if d is None:
+        return ()
+    try:
+        items = dict(d)
+    except (TypeError, ValueError):
+        raise InputError(what, f"must map field names to values, got {excerpt(d)}") from None
+    out = {}
+    for k, v in items.items():
         if k not in allowed:
-            raise InputError(f"{what}.{k}", f"unknown field; allowed: {', '.join(allowed)}")
-    return tuple(sorted(items.items()))
+            raise InputError(f"{what}.{str(k)[:24]}", f"unknown field; allowed: {', '.join(allowed)}")
+        out[k] = check_param(owner, k, v)
+    return tuple(sorted(out.items()))
 
 
 @dataclass(frozen=True)
@@ -143,25 +182,44 @@ class Scenario:
     flank_area_mm2: float = PAPER_FLANK_AREA_MM2
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "pair", _freeze(self.pair, PAIR_FIELDS, "pair"))
-        object.__setattr__(self, "dynamics", _freeze(self.dynamics, DYNAMICS_FIELDS, "dynamics"))
-        object.__setattr__(self, "conditions", tuple(self.conditions))
-        object.__setattr__(self, "zeta", check_range("zeta", self.zeta, 0.0, 1.0))
+        set_ = object.__setattr__
+        set_(self, "pair", _freeze(self.pair, GearPair, PAIR_FIELDS, "pair"))
+        set_(self, "dynamics", _freeze(self.dynamics, DynamicsConfig, DYNAMICS_FIELDS, "dynamics"))
+        set_(self, "zeta", check_param(DynamicsConfig, "zeta", self.zeta))
         if self.snr_db is not None:
-            object.__setattr__(self, "snr_db", check_range("snr_db", self.snr_db, -60.0, 200.0, unit=" dB"))
-        seeds = check_range("seeds", self.seeds, 1, 64)
-        if not float(seeds).is_integer():
-            raise InputError("seeds", f"must be a whole number in [1, 64], got {self.seeds!r}")
-        object.__setattr__(self, "seeds", int(seeds))
-        object.__setattr__(self, "flank_area_mm2", check_range("flank_area_mm2", self.flank_area_mm2, 0.01, 1e6,
-                                                               unit=" mm²"))
-        if len(self.conditions) < 3:
-            raise InputError("conditions", f"need at least 3 health conditions to rank features, got {len(self.conditions)}")
+            set_(self, "snr_db", check_range("snr_db", self.snr_db, *SNR_RANGE_DB, unit=" dB"))
+        set_(self, "seeds", check_int("seeds", self.seeds, 1, MAX_SEEDS))
+        set_(self, "seed", check_int("seed", self.seed, 0, 2**31))
+        if self.n_harmonics is not None:
+            set_(self, "n_harmonics", check_int("n_harmonics", self.n_harmonics, 1, 1000))
+        set_(self, "sideband_orders", check_int("sideband_orders", self.sideband_orders, 1, 100))
+        set_(self, "flank_area_mm2", check_range("flank_area_mm2", self.flank_area_mm2, 0.01, 1e6, unit=" mm²"))
+        if isinstance(self.conditions, str | bytes | Mapping):
+            raise InputError("conditions", f"must be a list of health conditions, got {excerpt(self.conditions)}")
+        set_(self, "conditions", tuple(self.conditions))
+        n = len(self.conditions)
+        if not 3 <= n <= MAX_CONDITIONS:
+            raise InputError("conditions", f"need at least 3 (and at most {MAX_CONDITIONS}) health conditions to "
+                                           f"rank features, got {n}")
+        for c in self.conditions:
+            if not isinstance(c, Condition):
+                raise InputError("conditions", f"each must be a Condition, got {excerpt(c)}")
         names = [c.name for c in self.conditions]
         if len(set(names)) != len(names):
-            raise InputError("conditions", f"condition names must be unique, got {names}")
-        # the gear pair and the dynamics overrides against their bounds now (memoised), not at the first run
-        self.dynamics_params()
+            raise InputError("conditions", f"condition names must be unique, got {excerpt(names, 120)}")
+        # the pair, the dynamics and every layout against their bounds now (memoised), not at the first run
+        geo = self.geometry()
+        for c in self.conditions:
+            try:
+                validate_layout(c.layout, geo)
+            except InputError as e:
+                raise InputError(f"{c.name}.{e.field}", e.message) from None
+        samples = self.dynamics_params().n_samples
+        work = samples * n * self.seeds
+        if work > MAX_WORK_SAMPLES:
+            raise InputError("seeds", f"{n} conditions × {self.seeds} seeds × {samples:,} samples per record = "
+                                      f"{work:,} samples to analyse, more than the limit {MAX_WORK_SAMPLES:,}: "
+                                      "use fewer seeds or conditions, or a shorter record (n_rev, fs)")
 
     def replace(self, **changes: Any) -> Scenario:
         return replace(self, **changes)
@@ -174,9 +232,12 @@ class Scenario:
         return _dynamics(self.dynamics, self.zeta, self.geometry())
 
     def labels(self) -> np.ndarray:
-        """Per-condition labels: given ones, else the largest pitted-area fraction of any tooth (SPEC §8)."""
+        """Per-condition labels: given ones, else the largest pitted-area fraction of any tooth (docs/model.md §8)."""
         lab = [c.label if c.label is not None else float(pitted_area_fraction(c.layout, self.flank_area_mm2).max())
                for c in self.conditions]
+        if np.ptp(lab) == 0 and any(c.label is None for c in self.conditions):
+            raise InputError("conditions", "every condition has the same damage label (largest pitted area of a "
+                                           "tooth): pit some condition more, or give labels")
         return check_labels(lab, len(lab))
 
     def noise_seeds(self) -> tuple[int | None, ...]:
@@ -193,13 +254,24 @@ class Scenario:
         return json.dumps(self.to_dict(), **kw)
 
     @classmethod
-    def from_dict(cls, d: Mapping) -> Scenario:
+    def from_dict(cls, d: Any) -> Scenario:
+        if not isinstance(d, Mapping):
+            raise InputError("scenario", f"must be a JSON object of scenario fields, got {excerpt(d)}")
         kw = dict(d)
-        if "conditions" in kw:
-            kw["conditions"] = tuple(Condition.from_dict(c) for c in kw["conditions"])
         unknown = set(kw) - {f for f in cls.__dataclass_fields__}
         if unknown:
-            raise InputError("scenario", f"unknown keys {sorted(unknown)}")
+            raise InputError("scenario", f"unknown keys {excerpt(sorted(map(str, unknown)), 120)}")
+        for key in ("pair", "dynamics"):
+            if key in kw and not isinstance(kw[key], Mapping):
+                raise InputError(key, f"must be an object of field: value, got {excerpt(kw[key])}")
+        if "conditions" in kw:
+            conds = kw["conditions"]
+            if not isinstance(conds, list):
+                raise InputError("conditions", f"must be a list of health conditions, got {excerpt(conds)}")
+            if not 3 <= len(conds) <= MAX_CONDITIONS:
+                raise InputError("conditions", f"need at least 3 (and at most {MAX_CONDITIONS}) health conditions, "
+                                               f"got {len(conds)}")
+            kw["conditions"] = tuple(Condition.from_dict(c, where=f"conditions[{i}]") for i, c in enumerate(conds))
         return cls(**kw)
 
     @classmethod

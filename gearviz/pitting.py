@@ -34,11 +34,12 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
-from .errors import InputError, parse_json
-from .geometry import PairGeometry
+from .errors import InputError, check_int, check_range, excerpt, parse_json
+from .geometry import GearPair, PairGeometry
 
 __all__ = [
     "Pit", "PitLayout", "LEVELS", "PAPER_FLANK_AREA_MM2", "preset_layout", "validate_layout",
@@ -46,6 +47,10 @@ __all__ = [
 ]
 
 PAPER_FLANK_AREA_MM2 = 194.0
+#: Work bounds of one layout (the severe preset has 36 pits on its worst tooth, 96 in all).
+MAX_PITS_PER_TOOTH = 200
+MAX_PITS = 2000
+_PIT_FIELDS = ("u_mm", "z_mm", "radius_mm", "depth_mm")
 LEVELS = ("perfect", "slight", "moderate", "severe")
 
 # SPEC §3 table: offset from the most damaged tooth n -> pits per row (a list: the severe tooth n has two rows)
@@ -82,13 +87,18 @@ class Pit:
         return {"u_mm": self.u_mm, "z_mm": self.z_mm, "radius_mm": self.radius_mm, "depth_mm": self.depth_mm}
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, float], where: str = "pit") -> Pit:
-        try:
-            return cls(**{k: float(d[k]) for k in ("u_mm", "z_mm", "radius_mm", "depth_mm")})
-        except KeyError as e:
-            raise InputError(where, f"missing key {e.args[0]!r}; a pit needs u_mm, z_mm, radius_mm, depth_mm") from None
-        except (TypeError, ValueError):
-            raise InputError(where, f"pit fields must be numbers, got {dict(d)!r}") from None
+    def from_dict(cls, d: Any, where: str = "pit") -> Pit:
+        if not isinstance(d, Mapping):
+            raise InputError(where, f"a pit must be an object with u_mm, z_mm, radius_mm, depth_mm; got {excerpt(d)}")
+        missing = [k for k in _PIT_FIELDS if k not in d]
+        if missing:
+            raise InputError(where, f"missing key {missing[0]!r}; a pit needs u_mm, z_mm, radius_mm, depth_mm")
+        extra = set(d) - set(_PIT_FIELDS)
+        if extra:
+            raise InputError(where, f"unknown keys {excerpt(sorted(map(str, extra)))}; a pit has u_mm, z_mm, radius_mm, "
+                                    "depth_mm")
+        # finite real numbers here; their ranges depend on the gear pair (validate_layout)
+        return cls(**{k: check_range(f"{where}.{k}", d[k], -1e4, 1e4, unit=" mm") for k in _PIT_FIELDS})
 
     @property
     def area_mm2(self) -> float:
@@ -138,26 +148,34 @@ class PitLayout:
         return json.dumps(self.to_dict(), **kw)
 
     @classmethod
-    def from_dict(cls, d: Mapping) -> PitLayout:
-        try:
-            Z1 = int(d["Z1"])
-        except (KeyError, TypeError, ValueError):
-            raise InputError("Z1", "a pit layout needs an integer 'Z1' (number of pinion teeth)") from None
-        if Z1 < 8:
-            raise InputError("Z1", f"number of teeth must be at least 8, got {Z1}")
-        teeth: list[tuple[Pit, ...]] = [() for _ in range(Z1)]
+    def from_dict(cls, d: Any) -> PitLayout:
+        """The layout of :meth:`to_dict`'s shape; every size is bounded before anything is allocated."""
+        if not isinstance(d, Mapping):
+            raise InputError("layout", f"must be an object with 'Z1' and 'teeth', got {excerpt(d)}")
+        if "Z1" not in d:
+            raise InputError("Z1", "a pit layout needs an integer 'Z1' (number of pinion teeth)")
+        lo, hi = GearPair.param["Z1"].bounds
+        Z1 = check_int("Z1", d["Z1"], lo, hi)
         raw = d.get("teeth", {})
         if not isinstance(raw, Mapping):
-            raise InputError("teeth", "must map tooth index (0-based) to a list of pits")
+            raise InputError("teeth", f"must map tooth index (0-based) to a list of pits, got {excerpt(raw)}")
+        name = d.get("name", "")
+        if not isinstance(name, str) or len(name) > 80:
+            raise InputError("layout.name", f"must be a text of at most 80 characters, got {excerpt(name)}")
+        teeth: list[tuple[Pit, ...]] = [() for _ in range(Z1)]
+        total = 0
         for key, pits in raw.items():
-            try:
-                j = int(key)
-            except ValueError:
-                raise InputError("teeth", f"tooth key {key!r} is not an integer index") from None
+            if not (isinstance(key, str) and key.isdecimal() and len(key) <= 4):
+                raise InputError("teeth", f"tooth key {excerpt(key)} is not a tooth index in [0, {Z1 - 1}]")
+            j = int(key)
             if not 0 <= j < Z1:
                 raise InputError(f"tooth[{j}]", f"tooth index is outside the allowed range [0, {Z1 - 1}]")
+            if not isinstance(pits, list | tuple):
+                raise InputError(f"tooth[{j}]", f"must be a list of pits, got {excerpt(pits)}")
+            total += len(pits)
+            check_pit_counts(j, len(pits), total)
             teeth[j] = tuple(Pit.from_dict(p, where=f"tooth[{j}].pit[{k}]") for k, p in enumerate(pits))
-        return cls(teeth=tuple(teeth), name=str(d.get("name", "")))
+        return cls(teeth=tuple(teeth), name=name)
 
     @classmethod
     def from_json(cls, text: str) -> PitLayout:
@@ -181,8 +199,7 @@ def preset_layout(level: str, geo: PairGeometry, n: int = 3, radius_mm: float = 
     if level not in _PRESETS:
         raise InputError("level", f"{level!r} is not one of {', '.join(LEVELS)}")
     Z1 = geo.pinion.Z
-    if not 0 <= n < Z1:
-        raise InputError("n", f"most damaged tooth {n} is outside the allowed range [0, {Z1 - 1}]")
+    n = check_int("n", n, 0, Z1 - 1)
     pitch = geo.pinion.pitch_height * 1e3
     L = geo.L * 1e3
     layout = PitLayout.healthy(Z1, name=level)
@@ -204,9 +221,16 @@ def pitted_area_fraction(layout: PitLayout, flank_area: float = PAPER_FLANK_AREA
     return np.array([sum(p.area_mm2 for p in pits) for pits in layout.teeth]) / flank_area
 
 
+def check_pit_counts(tooth: int, on_tooth: int, total: int) -> None:
+    """Refuse more than :data:`MAX_PITS_PER_TOOTH` pits on one tooth or :data:`MAX_PITS` in one layout."""
+    if on_tooth > MAX_PITS_PER_TOOTH:
+        raise InputError(f"tooth[{tooth}]", f"{on_tooth} pits on one tooth; at most {MAX_PITS_PER_TOOTH} are allowed")
+    if total > MAX_PITS:
+        raise InputError(f"tooth[{tooth}]", f"{total} pits in one layout; at most {MAX_PITS} are allowed")
+
+
 def _check_number(where: str, v: float) -> None:
-    if not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise InputError(where, f"must be a finite number, got {v!r}")
+    check_range(where, v)
 
 
 def validate_layout(layout: PitLayout, geo: PairGeometry) -> PitLayout:
@@ -222,8 +246,14 @@ def validate_layout(layout: PitLayout, geo: PairGeometry) -> PitLayout:
 @lru_cache(maxsize=1024)
 def _validate(layout: PitLayout, geo: PairGeometry) -> None:
     Z1 = geo.pinion.Z
+    if not isinstance(layout, PitLayout):
+        raise InputError("layout", f"must be a PitLayout, got {type(layout).__name__}")
     if layout.Z1 != Z1:
         raise InputError("layout", f"has {layout.Z1} teeth but the pinion has Z1 = {Z1}")
+    total = 0
+    for j, pits in enumerate(layout.teeth):
+        total += len(pits)
+        check_pit_counts(j, len(pits), total)
     L = geo.L * 1e3
     base = geo.pinion.base_height * 1e3
     tip = geo.pinion.tip_height * 1e3

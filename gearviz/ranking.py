@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .errors import InputError
+from .errors import InputError, excerpt
 
 __all__ = ["Score", "check_labels", "rank_features", "normalised_trend", "monotonicity", "pearson", "average_ranks"]
 
@@ -47,22 +47,21 @@ def check_labels(labels: Sequence[float], n_conditions: int) -> np.ndarray:
     try:
         y = np.asarray(labels, dtype=float)
     except (TypeError, ValueError):
-        raise InputError("labels", f"must be numbers, got {labels!r}") from None
+        raise InputError("labels", f"must be numbers, got {excerpt(labels)}") from None
     if y.ndim != 1 or len(y) != n_conditions:
         raise InputError("labels", f"need one label per health condition ({n_conditions}), got {y.size}")
     if n_conditions < 3:
         raise InputError("labels", f"a correlation over fewer than 3 conditions is meaningless; got {n_conditions}")
     if not np.all(np.isfinite(y)):
-        raise InputError("labels", f"every label must be a finite number, got {labels!r}")
-    if np.ptp(y) == 0:
+        raise InputError("labels", f"every label must be a finite number, got {excerpt(list(labels), 120)}")
+    if y.max() == y.min():
         raise InputError("labels", "all labels are equal: the correlation with them is undefined")
     return y
 
 
 def pearson(v: np.ndarray, y: np.ndarray) -> float:
     """Pearson correlation coefficient, Eq. 19: Σ(v − v̄)(y − ȳ) / √(Σ(v − v̄)² Σ(y − ȳ)²)."""
-    dv, dy = v - v.mean(), y - y.mean()
-    return float(np.clip((dv @ dy) / np.sqrt((dv @ dv) * (dy @ dy)), -1.0, 1.0))
+    return float(_pearson_rows(np.asarray(v, dtype=float)[None, :], np.asarray(y, dtype=float))[0])
 
 
 def monotonicity(v: np.ndarray, y: np.ndarray) -> float:
@@ -89,7 +88,8 @@ def rank_features(names: Sequence[str], values: np.ndarray, labels: Sequence[flo
     finite = np.all(np.isfinite(values), axis=1)
     safe = np.where(finite[:, None], values, 0.0)
     scale = np.max(np.abs(safe), axis=1)
-    constant = np.ptp(safe, axis=1) <= 1e-12 * scale
+    with np.errstate(over="ignore"):
+        constant = np.ptp(safe, axis=1) <= 1e-12 * scale
     pcc = _pearson_rows(safe, y)
     rho = _pearson_rows(average_ranks(safe), average_ranks(y))
     d = np.diff(safe[:, np.argsort(y, kind="stable")], axis=1)
@@ -127,10 +127,20 @@ def average_ranks(a: ArrayLike) -> np.ndarray:
     return out
 
 
+def _unit_scale(a: np.ndarray) -> np.ndarray:
+    """Rows of ``a`` divided by their largest magnitude: Eq. 19 is scale-free, and its sums of squares then
+    neither overflow (values of 1e160) nor underflow (denormal labels)."""
+    s = np.max(np.abs(a), axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(s > 0, a / np.where(s > 0, s, 1.0), 0.0)
+
+
 def _pearson_rows(v: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Eq. 19 for every row of ``v`` against ``y``, on unit-scaled copies (scale-safe sums)."""
+    v, y = _unit_scale(v), _unit_scale(y)
     dv = v - v.mean(axis=1, keepdims=True)
     dy = y - y.mean()
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         return np.clip((dv @ dy) / np.sqrt(np.sum(dv * dv, axis=1) * (dy @ dy)), -1.0, 1.0)
 
 

@@ -13,12 +13,17 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import InputError
+from .cluster import check_scheduler, dask_client
+from .errors import check_int
 from .features import FEATURE_NAMES
-from .pipeline import Pipeline, Scenario
+from .geometry import derive
+from .outpaths import check_out_dir
+from .pipeline import MAX_SEEDS, Pipeline, Scenario
+from .pitting import preset_layout
+from .stiffness import mesh_stiffness, reduction_table
 from .studies import damping_insensitive, damping_study, noise_study, recommended_features, stable_features
 
-__all__ = ["reproduce", "main"]
+__all__ = ["reproduce", "main", "table2"]
 
 
 class _Clock:
@@ -38,22 +43,33 @@ class _Clock:
         self.say(f"{stage} done in {self.stages[stage]:.2f} s")
 
 
+def table2(n: int = 3) -> dict[str, dict[str, list[float]]]:
+    """Eq. 10 reduction table (paper Table 2) of the three presets for the default pair, in percent."""
+    geo = derive()
+    perfect = mesh_stiffness(geo)
+    start = (n - 3) % geo.pinion.Z
+    return {lvl: reduction_table(mesh_stiffness(geo, preset_layout(lvl, geo, n=n)), perfect, start_tooth=start).to_dict()
+            for lvl in ("slight", "moderate", "severe")}
+
+
 def _write_json(path: Path, obj: object) -> None:
     path.write_text(json.dumps(obj, indent=1, allow_nan=False))
 
 
 def reproduce(out: str | Path, seeds: int = 5, scheduler: str | None = None, quiet: bool = False,
-              pipeline: Pipeline | None = None) -> dict[str, float]:
+              pipeline: Pipeline | None = None, force: bool = True) -> dict[str, float]:
     """Run the study of SPEC §8 with the default settings and write every output file to ``out``.
 
-    Returns the wall time of each stage [s].
+    ``out`` must be a new or empty folder unless ``force``. Returns the wall time of each stage [s].
     """
-    from .cli import table2
     from .report import write_report
 
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= 64:
-        raise InputError("seeds", f"must be a whole number in [1, 64], got {seeds!r}")
-    out = Path(out)
+    check_int("seeds", seeds, 1, MAX_SEEDS)
+    scheduler = check_scheduler(scheduler)
+    out = check_out_dir(str(out), force=force)
+    if scheduler not in (None, "local"):
+        with dask_client(scheduler):  # an address that does not answer fails now, not after the baseline
+            pass
     out.mkdir(parents=True, exist_ok=True)
     clock = _Clock(quiet)
     pipe = pipeline or Pipeline()
@@ -98,5 +114,5 @@ def reproduce(out: str | Path, seeds: int = 5, scheduler: str | None = None, qui
 
 
 def main(args: argparse.Namespace) -> int:
-    reproduce(args.out, seeds=args.seeds, scheduler=args.scheduler)
+    reproduce(args.out, seeds=args.seeds, scheduler=args.scheduler, force=args.force)
     return 0

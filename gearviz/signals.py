@@ -39,7 +39,6 @@ Choices recorded here (SPEC §6 leaves them open):
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 
@@ -48,7 +47,7 @@ import scipy.fft
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
-from .errors import InputError, check_range
+from .errors import InputError, check_int, check_range
 
 __all__ = [
     "Decomposition",
@@ -74,20 +73,8 @@ _TWO_PI = 2.0 * math.pi
 # validation helpers
 # --------------------------------------------------------------------------------------------------
 def _check_int(field: str, value: object, lo: int, hi: int | None = None) -> int:
-    """Return ``value`` as int if it is an integer (or integral float) in ``[lo, hi]``, else raise."""
-    rng = f"[{lo}, {'inf' if hi is None else hi}]"
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InputError(field, f"must be an integer in {rng}, got {value!r}")
-    if isinstance(value, numbers.Integral):
-        v = int(value)
-    else:
-        fv = float(value)
-        if not math.isfinite(fv) or not fv.is_integer():
-            raise InputError(field, f"must be an integer in {rng}, got {value!r}")
-        v = int(fv)
-    if v < lo or (hi is not None and v > hi):
-        raise InputError(field, f"{v} is outside the allowed range {rng}")
-    return v
+    """Return ``value`` as int if it is an integer in ``[lo, hi]`` (:func:`gearviz.errors.check_int`)."""
+    return check_int(field, value, lo, hi)
 
 
 def _as_signal(field: str, x: ArrayLike, min_len: int = 2) -> NDArray[np.float64]:
@@ -115,11 +102,12 @@ def _readonly(a: NDArray) -> NDArray:
 # order resampling
 # --------------------------------------------------------------------------------------------------
 def _fast_points_per_rev(n_samples: int, n_rev: int) -> int:
-    """Smallest ``P ≥ round(n_samples/n_rev)`` (and ≥ 4) with ``n_rev·P`` 5-smooth, a fast FFT length."""
-    p = max(4, int(round(n_samples / n_rev)))
-    while scipy.fft.next_fast_len(n_rev * p, real=True) != n_rev * p:
-        p += 1
-    return p
+    """Smallest 5-smooth ``P ≥ round(n_samples/n_rev)`` (and ≥ 4): a fast FFT length per revolution.
+
+    When ``n_rev`` is 5-smooth (1, 2, 3, 4, 5, 6, 8, …) the whole record ``n_rev·P`` is a fast length too; for
+    other ``n_rev`` (7, 11, …) no ``P`` can make it one, and a 5-smooth ``P`` is the best there is.
+    """
+    return int(scipy.fft.next_fast_len(max(4, int(round(n_samples / n_rev))), real=True))
 
 
 def order_resample(theta: ArrayLike, y: ArrayLike, n_rev: int, points_per_rev: int | None = None,
@@ -400,18 +388,11 @@ SNR_RANGE_DB: tuple[float, float] = (-60.0, 200.0)
 
 
 def _check_snr(snr_db: object) -> float | None:
-    if snr_db is None:
-        return None
-    if isinstance(snr_db, bool) or not isinstance(snr_db, numbers.Real) or not math.isfinite(snr_db):
-        raise InputError("snr_db", f"must be None (no noise) or a finite number of dB in [{SNR_RANGE_DB[0]:g}, "
-                                   f"{SNR_RANGE_DB[1]:g}], got {snr_db!r}")
-    return check_range("snr_db", snr_db, *SNR_RANGE_DB, unit=" dB")
+    return None if snr_db is None else check_range("snr_db", snr_db, *SNR_RANGE_DB, unit=" dB")
 
 
 def _check_seed(seed: object) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
-        raise InputError("seed", f"must be an integer in [0, inf), got {seed!r}")
-    return _check_int("seed", int(seed), 0)
+    return check_int("seed", seed, 0, 2**32 - 1)
 
 
 def add_noise(y: ArrayLike, snr_db: float | None, seed: int = 0) -> NDArray[np.float64]:

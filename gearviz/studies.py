@@ -19,6 +19,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from .cluster import check_scheduler, dask_client
 from .errors import InputError, check_range
 from .pipeline import FeatureScore, Pipeline, Scenario, shared_pipeline
 
@@ -64,6 +65,7 @@ def run_rankings(scenarios: Sequence[Scenario], pipeline: Pipeline | None = None
                  progress: Progress | None = None) -> list[tuple[FeatureScore, ...]]:
     """The ranking of each scenario: in-process (cached) or on Dask when ``scheduler`` is given."""
     say = progress or (lambda stage, frac: None)
+    scheduler = check_scheduler(scheduler)
     if scheduler is None:
         pipe = pipeline or shared_pipeline()
         out = []
@@ -72,21 +74,15 @@ def run_rankings(scenarios: Sequence[Scenario], pipeline: Pipeline | None = None
             out.append(pipe.run(sc).ranking)
         say("done", 1.0)
         return out
-    try:
-        from dask.distributed import Client, LocalCluster, as_completed
-    except ImportError:  # pragma: no cover - depends on the optional extra
-        raise InputError("scheduler", "Dask is not installed: pip install 'gearviz[dask]'") from None
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) \
-        if scheduler == "local" else None
-    with Client(cluster if cluster is not None else scheduler) as client:
+    from dask.distributed import as_completed
+
+    with dask_client(scheduler) as client:
         futures = client.map(_ranking_task, list(scenarios), pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
         results: list = [None] * len(futures)
         for n, fut in enumerate(as_completed(futures), 1):
             results[index[fut.key]] = fut.result()
             say(f"setting {n}/{len(futures)} (dask)", n / len(futures))
-    if cluster is not None:
-        cluster.close()
     return results
 
 

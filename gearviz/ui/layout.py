@@ -25,7 +25,7 @@ from typing import Any
 import panel as pn
 import panel.io.resources as _pn_resources
 
-from ..errors import InputError
+from ..errors import InputError, excerpt
 from ..pipeline import Scenario, StudyResult
 from .pit_editor import PitEditor
 from .scenario import ScenarioPanel
@@ -89,6 +89,8 @@ def encode_scenario(sc: Scenario) -> str:
 
 def decode_scenario(text: str) -> Scenario:
     """Inverse of :func:`encode_scenario`; raises :class:`InputError` for anything that is not a scenario link."""
+    if not isinstance(text, str) or len(text) > 4 * MAX_LINK_BYTES:
+        raise InputError("s", f"the link is not a gearviz scenario link (longer than {4 * MAX_LINK_BYTES} characters)")
     try:
         data = base64.urlsafe_b64decode(text.strip() + "=" * (-len(text.strip()) % 4))
         d = zlib.decompressobj()
@@ -103,8 +105,10 @@ def decode_scenario(text: str) -> Scenario:
         return Scenario.from_json(raw.decode("utf-8"))
     except UnicodeDecodeError:
         raise InputError("s", "the link does not hold a gearviz scenario") from None
-    except (KeyError, TypeError, AttributeError) as e:
-        raise InputError("s", f"the linked scenario is incomplete ({type(e).__name__}: {e})") from None
+    except InputError as e:
+        raise InputError("s", f"the linked scenario is refused: {excerpt(str(e), 200)}") from None
+    except (KeyError, TypeError, AttributeError, ValueError, OverflowError, RecursionError) as e:
+        raise InputError("s", f"the linked scenario is incomplete ({type(e).__name__}: {excerpt(str(e), 120)})") from None
 
 
 def session_state(link: str | None = None) -> SessionState:

@@ -429,7 +429,7 @@ def test_undamped_system_is_rejected():
     p = params(c1=0.0, c2=0.0, cp=0.0, cg=0.0, zeta=0.0, n_rev=1)
     with pytest.raises(InputError) as e:
         simulate(SMOOTH, KBAR, p)
-    assert e.value.field == "damping"
+    assert e.value.field == "zeta"
 
 
 def test_a_record_too_long_to_allocate_is_refused_naming_the_field():

@@ -50,7 +50,7 @@ def test_editing_one_condition_resimulates_only_that_one(pipe, base):
 
 
 def test_scenario_json_round_trip():
-    sc = Scenario(zeta=0.1, snr_db=-10.0, seeds=3, pair={"face_width_mm": 30.0}, dynamics={"Im": 2e-3})
+    sc = Scenario(zeta=0.1, snr_db=-10.0, seeds=3, pair={"face_width_mm": 40.0}, dynamics={"Im": 2e-3})
     back = Scenario.from_json(sc.to_json())
     assert back == sc and hash(back) == hash(sc)
 
