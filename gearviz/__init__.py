@@ -1,4 +1,4 @@
-"""gearviz: an interactive lab for spur-gear pitting diagnostics (see README.md and ../shared/SPEC.md)."""
+"""gearviz: an interactive lab for spur-gear pitting diagnostics (see README.md and docs/model.md)."""
 
 from .api import Simulation, simulate
 from .errors import InputError

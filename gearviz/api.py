@@ -101,7 +101,7 @@ def simulate(pair: GearPair | PairGeometry | None = None, layout: PitLayout | st
              dynamics: DynamicsConfig | DynamicsParams | Mapping[str, Any] | None = None, method: str = "fast",
              *, zeta: float | None = None, snr_db: float | None = None, seed: int = 0, tooth: int = 3,
              n_harmonics: int | None = None, sideband_orders: int = 1) -> Simulation:
-    """Simulate the pinion vibration of a (pitted) gear pair and decompose it (SPEC §2–§6).
+    """Simulate the pinion vibration of a (pitted) gear pair and decompose it (docs/model.md §2–§6).
 
     Parameters
     ----------
@@ -117,7 +117,7 @@ def simulate(pair: GearPair | PairGeometry | None = None, layout: PitLayout | st
     zeta
         Mesh damping ratio, overriding the one in ``dynamics``.
     snr_db, seed
-        White Gaussian noise added before the decomposition (``None``: none), SPEC §6.
+        White Gaussian noise added before the decomposition (``None``: none), docs/model.md §6.
     n_harmonics, sideband_orders
         Decomposition options of :func:`gearviz.signals.decompose`.
     """

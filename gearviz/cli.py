@@ -79,7 +79,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     from .pitting import LEVELS
 
     p = sub.add_parser("simulate", help="simulate one health condition and write t, angle, y1, raw, res, diff, fsb")
-    p.add_argument("--level", choices=LEVELS, default="perfect", help="preset pitting level (SPEC §3)")
+    p.add_argument("--level", choices=LEVELS, default="perfect", help="preset pitting level (docs/model.md §3)")
     p.add_argument("--tooth", type=int, default=3, help="most damaged tooth n, 0-based (default 3)")
     p.add_argument("--zeta", type=float, default=None, help="mesh damping ratio ζ in [0, 1] (default 0.07)")
     p.add_argument("--snr", type=_snr, default=None, metavar="DB", help="add white noise at this SNR [dB]")

@@ -1,4 +1,4 @@
-"""Dynamic model of the gear pair (SPEC §5, paper Eqs. 11–18 with the resolved mesh damping Eq. 21).
+"""Dynamic model of the gear pair (docs/model.md §5, paper Eqs. 11–18 with the resolved mesh damping Eq. 21).
 
 Model
 -----
@@ -38,7 +38,7 @@ The equations are used exactly as printed: a positive mesh force pushes the pini
 Averaging the periodic steady state over one revolution (the averages of ẏ, ÿ, ṗ, p̈ vanish) gives
 ``kp⟨pm − p1⟩ = M1`` (motor equation), ``Rb1⟨F⟩ = M1`` (pinion torsion) and therefore, exactly,
 ``⟨y1⟩ = −M1/(Rb1 k1) ≈ −0.833 µm`` for the defaults: the pinion sits 0.83 µm on the negative side,
-and its vibration is a fluctuation of nanometres about that offset (SPEC §5).
+and its vibration is a fluctuation of nanometres about that offset (docs/model.md §5.4).
 
 Solvers
 -------
@@ -80,7 +80,7 @@ Solvers
    default). ``tile=False`` chains the recurrence through all revolutions instead (the tests use it
    to check that revolution 1 and n agree).
 
-All small-matrix BLAS work runs under ``threadpoolctl`` with one thread (SPEC §5 numerical notes).
+All small-matrix BLAS work runs under ``threadpoolctl`` with one thread (docs/model.md §5.5).
 About 13–20 ms for 4 revolutions at 100 kHz on a loaded 2-core machine (``benchmarks/bench_dynamics.py``).
 
 ``simulate(..., method="reference")`` — :func:`scipy.integrate.solve_ivp` (``"BDF"`` or ``"Radau"``)
@@ -156,7 +156,7 @@ MAX_RECORD_SAMPLES = 50_000_000
 
 
 class DynamicsConfig(param.Parameterized):
-    """Parameters of the dynamic model (SPEC §5, paper Table 1 and Section 3.2). Defaults: the paper's.
+    """Parameters of the dynamic model (docs/model.md §1.2 and §5, paper Table 1 and Section 3.2). Defaults: the paper's.
 
     The radii are not here: they come from the gear pair (:mod:`gearviz.geometry`); build the hashable
     solver input with :meth:`snapshot` (from a :class:`~gearviz.geometry.PairGeometry`) or
@@ -181,7 +181,7 @@ class DynamicsConfig(param.Parameterized):
     f_load = Number(18.4, bounds=(0.01, 1e3), unit="Hz",
                      doc="Load (gear) shaft speed, imposed [Hz]; the pinion turns at f_load·Z2/Z1")
     zeta = Number(0.07, bounds=(0.0, 1.0), unit="",
-                   doc="Mesh damping ratio ζ [-]: c_t = 2ζ√(m_e/k̄)·k_t (SPEC §5, resolved Eq. 21)")
+                   doc="Mesh damping ratio ζ [-]: c_t = 2ζ√(m_e/k̄)·k_t (docs/model.md §5.2, resolved Eq. 21)")
     I1 = Number(None, allow_None=True, bounds=(1e-9, 10.0), unit="kg·m²",
                  doc="Pinion inertia [kg·m²]; None: solid disc at the pitch radius, m1·R1²/2")
     I2 = Number(None, allow_None=True, bounds=(1e-9, 10.0), unit="kg·m²",
@@ -230,7 +230,7 @@ def _check_int(name: str, value: Any) -> int:
 
 @dataclass(frozen=True)
 class DynamicsParams:
-    """Frozen, hashable input of :func:`simulate` (SPEC §5); a pipeline can cache on it.
+    """Frozen, hashable input of :func:`simulate` (docs/model.md §5); a pipeline can cache on it.
 
     Same fields and units as :class:`DynamicsConfig`, with the inertias resolved to numbers and the
     pair's base radii ``Rb1, Rb2`` [m] and tooth counts ``Z1, Z2``. Validated on construction
@@ -307,7 +307,7 @@ class DynamicsParams:
                     Z1: int, Z2: int) -> DynamicsParams:
         """Snapshot ``config`` for a pair with base radii Rb1, Rb2, pitch radii R1, R2 [m], Z1, Z2 teeth.
 
-        ``I1``/``I2`` left at None become solid discs at the pitch radius, ``I = m R²/2`` (SPEC §5).
+        ``I1``/``I2`` left at None become solid discs at the pitch radius, ``I = m R²/2`` (docs/model.md §5.3).
         """
         R1 = check_range("R1", R1, 0.0, 10.0, lo_open=True, unit=" m")
         R2 = check_range("R2", R2, 0.0, 10.0, lo_open=True, unit=" m")
@@ -354,7 +354,7 @@ class DynamicsParams:
         return self.m1 * self.m2 / (self.m1 + self.m2)
 
     def mesh_damping_factor(self, kbar: float) -> float:
-        """β = 2ζ√(m_e/k̄) [s], so that c_t = β·k_t (SPEC §5, resolved Eq. 21)."""
+        """β = 2ζ√(m_e/k̄) [s], so that c_t = β·k_t (docs/model.md §5.2, resolved Eq. 21)."""
         return 2.0 * self.zeta * math.sqrt(self.m_e / kbar)
 
     @property
@@ -368,7 +368,7 @@ class DynamicsParams:
 # ---------------------------------------------------------------------------------------------------
 def state_space(params: DynamicsParams, kbar: float) -> tuple[NDArray[np.float64], NDArray[np.float64],
                                                               NDArray[np.float64]]:
-    """``ẋ = (A0 + k_t·dA_dk) x + b`` for the deviation states (SPEC §5, Eqs. 11–18, 21).
+    """``ẋ = (A0 + k_t·dA_dk) x + b`` for the deviation states (docs/model.md §5, Eqs. 11–18, 21).
 
     Returns
     -------
@@ -376,7 +376,7 @@ def state_space(params: DynamicsParams, kbar: float) -> tuple[NDArray[np.float64
         10 × 10, 10 × 10 and (10,). ``dA_dk`` is built directly as the outer product of the mesh
         force's direction on the accelerations and its gradient (stiffness and the resolved damping
         ``β k``) — not as ``A(1) − A(0)``, which would lose the mesh damping to cancellation against
-        the bearing and coupling terms (SPEC §5 pitfalls).
+        the bearing and coupling terms (docs/model.md §5.5).
     """
     p = params
     kbar = check_range("kbar", kbar, 0.0, None, lo_open=True, unit=" N/m")
@@ -429,7 +429,7 @@ def record_grid(params: DynamicsParams) -> tuple[int, float]:
 # ---------------------------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
 class DynamicsResult:
-    """A steady-state record of the dynamic model (SPEC §5). Arrays are read-only.
+    """A steady-state record of the dynamic model (docs/model.md §5). Arrays are read-only.
 
     Attributes
     ----------
@@ -1064,7 +1064,7 @@ def simulate(kt: StiffnessFunction, kbar: float, params: DynamicsParams, method:
              n_nodes: int = 8, k_grid: int = 32768, rtol: float = 1e-10,
              ref_k_grid: int | None = 65536, step_model: str = "linear",
              internal_rate: float = 100e3) -> DynamicsResult:
-    """Steady-state record of the gear-pair dynamics (SPEC §5, Eqs. 11–18, 21).
+    """Steady-state record of the gear-pair dynamics (docs/model.md §5, Eqs. 11–18, 21).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""The 36 condition indicators and the 114 features of the paper's Table 3 (SPEC §7).
+"""The 36 condition indicators and the 114 features of the paper's Table 3 (docs/model.md §7).
 
 Notation: ``x`` a signal of ``N`` samples, ``x̄`` its mean, ``m_p = (1/N) Σ(x − x̄)^p`` its ``p``-th central
 moment (biased, 1/N), ``RMS = √((1/N) Σ x²)`` (not centred), ``X(k)`` its one-sided amplitude spectrum on the
@@ -24,7 +24,7 @@ F12   peak-to-RMS                 max|x| / RMS
 F13   skewness                    m_3 / m_2^1.5 (``scipy.stats.skew``, bias=True)
 F14   kurtosis                    m_4 / m_2² (not excess; ``scipy.stats.kurtosis``, fisher=False, bias=True)
 F15   shape factor                RMS / mean|x|
-F16   crest factor                max x / RMS (signed maximum, as SPEC §7 writes it)
+F16   crest factor                max x / RMS (signed maximum, docs/model.md §7)
 F17   clearance factor            max|x| / (mean √|x|)²
 F18   impulse factor              max|x| / mean|x|
 F19   third central moment        m_3
@@ -47,16 +47,16 @@ F35   NB4        (on FSB)         m_4(e) / m_2(e)², e = |b + jH(b)| the envelop
 F36   NB4*       (on FSB)         m_4(e) / m_2(e′)², e′ the healthy record's FSB envelope
 ====  ==========================  ===================================================================
 
-Choices (SPEC §7 is the authority; these settle what it leaves open):
+Choices (docs/model.md §7; these settle what the paper leaves open):
 
 * The gear metrics are moment ratios with per-sample (1/N) moments, so a starred metric uses the healthy
-  record's variance ``m_2′`` (per its own length): ``NA4* = m_4 / m_2′²``. With ``M = 1`` record (SPEC §7)
+  record's variance ``m_2′`` (per its own length): ``NA4* = m_4 / m_2′²``. With ``M = 1`` record (docs/model.md §7)
   and the record as its own healthy record, every starred metric equals its unstarred one.
 * M6A and M8A are central (``d − d̄``), as in the literature (Zakrajsek 1993); DIFF has its DC bin zeroed,
-  so this equals SPEC §7's ``N² Σd⁶/(Σd²)³`` to round-off.
+  so this equals the literal ``N² Σd⁶/(Σd²)³`` of docs/model.md §7 to round-off.
 * Non-finite results are allowed (F5 on zero-mean signals; a ratio on an all-zero signal gives NaN); no
   warning is issued and nothing raises for a valid (finite, 1-D, ≥ 3 samples) signal. The ranking layer
-  (SPEC §8) reports such features as unscored.
+  (docs/model.md §8) reports such features as unscored.
 
 Features (114): F1–F26 on each of RAW, RES, DIFF, FSB (``RAW-F1`` … ``FSB-F26``), F27–F28 on RES,
 F29–F34 on DIFF, F35–F36 on FSB; order in :data:`FEATURE_NAMES`.
@@ -101,7 +101,7 @@ _ALL4 = ("RAW", "RES", "DIFF", "FSB")
 
 @dataclass(frozen=True)
 class Indicator:
-    """Metadata of one indicator of Table 3 (SPEC §7).
+    """Metadata of one indicator of Table 3 (docs/model.md §7).
 
     Attributes
     ----------
@@ -163,7 +163,7 @@ _META: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("NB4*", "m4(e) / m2(healthy e)²", ("FSB",)),
 )
 
-#: The 36 indicators of SPEC §7 (index i is F(i+1)).
+#: The 36 indicators of docs/model.md §7 (index i is F(i+1)).
 INDICATORS: tuple[Indicator, ...] = tuple(
     Indicator(number=i + 1, key=f"F{i + 1}", name=name, formula=formula, signals=sigs)
     for i, (name, formula, sigs) in enumerate(_META)
@@ -465,7 +465,7 @@ def _envelope_rows(b: NDArray) -> NDArray:
 # public functions
 # --------------------------------------------------------------------------------------------------
 def signal_indicators(x: ArrayLike, fs: float, trim_proportion: float = TRIM_PROPORTION) -> NDArray[np.float64]:
-    """Indicators F1–F26 of SPEC §7 (paper Table 3) for one signal or a stack of signals.
+    """Indicators F1–F26 of docs/model.md §7 (paper Table 3) for one signal or a stack of signals.
 
     Parameters
     ----------
@@ -493,7 +493,7 @@ def signal_indicators(x: ArrayLike, fs: float, trim_proportion: float = TRIM_PRO
 
 
 def normalized_moment(x: ArrayLike, order: int, healthy: ArrayLike | None = None) -> float:
-    """Normalised central moment ``m_p(x) / m_2(x′)^(p/2)`` (SPEC §7, F27–F36).
+    """Normalised central moment ``m_p(x) / m_2(x′)^(p/2)`` (docs/model.md §7, F27–F36).
 
     Parameters
     ----------
@@ -532,7 +532,7 @@ def envelope_batch(b: ArrayLike) -> NDArray[np.float64]:
 
 def gear_metrics(current: Mapping[str, ArrayLike], healthy: Mapping[str, ArrayLike] | None = None
                  ) -> NDArray[np.float64]:
-    """Gear metrics F27–F36 of SPEC §7 for one condition.
+    """Gear metrics F27–F36 of docs/model.md §7 for one condition.
 
     Parameters
     ----------
@@ -579,7 +579,7 @@ def _get(m: Mapping[str, ArrayLike], key: str, field: str) -> ArrayLike:
 
 def feature_matrix(signal_sets: Sequence[Mapping[str, ArrayLike]], fs: float, healthy_index: int = 0,
                    trim_proportion: float = TRIM_PROPORTION) -> NDArray[np.float64]:
-    """All 114 features of SPEC §7 for several health conditions at once.
+    """All 114 features of docs/model.md §7 for several health conditions at once.
 
     Parameters
     ----------

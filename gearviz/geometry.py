@@ -1,11 +1,11 @@
-"""Gear pair and involute tooth geometry (SPEC §1–§2, paper Table 1 and Fig. 3).
+"""Gear pair and involute tooth geometry (docs/model.md §1–§2, paper Table 1 and Fig. 3).
 
 The user-facing description is :class:`GearPair`, a ``param.Parameterized`` with the paper's Table 1
 defaults, bounds, units and docs. Physics code never reads it directly: :func:`derive` turns it into a
 :class:`PairGeometry`, a small frozen (hashable) dataclass that the stiffness, dynamics and pipeline
 layers take and cache on.
 
-Conventions (SPEC §2):
+Conventions (docs/model.md §2):
 
 * every radius is derived from Z, m and α0 (**Resolved (geometry)**): pitch ``R = mZ/2``, base
   ``Rb = R cos α0``, root ``Rr = m(Z − 2.5)/2``, tip ``Ra = R + m``;
@@ -33,7 +33,7 @@ __all__ = ["GearPair", "ToothGeometry", "PairGeometry", "derive", "involute"]
 
 
 def involute(alpha: float) -> float:
-    """Involute function ``inv α = tan α − α`` (SPEC §2)."""
+    """Involute function ``inv α = tan α − α`` (docs/model.md §2)."""
     return math.tan(alpha) - alpha
 
 
@@ -59,7 +59,7 @@ class GearPair(param.Parameterized):
 
 @dataclass(frozen=True)
 class ToothGeometry:
-    """Involute tooth of one gear, all lengths in m and angles in rad (SPEC §2)."""
+    """Involute tooth of one gear, all lengths in m and angles in rad (docs/model.md §2)."""
 
     Z: int
     m: float
@@ -120,7 +120,7 @@ class ToothGeometry:
         return np.where(target <= base, a2, a)
 
     def alpha1_at_roll(self, roll: np.ndarray | float) -> np.ndarray | float:
-        """Contact angle α1 for a contact whose involute roll angle is ``roll = tan φ`` (SPEC §2)."""
+        """Contact angle α1 for a contact whose involute roll angle is ``roll = tan φ`` (docs/model.md §2)."""
         return np.asarray(roll) - self.alpha2
 
     @property
@@ -147,7 +147,7 @@ class ToothGeometry:
 
 @dataclass(frozen=True)
 class PairGeometry:
-    """Derived, hashable geometry of a gear pair (SPEC §1–§2). Lengths m, angles rad, E in Pa."""
+    """Derived, hashable geometry of a gear pair (docs/model.md §1–§2). Lengths m, angles rad, E in Pa."""
 
     pinion: ToothGeometry
     gear: ToothGeometry
@@ -165,7 +165,7 @@ class PairGeometry:
 
     @property
     def contact_ratio(self) -> float:
-        """ε = (s_end − s_start) / base pitch (SPEC §2)."""
+        """ε = (s_end − s_start) / base pitch (docs/model.md §2)."""
         return (self.s_end - self.s_start) / self.base_pitch
 
     @property
@@ -184,11 +184,11 @@ class PairGeometry:
         return self.contact_angle - self.mesh_angle
 
     def pinion_alpha1(self, s: np.ndarray | float) -> np.ndarray:
-        """Pinion tooth α1 at line-of-action abscissa s: ``s/Rb1 − α2,1`` (SPEC §2)."""
+        """Pinion tooth α1 at line-of-action abscissa s: ``s/Rb1 − α2,1`` (docs/model.md §2)."""
         return np.asarray(s) / self.pinion.Rb - self.pinion.alpha2
 
     def gear_alpha1(self, s: np.ndarray | float) -> np.ndarray:
-        """Gear tooth α1 at abscissa s: ``(N − s)/Rb2 − α2,2`` (SPEC §2)."""
+        """Gear tooth α1 at abscissa s: ``(N − s)/Rb2 − α2,2`` (docs/model.md §2)."""
         return (self.N - np.asarray(s)) / self.gear.Rb - self.gear.alpha2
 
     def pinion_contact_height(self, s: np.ndarray | float) -> np.ndarray:
@@ -216,7 +216,7 @@ def _tooth(Z: int, m: float, alpha0: float, name: str) -> ToothGeometry:
 
 def derive(*, Z1: int = 19, Z2: int = 31, module_mm: float = 3.2, pressure_angle_deg: float = 20.0,
            face_width_mm: float = 38.1, youngs_modulus_gpa: float = 206.8, poisson: float = 0.3) -> PairGeometry:
-    """Derive the pair geometry of SPEC §2, or raise :class:`InputError` naming the field at fault.
+    """Derive the pair geometry of docs/model.md §1–§2, or raise :class:`InputError` naming the field at fault.
 
     Checks: integer tooth counts ≥ 8, positive sizes, root circle below base circle (the model's
     cantilever starts at the base circle), no interference (contact starts above the pinion's and

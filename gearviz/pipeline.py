@@ -20,7 +20,7 @@ So a change of SNR re-runs noise → features → ranking only, and editing one 
 that condition only. The caches are bounded in entries and bytes (:class:`~gearviz.cache.BoundedCache`)
 and shared by every user of one :class:`Pipeline` (the dashboard uses :func:`shared_pipeline`).
 
-The first condition is the healthy reference: the starred gear metrics (SPEC §7) use its record and the
+The first condition is the healthy reference: the starred gear metrics (docs/model.md §7) use its record and the
 normalised trend (Eq. 20) runs from the first to the last condition.
 """
 
@@ -93,7 +93,7 @@ def _dynamics(dynamics: tuple[tuple[str, Any], ...], zeta: float, geo: PairGeome
 
 
 def default_conditions(geo: PairGeometry | None = None, n: int = 3) -> tuple[Condition, ...]:
-    """perfect → slight → moderate → severe (SPEC §3 presets) with the most damaged tooth ``n``."""
+    """perfect → slight → moderate → severe (docs/model.md §3 presets) with the most damaged tooth ``n``."""
     geo = geo or derive()
     return tuple(Condition(lvl, preset_layout(lvl, geo, n=n)) for lvl in LEVELS)
 
@@ -115,13 +115,13 @@ class Scenario:
     pair
         Overrides of :class:`~gearviz.geometry.GearPair` fields (Table 1 defaults otherwise).
     conditions
-        The health conditions, healthy reference first (default: the four SPEC §3 presets).
+        The health conditions, healthy reference first (default: the four docs/model.md §3 presets).
     zeta
-        Mesh damping ratio ζ (SPEC §5).
+        Mesh damping ratio ζ (docs/model.md §5.2).
     dynamics
         Overrides of the other :class:`~gearviz.dynamics.DynamicsConfig` fields.
     snr_db
-        Signal-to-noise ratio of the added white noise [dB]; ``None``: no noise (SPEC §6).
+        Signal-to-noise ratio of the added white noise [dB]; ``None``: no noise (docs/model.md §6).
     seeds, seed
         Number of noise realisations and the first seed (seeds ``seed … seed + seeds − 1``); ignored
         without noise.
@@ -174,7 +174,7 @@ class Scenario:
         return _dynamics(self.dynamics, self.zeta, self.geometry())
 
     def labels(self) -> np.ndarray:
-        """Per-condition labels: given ones, else the largest pitted-area fraction of any tooth (SPEC §8)."""
+        """Per-condition labels: given ones, else the largest pitted-area fraction of any tooth (docs/model.md §8)."""
         lab = [c.label if c.label is not None else float(pitted_area_fraction(c.layout, self.flank_area_mm2).max())
                for c in self.conditions]
         return check_labels(lab, len(lab))
@@ -271,7 +271,7 @@ _RMS_ROWS = np.array([FEATURE_NAMES.index(f"{s}-F21") for s in ("RAW", "RES", "D
 
 def negligible_features(feats: np.ndarray, rel: float = 1e-9) -> np.ndarray:
     """Features that are zero by construction: the mean (F3) of the four zero-mean signals (RAW has its mean
-    removed, RES/DIFF/FSB have no DC bin, SPEC §6), flagged where |F3| ≤ ``rel`` × RMS in every record."""
+    removed, RES/DIFF/FSB have no DC bin, docs/model.md §6–§7), flagged where |F3| ≤ ``rel`` × RMS in every record."""
     out = np.zeros(len(FEATURE_NAMES), bool)
     f = np.asarray(feats).reshape(-1, len(FEATURE_NAMES), feats.shape[-1])
     out[_MEAN_ROWS] = np.all(np.abs(f[:, _MEAN_ROWS]) <= rel * np.abs(f[:, _RMS_ROWS]), axis=(0, 2))

@@ -1,7 +1,7 @@
-"""Circular pits on the pinion's meshing flanks (SPEC §3, paper Section 2.1, Eqs. 5–7).
+"""Circular pits on the pinion's meshing flanks (docs/model.md §3, paper Section 2.1, Eqs. 5–7).
 
 A :class:`Pit` is a circle on the flank of one pinion tooth, drawn on the developed flank whose
-axes are the height ``x`` along the tooth centre line (measured from the root section, SPEC §2) and
+axes are the height ``x`` along the tooth centre line (measured from the root section, docs/model.md §2) and
 the position ``z`` across the face width (from one end face). It is cut ``depth`` deep into the
 loaded face. A :class:`PitLayout` holds the pits of every pinion tooth; it is frozen and hashable, so
 the pipeline can cache on it, and it round-trips through JSON.
@@ -16,14 +16,14 @@ above the tip, two overlapping pits on one tooth (touching is allowed), and a de
 material in a section it cuts (δ must stay below the section thickness 2h at the pit's top edge,
 where the section is thinnest).
 
-Presets (SPEC §3 table): pits 2 mm in diameter and 1 mm deep in rows centred on the pitch line, evenly
+Presets (docs/model.md §3 table): pits 2 mm in diameter and 1 mm deep in rows centred on the pitch line, evenly
 spaced and centred across the face width (row pitch L/n, so the centres sit at (i + ½)L/n); the severe
 level's most damaged tooth has a second row of 18 centred 2 mm above the pitch line (**Resolved**, the
 rows touch).
 
 Pitted-area fraction: pit area over the meshing-flank area. The paper takes the flank as 194 mm²
-(``PAPER_FLANK_AREA_MM2``), giving 3 pits 4.86 %, 9 pits 14.6 %, 18 pits 29.2 %, 36 pits 58.3 % (the SPEC
-quotes the paper's rounded 4.87 % and 58.4 %). The flank area is a parameter; the geometric value
+(``PAPER_FLANK_AREA_MM2``), giving 3 pits 4.86 %, 9 pits 14.6 %, 18 pits 29.2 %, 36 pits 58.3 % (the
+paper's rounding gives 4.87 % and 58.4 %). The flank area is a parameter; the geometric value
 (flank height × face width) is :func:`flank_area_mm2`.
 """
 
@@ -48,7 +48,7 @@ __all__ = [
 PAPER_FLANK_AREA_MM2 = 194.0
 LEVELS = ("perfect", "slight", "moderate", "severe")
 
-# SPEC §3 table: offset from the most damaged tooth n -> pits per row (a list: the severe tooth n has two rows)
+# docs/model.md §3 table: offset from the most damaged tooth n -> pits per row (a list: the severe tooth n has two rows)
 _PRESETS: dict[str, dict[int, tuple[int, ...]]] = {
     "perfect": {},
     "slight": {-1: (3,), 0: (9,), 1: (3,)},
@@ -59,7 +59,7 @@ _PRESETS: dict[str, dict[int, tuple[int, ...]]] = {
 
 @dataclass(frozen=True)
 class Pit:
-    """One circular pit (SPEC §3).
+    """One circular pit (docs/model.md §3).
 
     Parameters
     ----------
@@ -100,7 +100,7 @@ class PitLayout:
     """The pits of every pinion tooth: ``teeth[j]`` is the tuple of pits on tooth j (0-based).
 
     Tooth j enters mesh one mesh period after tooth j − 1; pinion angle 0 is where tooth 0 starts to
-    mesh (SPEC §4 angle convention with tooth 0 = the paper's n − 3 for the default presets).
+    mesh (docs/model.md §2 angle convention with tooth 0 = the paper's n − 3 for the default presets).
     """
 
     teeth: tuple[tuple[Pit, ...], ...]
@@ -165,14 +165,14 @@ class PitLayout:
 
 
 def pit_row(n: int, u_mm: float, face_width_mm: float, radius_mm: float = 1.0, depth_mm: float = 1.0) -> tuple[Pit, ...]:
-    """``n`` pits side by side across the face width, evenly spaced (pitch L/n) and centred (SPEC §3)."""
+    """``n`` pits side by side across the face width, evenly spaced (pitch L/n) and centred (docs/model.md §3)."""
     p = face_width_mm / n
     return tuple(Pit(u_mm=u_mm, z_mm=(i + 0.5) * p, radius_mm=radius_mm, depth_mm=depth_mm) for i in range(n))
 
 
 def preset_layout(level: str, geo: PairGeometry, n: int = 3, radius_mm: float = 1.0, depth_mm: float = 1.0,
                   second_row_offset_mm: float = 2.0) -> PitLayout:
-    """The preset propagation of SPEC §3 with the most damaged tooth ``n`` (0-based, default 3).
+    """The preset propagation of docs/model.md §3 with the most damaged tooth ``n`` (0-based, default 3).
 
     With the default ``n = 3`` the paper's tooth n − 3 is tooth 0, which starts to mesh at pinion angle 0,
     as Table 2 assumes. Rows are centred on the pitch line; the severe tooth n gets a second row

@@ -1,4 +1,4 @@
-"""Feature ranking against damage labels (SPEC §8, paper Eqs. 19–20).
+"""Feature ranking against damage labels (docs/model.md §8, paper Eqs. 19–20).
 
 * Pearson correlation coefficient (Eq. 19) of each feature's values over the health conditions with the
   labels — the primary score, ranked by |PCC|;

@@ -44,7 +44,7 @@ def _write_json(path: Path, obj: object) -> None:
 
 def reproduce(out: str | Path, seeds: int = 5, scheduler: str | None = None, quiet: bool = False,
               pipeline: Pipeline | None = None) -> dict[str, float]:
-    """Run the study of SPEC §8 with the default settings and write every output file to ``out``.
+    """Run the study of docs/model.md §8 with the default settings and write every output file to ``out``.
 
     Returns the wall time of each stage [s].
     """

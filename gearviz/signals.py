@@ -1,9 +1,9 @@
-"""Order-domain signals RAW, RES, DIFF and FSB, spectra, envelope and noise (SPEC §6, paper Section 4).
+"""Order-domain signals RAW, RES, DIFF and FSB, spectra, envelope and noise (docs/model.md §6, paper Section 4).
 
 The chain applied to a simulated steady-state record ``(t, θ1(t), y1(t))`` is:
 
 1. ``RAW(t) = y1 − mean(y1)``; white Gaussian noise of power ``var(RAW)/10^(SNR/10)`` is added here,
-   before the decomposition (SPEC §6), seeded through :func:`numpy.random.default_rng`.
+   before the decomposition (docs/model.md §6), seeded through :func:`numpy.random.default_rng`.
 2. :func:`order_resample` puts the record on a uniform grid of ``M = n_rev · P`` pinion angles over
    exactly ``n_rev`` whole revolutions, so that shaft order ``q`` falls on FFT bin ``n_rev · q``.
 3. :func:`decompose` splits the angle-domain record by zeroing FFT bins (``rfft``/``irfft``):
@@ -20,7 +20,7 @@ The chain applied to a simulated steady-state record ``(t, θ1(t), y1(t))`` is:
    Because every part is the inverse transform of a disjoint set of bins of one spectrum, the identities
    ``RAW = MESH + RES`` and ``RES = DIFF + FSB`` hold to round-off.
 
-Choices recorded here (SPEC §6 leaves them open):
+Choices recorded here (also in docs/model.md §6; the paper leaves them open):
 
 * **Interpolation.** :func:`order_resample` uses a periodic cubic spline (``scipy.interpolate.CubicSpline``,
   ``bc_type="periodic"``) by default, or periodic linear interpolation (``numpy.interp`` with ``period``).
@@ -64,7 +64,7 @@ __all__ = [
     "make_signals",
 ]
 
-#: Keys of the four analysed signals, in the order of SPEC §7's feature list.
+#: Keys of the four analysed signals, in the order of the feature list of docs/model.md §7.
 SIGNAL_KEYS: tuple[str, ...] = ("raw", "res", "diff", "fsb")
 
 _TWO_PI = 2.0 * math.pi
@@ -124,7 +124,7 @@ def _fast_points_per_rev(n_samples: int, n_rev: int) -> int:
 
 def order_resample(theta: ArrayLike, y: ArrayLike, n_rev: int, points_per_rev: int | None = None,
                    *, method: str = "cubic") -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Resample a record to a uniform grid over exactly ``n_rev`` shaft revolutions (SPEC §6).
+    """Resample a record to a uniform grid over exactly ``n_rev`` shaft revolutions (docs/model.md §6).
 
     Parameters
     ----------
@@ -193,7 +193,7 @@ def order_resample(theta: ArrayLike, y: ArrayLike, n_rev: int, points_per_rev: i
 # --------------------------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
 class Decomposition:
-    """RAW/RES/DIFF/FSB of one angle-domain record (SPEC §6); arrays are read-only.
+    """RAW/RES/DIFF/FSB of one angle-domain record (docs/model.md §6); arrays are read-only.
 
     Attributes
     ----------
@@ -250,7 +250,7 @@ def _resolve_orders(m: int, n_rev: int, Z1: int, n_harmonics: int | None, sideba
 
 def decompose(y_angle: ArrayLike, n_rev: int, Z1: int = 19, n_harmonics: int | None = None,
               sideband_orders: int = 1) -> Decomposition:
-    """Split an angle-domain record into RAW, RES, DIFF and FSB by zeroing FFT bins (SPEC §6).
+    """Split an angle-domain record into RAW, RES, DIFF and FSB by zeroing FFT bins (docs/model.md §6).
 
     Parameters
     ----------
@@ -267,7 +267,7 @@ def decompose(y_angle: ArrayLike, n_rev: int, Z1: int = 19, n_harmonics: int | N
         ``Z1·n_harmonics + sideband_orders < Nyquist order``.
     sideband_orders
         Sidebands ``Z1·h ± k`` for ``k = 1 … sideband_orders`` go to FSB (default 1: the first-order
-        sidebands of SPEC §6); integer in ``[1, Z1/2)``.
+        sidebands of docs/model.md §6); integer in ``[1, Z1/2)``.
 
     Returns
     -------
@@ -310,7 +310,7 @@ def decompose(y_angle: ArrayLike, n_rev: int, Z1: int = 19, n_harmonics: int | N
 # spectra and envelope
 # --------------------------------------------------------------------------------------------------
 def _one_sided_amplitude(x: NDArray[np.float64]) -> NDArray[np.float64]:
-    """One-sided amplitude spectrum along the last axis (SPEC §7 convention)."""
+    """One-sided amplitude spectrum along the last axis (docs/model.md §7 convention)."""
     n = x.shape[-1]
     amp = np.abs(scipy.fft.rfft(x, axis=-1))
     amp *= 2.0 / n
@@ -321,7 +321,7 @@ def _one_sided_amplitude(x: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def amplitude_spectrum(x: ArrayLike, fs: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """One-sided amplitude spectrum in Hz (SPEC §7 convention).
+    """One-sided amplitude spectrum in Hz (docs/model.md §7 convention).
 
     Parameters
     ----------
@@ -347,7 +347,7 @@ def amplitude_spectrum(x: ArrayLike, fs: float) -> tuple[NDArray[np.float64], ND
 
 
 def order_spectrum(x: ArrayLike, n_rev: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """One-sided amplitude spectrum against shaft order for an angle-domain record (SPEC §6–§7).
+    """One-sided amplitude spectrum against shaft order for an angle-domain record (docs/model.md §6–§7).
 
     Parameters
     ----------
@@ -373,7 +373,7 @@ def order_spectrum(x: ArrayLike, n_rev: int) -> tuple[NDArray[np.float64], NDArr
 def envelope(x: ArrayLike) -> NDArray[np.float64]:
     """Envelope ``|x + jH(x)|`` of the analytic signal, along the last axis.
 
-    Used on FSB for NB4 (SPEC §7, F35–F36). The analytic signal is the FFT one (Marple 1999, the algorithm of
+    Used on FSB for NB4 (docs/model.md §7, F35–F36). The analytic signal is the FFT one (Marple 1999, the algorithm of
     ``scipy.signal.hilbert``, checked against it in the tests): the spectrum's positive frequencies doubled,
     the negative ones zeroed, DC and Nyquist kept. The record is treated as periodic, which the order-domain
     records are. (Written out here so that importing gearviz does not import ``scipy.signal``, ≈ 0.9 s.)
@@ -415,7 +415,7 @@ def _check_seed(seed: object) -> int:
 
 
 def add_noise(y: ArrayLike, snr_db: float | None, seed: int = 0) -> NDArray[np.float64]:
-    """Add seeded white Gaussian noise at a given SNR (SPEC §6).
+    """Add seeded white Gaussian noise at a given SNR (docs/model.md §6).
 
     Parameters
     ----------
@@ -447,7 +447,7 @@ def add_noise(y: ArrayLike, snr_db: float | None, seed: int = 0) -> NDArray[np.f
 # --------------------------------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
 class SignalSet(Mapping):
-    """The four analysed signals of one record and their axes (SPEC §6).
+    """The four analysed signals of one record and their axes (docs/model.md §6).
 
     It is a read-only mapping ``{"raw", "res", "diff", "fsb"} → array`` so it can be handed directly to
     :func:`gearviz.features.feature_matrix`; equality is identity (it holds arrays).
@@ -529,7 +529,7 @@ def make_signals(t: ArrayLike, theta: ArrayLike, y1: ArrayLike, n_rev: int = 4, 
                  snr_db: float | None = None, seed: int = 0, n_harmonics: int | None = None,
                  sideband_orders: int = 1, *, points_per_rev: int | None = None,
                  method: str = "cubic") -> SignalSet:
-    """RAW, RES, DIFF and FSB of a simulated steady-state record (SPEC §6).
+    """RAW, RES, DIFF and FSB of a simulated steady-state record (docs/model.md §6).
 
     Steps: remove the mean of ``y1``; add noise (:func:`add_noise`, power ``var(RAW)/10^(SNR/10)``);
     resample to the angle grid (:func:`order_resample`); decompose (:func:`decompose`).

@@ -1,15 +1,15 @@
-"""Time-varying mesh stiffness by the potential energy method (SPEC §4, paper Eqs. 1–4, 7–10).
+"""Time-varying mesh stiffness by the potential energy method (docs/model.md §4, paper Eqs. 1–4, 7–10).
 
 Layers, bottom up:
 
 * :func:`section_losses` – what the pits take from the section at height x: chord ΔL (Eq. 5), area
-  ΔA (Eq. 6) and second moment ΔI (Eq. 7, generalised to pits of mixed depth, SPEC §3 **Resolved**);
+  ΔA (Eq. 6) and second moment ΔI (Eq. 7, generalised to pits of mixed depth, docs/model.md §3 **Resolved**);
 * :func:`tooth_compliance` – bending, shear and axial compliance 1/k_b, 1/k_s, 1/k_a of one tooth
   (Eqs. 2–4 with the resolved ΔI/Rb³ bending term and the root-to-base block) at many contact angles
   α1 at once. The α1 dependence is factored out of the integrands (``{1 + cos α1 g}² = 1 + 2 cos α1 g +
   cos² α1 g²``), so all three integrals become cumulative integrals of α1-free functions of α. They
   are evaluated on segments between consecutive lower limits −α1 and the pit edges (where the integrand
-  has a square-root kink, SPEC §4), each segment by Gauss–Legendre after the map
+  has a square-root kink, docs/model.md §4.1), each segment by Gauss–Legendre after the map
   ``α = p + (q − p)(1 − cos πτ)/2``, which turns the √ endpoint behaviour into an analytic one;
 * :func:`tooth_compliance_quad` – the same quantities by ``scipy.integrate.quad`` straight from the
   printed integrands: the accuracy oracle for tests and the benchmark's naive baseline;
@@ -19,7 +19,7 @@ Layers, bottom up:
   and the angles where k_t jumps;
 * :func:`reduction_table` – Eq. 10, the per-mesh-period reduction of paper Table 2.
 
-Angle convention (SPEC §4): pinion angle 0 is where tooth 0 starts to mesh; tooth j enters one mesh
+Angle convention (docs/model.md §2): pinion angle 0 is where tooth 0 starts to mesh; tooth j enters one mesh
 period 2π/Z1 later than tooth j − 1 and stays in contact for ε·2π/Z1. Contact of a tooth that entered
 at θ_j is at line-of-action abscissa s = s_start + Rb1(θ − θ_j).
 """
@@ -56,7 +56,7 @@ _JAC = 0.5 * _GL_W * 0.5 * np.pi * np.sin(np.pi * _TAU)  # dτ weights × dα/d�
 # Section losses (Eqs. 5–7)
 # ---------------------------------------------------------------------------------------------------
 def section_losses(x: np.ndarray, h: np.ndarray, L: float, pits: PitKey) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Chord, area and second-moment losses of the sections at heights ``x`` (SPEC §3, Eqs. 5–7).
+    """Chord, area and second-moment losses of the sections at heights ``x`` (docs/model.md §3, Eqs. 5–7).
 
     Parameters
     ----------
@@ -73,7 +73,7 @@ def section_losses(x: np.ndarray, h: np.ndarray, L: float, pits: PitKey) -> tupl
         ΣΔL (Eq. 5) [m], ΣΔA = ΣΔL·δ (Eq. 6) [m²] and ΔI [m⁴], the loss of the section's second moment
         about its own (shifted) centroid. For one depth this is exactly Eq. 7,
         ``ΔI = ΔL δ³/12 + A ΔA (h − δ/2)²/(A − ΔA)``, ``A = 2hL``; for mixed depths it is the exact
-        parallel-axis result for strips ``[h − δ_i, h]`` removed from the loaded face (SPEC §3 Resolved).
+        parallel-axis result for strips ``[h − δ_i, h]`` removed from the loaded face (docs/model.md §3, Resolved).
     """
     x = np.asarray(x, dtype=float)
     h = np.asarray(h, dtype=float)
@@ -366,7 +366,7 @@ def reduction_table(damaged: MeshStiffness, perfect: MeshStiffness, start_tooth:
 
     Period 1 starts where ``start_tooth`` starts to mesh (the paper's tooth n − 3). For each period and
     part, δ = |mean(k_damaged) − mean(k_perfect)| / mean(k_perfect) · 100 %, both means over the same
-    ``n_points`` midpoints of the part (a dense uniform sampling, SPEC §4).
+    ``n_points`` midpoints of the part (a dense uniform sampling, docs/model.md §4.3).
     """
     g = perfect.geo
     d = g.mesh_angle

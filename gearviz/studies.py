@@ -1,11 +1,11 @@
-"""Robustness studies of the feature ranking (SPEC §8): damping, noise, stable and recommended features.
+"""Robustness studies of the feature ranking (docs/model.md §8): damping, noise, stable and recommended features.
 
 * **Damping study**: the ranking at each mesh damping ratio ζ (default 0, 0.05, 0.10, 0.15), noise free.
   A feature in the top ``top`` (default 10, by |PCC|) under every ζ is *damping-insensitive*.
 * **Noise study** (ζ of the scenario, default 0.07): the ranking at each SNR (default none, 10, 0, −10 dB),
   repeated over the scenario's noise seeds; each row carries the mean and standard deviation of the PCC
   over the seeds. A feature's robustness is its *worst* |mean PCC| over the levels; the *stable* features
-  are the ``top`` best by that worst case (SPEC: "rank by the lowest PCC over the levels").
+  are the ``top`` best by that worst case (ranked by the lowest PCC over the levels).
 * **Recommended** features are damping-insensitive and stable.
 
 Sweeps run in-process through the shared :class:`~gearviz.pipeline.Pipeline` (its caches make a second
@@ -92,7 +92,7 @@ def run_rankings(scenarios: Sequence[Scenario], pipeline: Pipeline | None = None
 
 def damping_study(scenario: Scenario, zetas: Sequence[float] = DAMPING_LEVELS, pipeline: Pipeline | None = None,
                   scheduler: str | None = None, progress: Progress | None = None) -> StudyTable:
-    """Ranking at each damping ratio, without noise (SPEC §8)."""
+    """Ranking at each damping ratio, without noise (docs/model.md §8)."""
     if not zetas:
         raise InputError("zetas", "need at least one damping ratio")
     zs = [check_range("zetas", z, 0.0, 1.0) for z in zetas]
@@ -103,7 +103,7 @@ def damping_study(scenario: Scenario, zetas: Sequence[float] = DAMPING_LEVELS, p
 
 def noise_study(scenario: Scenario, snrs: Sequence[float | None] = SNR_LEVELS, pipeline: Pipeline | None = None,
                 scheduler: str | None = None, progress: Progress | None = None) -> StudyTable:
-    """Ranking at each SNR level, over the scenario's seeds (mean and spread of each PCC), SPEC §8."""
+    """Ranking at each SNR level, over the scenario's seeds (mean and spread of each PCC), docs/model.md §8."""
     if not snrs:
         raise InputError("snrs", "need at least one SNR level")
     levels = [None if s is None else check_range("snrs", s, -60.0, 200.0, unit=" dB") for s in snrs]
@@ -143,6 +143,6 @@ def stable_features(study: StudyTable, top: int = 10) -> list[dict]:
 
 
 def recommended_features(damping: StudyTable, noise: StudyTable, top: int = 10) -> list[str]:
-    """Damping-insensitive and stable (SPEC §8), in stable order."""
+    """Damping-insensitive and stable (docs/model.md §8), in stable order."""
     insensitive = set(damping_insensitive(damping, top))
     return [r["feature"] for r in stable_features(noise, top) if r["feature"] in insensitive]
