@@ -144,7 +144,8 @@ def report_html(res: StudyResult, table2: Mapping[str, Mapping[str, Sequence[flo
         f"{geo.L * 1e3:g} mm; ζ = {sc.zeta:g}, {html.escape(noise_text)}; conditions "
         f"{html.escape(', '.join(c.name for c in sc.conditions))} with labels "
         f"{', '.join(f'{v:.3f}' for v in res.labels)} ({label_text}). Model and equations: "
-        "SPEC.md; paper: Liang, Liu, Pan and Zuo.</p>"
+        "docs/model.md of gearviz; paper: Liang, Liu, Pan and Zuo, Spur gear tooth pitting propagation "
+        "assessment using model-based analysis, Chinese Journal of Mechanical Engineering, 2017.</p>"
         f"<h2>{html.escape(table_title)}</h2>" + _table(
             ["condition", "part", *map(str, range(1, periods + 1))],
             [[lvl, part, *vals] for lvl, parts in table2.items() for part, vals in parts.items()])))

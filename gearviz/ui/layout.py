@@ -70,7 +70,7 @@ the whole load (Eq. 10, cf. the paper's Table 2).""",
 (static deflection removed, nm), on the same angle axis: zoom one plot and the others follow. *Look for* a
 spike where the stiffness dips. RAW is y1 without its mean; RES removes the mesh harmonics (what remains is the
 fault and the noise); DIFF also removes the first sidebands; FSB keeps only those sidebands. With these
-parameters y1 varies by only nanometres: the bearings are about ten times critically damped (SPEC §5).""",
+parameters y1 varies by only nanometres: the bearings are about ten times critically damped (docs/model.md §5.4).""",
     "spectrum": """**Spectrum — the signature.** A periodic stiffness loss once per revolution modulates the mesh
 vibration: energy appears at the mesh harmonics f_m·h (dashed) and **sidebands spaced f_s** (shaft frequency)
 around them, growing with severity. The zoom puts the conditions side by side at every spectral line; switch to

@@ -1,4 +1,4 @@
-"""Pit editor: pick a condition and a pinion tooth, draw, drag and type its pits (SPEC §3).
+"""Pit editor: pick a condition and a pinion tooth, draw, drag and type its pits (docs/model.md §3).
 
 * **Tooth strip** – one box per pinion tooth on the pinion-angle axis (box j spans the mesh period in which
   tooth j is the newest tooth in contact), coloured by pitted-area fraction; it shares the linked angle axis

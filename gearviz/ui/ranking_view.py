@@ -1,4 +1,4 @@
-"""Feature ranking and robustness studies of one session (SPEC §7–§8): Tabulator, Fig. 9 trend, heat maps.
+"""Feature ranking and robustness studies of one session (docs/model.md §7–§8): Tabulator, Fig. 9 trend, heat maps.
 
 Two :class:`panel.viewable.Viewer` components read a :class:`~gearviz.ui.state.SessionState`:
 
@@ -73,7 +73,7 @@ __all__ = [
 #: Choices of the signal-type filter.
 SIGNAL_TYPES: tuple[str, ...] = ("all", "RAW", "RES", "DIFF", "FSB")
 
-#: One line per signal type (SPEC §6), for the definition panel.
+#: One line per signal type (docs/model.md §6), for the definition panel.
 SIGNAL_HELP: dict[str, str] = {
     "RAW": "RAW — the simulated vibration y1 with its mean removed",
     "RES": "RES — RAW without the mesh harmonics (orders 19h)",
@@ -81,7 +81,7 @@ SIGNAL_HELP: dict[str, str] = {
     "FSB": "FSB — only the first-order sidebands (RES − DIFF)",
 }
 
-#: The warning shown with F5 (SPEC §7).
+#: The warning shown with F5 (docs/model.md §7).
 UNSTABLE_NOTE = "⚠ harmonic mean N/Σ(1/x): unstable on zero-mean signals (a sample near 0 dominates)"
 
 #: Lower end of the heat maps' |PCC| colour scale: the good features differ in the second decimal, so the
@@ -114,7 +114,7 @@ def indicator_of(feature: str) -> Indicator:
 
 
 def is_unstable(feature: str) -> bool:
-    """True for F5 (harmonic mean), literal and unstable on zero-mean signals (SPEC §7)."""
+    """True for F5 (harmonic mean), literal and unstable on zero-mean signals (docs/model.md §7)."""
     return indicator_of(feature).number == 5
 
 
@@ -292,7 +292,7 @@ def study_frame(study: StudyTable, features: Sequence[str], floor: float = HEATM
 
 
 def study_lists(damping: StudyTable, noise: StudyTable, top: int = 10) -> dict[str, list]:
-    """The three lists of SPEC §8: ``insensitive`` (names), ``stable`` (rows with ``worst_abs_pcc``), ``recommended``."""
+    """The three lists of docs/model.md §8: ``insensitive`` (names), ``stable`` (rows with ``worst_abs_pcc``), ``recommended``."""
     return {"insensitive": damping_insensitive(damping, top), "stable": stable_features(noise, top),
             "recommended": recommended_features(damping, noise, top)}
 

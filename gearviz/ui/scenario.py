@@ -131,7 +131,7 @@ class ScenarioPanel(pn.viewable.Viewer):
                                                 css_classes=["gv-snr"])
         self._snr_db = pn.widgets.TextInput(name="SNR [dB] (custom)", value="", width=120, css_classes=["gv-snr-db"],
                                             description="Signal-to-noise ratio of the added white noise [dB], range "
-                                                        "[−60, 200]; empty: no noise (SPEC §6)")
+                                                        "[−60, 200]; empty: no noise (docs/model.md §6)")
         self._seeds = pn.widgets.IntInput(name="noise seeds", value=state.scenario.seeds, width=100, css_classes=["gv-seeds"],
                                           description="Number of noise realisations (1–64); the ranking shows their "
                                                       "mean ± spread. Ignored without noise.")
@@ -149,10 +149,10 @@ class ScenarioPanel(pn.viewable.Viewer):
         self._labels = pn.widgets.TextInput(
             name="damage labels (empty: pitted area)", value="", sizing_mode="stretch_width", css_classes=["gv-labels"],
             description="One number per condition, in order, e.g. 0, 1, 2, 3 for the propagation stages; empty: each "
-                        "condition's largest pitted-area fraction (SPEC §8). The ranking correlates the features with "
+                        "condition's largest pitted-area fraction (docs/model.md §8). The ranking correlates the features with "
                         "these labels.")
         self._preset_n = pn.widgets.IntInput(name="most damaged tooth n (presets)", value=3, width=130,
-                                             description="Tooth n of the SPEC §3 presets used by 'reset to preset'")
+                                             description="Tooth n of the presets (docs/model.md §3) used by 'reset to preset'")
         self._add_cond = pn.widgets.Button(name="add condition", button_type="primary", width=130,
                                            description="Append a healthy condition (then give it pits in the pit editor)")
         self._conditions = pn.Column(sizing_mode="stretch_width", css_classes=["gv-conditions"])
@@ -364,7 +364,7 @@ class ScenarioPanel(pn.viewable.Viewer):
                                                     "healthy reference")
             preset = pn.widgets.Select(options=["reset to…", *LEVELS], value="reset to…", width=105, margin=(2, 4),
                                        css_classes=[f"gv-cond-preset-{i}"],
-                                       description="Replace this condition's pits by a SPEC §3 preset level")
+                                       description="Replace this condition's pits by a preset level (docs/model.md §3)")
             remove = pn.widgets.Button(name="✕", width=36, margin=(2, 4), button_type="light",
                                        css_classes=[f"gv-cond-remove-{i}"],
                                        description="Remove this condition (at least 3 are needed to rank features)")
@@ -427,8 +427,8 @@ class ScenarioPanel(pn.viewable.Viewer):
                                    styles={"font-size": "12px", "color": "#555"}, margin=(0, 10))
         contents = [
             pn.pane.Markdown("**Material**", margin=(0, 5)), *(self._pair_w[n] for n in ADVANCED_PAIR),
-            pn.pane.Markdown("**Dynamic model** (SPEC §5)", margin=(0, 5)), *self._dyn_w.values(),
-            pn.pane.Markdown("**Signal options** (SPEC §6)", margin=(0, 5)), pn.Row(self._n_harm, self._sb),
+            pn.pane.Markdown("**Dynamic model** (docs/model.md §5)", margin=(0, 5)), *self._dyn_w.values(),
+            pn.pane.Markdown("**Signal options** (docs/model.md §6)", margin=(0, 5)), pn.Row(self._n_harm, self._sb),
             self._flank, self._seed, pn.pane.Markdown("**Ranking**", margin=(0, 5)), self._labels]
         # filled when first opened: ~25 widgets fewer to build and lay out for the first page
         advanced = pn.Card(pn.pane.Markdown("…", margin=(0, 5)), title="advanced", collapsed=True,
@@ -463,7 +463,7 @@ def _resize(layout: PitLayout, z1: int) -> PitLayout:
 def _adapt(c: Condition, old: PairGeometry, new: PairGeometry, n: int) -> Condition:
     """Carry a condition over to a new gear pair.
 
-    A preset layout (SPEC §3, most damaged tooth ``n``) is rebuilt for the new geometry (its rows follow the
+    A preset layout (docs/model.md §3, most damaged tooth ``n``) is rebuilt for the new geometry (its rows follow the
     new pitch line and face width); any other layout keeps its pits (teeth beyond the new Z1 are dropped)
     and is validated as it is.
     """

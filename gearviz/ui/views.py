@@ -87,7 +87,7 @@ def reduction(damaged: MeshStiffness, perfect: MeshStiffness) -> ReductionTable:
     return reduction_table(damaged, perfect, start_tooth=0, n_periods=perfect.geo.pinion.Z)
 
 
-_SPECTRA: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_AMPLITUDES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _CURVES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -165,7 +165,7 @@ def spectrum(res: StudyResult, i: int, signal: str, unit: str) -> tuple[np.ndarr
         x, fs, n_rev = values()
         f, a = amplitude_spectrum(x, fs) if unit == "Hz" else order_spectrum(x, n_rev)
         return f, a * 1e9
-    return _memo(_SPECTRA, owner, (signal, unit), compute)
+    return _memo(_AMPLITUDES, owner, (signal, unit), compute)
 
 
 
