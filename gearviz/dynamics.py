@@ -81,7 +81,7 @@ Solvers
    to check that revolution 1 and n agree).
 
 All small-matrix BLAS work runs under ``threadpoolctl`` with one thread (docs/model.md §5.5).
-About 13–20 ms for 4 revolutions at 100 kHz on a loaded 2-core machine (``benchmarks/bench_dynamics.py``).
+Milliseconds per record; the measured figures are in ``docs/notes.md`` (``benchmarks/bench_dynamics.py``).
 
 ``simulate(..., method="reference")`` — :func:`scipy.integrate.solve_ivp` (``"BDF"`` or ``"Radau"``)
 on the same deviation equations from the same periodic initial state (the fast solver's, unless
@@ -91,7 +91,7 @@ taken on the piece's own side. k_t at the exact nominal angle of every right-han
 one cubic spline per smooth segment through ``ref_k_grid`` (65536) points per revolution (a real
 stiffness costs ~1 ms per scalar call), or from ``kt`` itself (``ref_k_grid=None``).
 ``rtol = 1e-10``, absolute tolerances ``rtol`` × the state's static magnitude (velocities: × 2π f_mesh),
-the analytic Jacobian ``A(k_t(t))``, ``max_step`` one sample. It takes 10–40 s per revolution here.
+the analytic Jacobian ``A(k_t(t))``, ``max_step`` one sample. Seconds per revolution (``docs/notes.md``).
 """
 
 from __future__ import annotations

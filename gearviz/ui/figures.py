@@ -1,9 +1,9 @@
 """Plain Bokeh figures for the views, and the base class of a view that owns them.
 
-Why not HoloViews here: a browser session builds its figures afresh, and HoloViews spent ≈ 1.5 s of the
-first tab's ≈ 2.5 s per session turning its 22 elements into Bokeh models (measured, docs/notes.md). The
-views below build the same figures with ``bokeh.plotting`` in ≈ 0.1 s and update them by writing new
-columns into their named data sources (≈ 1 ms a plot, the user's zoom is kept).
+Why not HoloViews here: a browser session builds its figures afresh, and turning HoloViews elements into
+Bokeh models was most of the first tab's build time per session (figures in docs/notes.md). The
+views below build the same figures with ``bokeh.plotting``, far faster, and update them by writing new
+columns into their named data sources (cheap, and the user's zoom is kept).
 
 Conventions every view keeps (the browser tests and the benchmark read the page by them):
 

@@ -44,7 +44,7 @@ class OfflineVanilla(pn.template.VanillaTemplate):
 
 OfflineVanilla.__name__ = "VanillaTemplate"   # Panel finds the template's bundled files by the class name
 
-# Panel ships MathJax (1.8 MB of JavaScript, ≈ 0.2 s of the first render here) with every page that holds a
+# Panel ships MathJax (1.8 MB of JavaScript, a part of the first render: docs/notes.md) with every page that holds a
 # Markdown pane, in case it contains LaTeX. The dashboard's texts hold none, so the bundle is left out.
 _pn_resources._panel_use_mathjax = lambda roots: False
 
@@ -285,7 +285,7 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     scenario = ScenarioPanel(state)
     pits, stiff, wave, spec = PitEditor(state), StiffnessView(state), WaveformView(state), SpectrumView(state)
     # A StaticText, not a Markdown pane: a Markdown update re-sends its stylesheets, which makes Bokeh
-    # recompute the whole document's model graph (~0.3 s here). Updated once per accepted/refused change,
+    # recompute the whole document's model graph (docs/notes.md). Updated once per accepted/refused change,
     # not per pipeline stage (a synchronous change is over before the browser could show the stages).
     # in the header: a root of its own, so a new status text re-lays out the header only, not the main area
     status_line = pn.widgets.StaticText(value=_status_text(state), css_classes=["gv-status"], margin=(12, 10),
@@ -328,7 +328,7 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
                   name="Studies", sizing_mode="stretch_width"),
         dynamic=True, sizing_mode="stretch_width", css_classes=["gv-tabs"])
     _sync_url(state)
-    # Vanilla, not Fast: the same page renders ≈ 0.2 s sooner (no FAST web components), and it loads no web font
+    # Vanilla, not Fast: the same page renders sooner (no FAST web components; docs/notes.md), and it loads no web font
     template = OfflineVanilla(
         title="gearviz — spur-gear pitting lab",
         sidebar=[pn.Column(scenario, css_classes=["gv-view-scenario"], sizing_mode="stretch_width"), _downloads(state)],
@@ -342,8 +342,8 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
 def serve(page: pn.viewable.Viewable) -> None:
     """Add ``page`` to the session's document (``.servable()``) with one model-graph walk for the whole page.
 
-    Without the freeze Bokeh walks the whole document again for each of the template's roots (≈ 0.6 s a
-    session here).
+    Without the freeze Bokeh walks the whole document again for each of the template's roots (its cost per
+    session: docs/notes.md).
     """
     doc = pn.state.curdoc
     if doc is None:
