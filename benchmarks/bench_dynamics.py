@@ -1,4 +1,4 @@
-"""Benchmark: the dynamic model's fast solver against the solve_ivp reference (SPEC §5).
+"""Benchmark: the dynamic model's fast solver against the solve_ivp reference (docs/model.md §5).
 
 For one record (default parameters: 4 revolutions at 100 kHz) on the real default mesh stiffness
 (``gearviz.stiffness``; a synthetic rectangular wave if that is not importable) it prints:

@@ -1,4 +1,4 @@
-"""Timing of the feature layer (SPEC §7): 114 features × 4 conditions once the signals exist.
+"""Timing of the feature layer (docs/model.md §7): 114 features × 4 conditions once the signals exist.
 
 Target: ``feature_matrix`` on four conditions of ~13 000-sample signals in ≤ 10 ms (median). Run on demand::
 
@@ -18,7 +18,7 @@ import numpy as np
 from gearviz.features import feature_matrix
 from gearviz.signals import make_signals
 
-FS = 100e3          # Hz, SPEC §1
+FS = 100e3          # Hz, docs/model.md §1.2
 F_SHAFT = 18.4 * 31 / 19  # pinion speed [Hz]
 Z1 = 19
 N_REV = 4

@@ -1,4 +1,4 @@
-"""Dynamic model and solvers (SPEC §5, Eqs. 11–18, 21) on synthetic mesh stiffness curves.
+"""Dynamic model and solvers (docs/model.md §5, Eqs. 11–18, 21) on synthetic mesh stiffness curves.
 
 The stiffness here is a stand-in for :mod:`gearviz.stiffness`: a rectangular wave with 19 periods per
 revolution (1.860e9 N/m double pair for 0.602 of each period, 1.116e9 single pair), optionally with a
@@ -169,7 +169,7 @@ def test_mean_y1_is_minus_m1_over_rb1_k1():
         assert res.y1_static == pytest.approx(static, rel=1e-12)
         assert res.y1.mean() == pytest.approx(static, rel=0.01)
         assert res.y1.mean() == pytest.approx(static, rel=1e-4)      # in fact much closer
-        assert 1e-10 < res.y1.std() < 1e-7                           # nanometres about the offset (SPEC §5)
+        assert 1e-10 < res.y1.std() < 1e-7                           # nanometres about the offset (docs/model.md §5.4)
     # a different torque and bearing stiffness move it as the formula says
     res = simulate(SMOOTH, KBAR, params(M1=20.0, k1=2.5e8))
     assert res.y1.mean() == pytest.approx(-20.0 / (RB1 * 2.5e8), rel=1e-3)

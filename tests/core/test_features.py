@@ -1,4 +1,4 @@
-"""SPEC §7: the 36 indicators and the 114 features, against independent computations and known answers."""
+"""docs/model.md §7: the 36 indicators and the 114 features, against independent computations and known answers."""
 
 from __future__ import annotations
 
@@ -228,7 +228,7 @@ def test_starred_equals_unstarred_for_own_healthy_record() -> None:
             assert m[feature_index(star), hi] == pytest.approx(m[feature_index(plain), hi], rel=1e-14, abs=0)
             others = [c for c in range(3) if c != hi]
             assert np.all(m[feature_index(star), others] != m[feature_index(plain), others])
-    # NA4 is the kurtosis of RES; gear metrics match SPEC §7's literal sums on zero-mean DIFF
+    # NA4 is the kurtosis of RES; gear metrics match the literal sums of docs/model.md §7 on zero-mean DIFF
     m = feature_matrix(conds, FS, healthy_index=1)
     r, d, dh = conds[0]["res"], conds[0]["diff"], conds[1]["diff"]
     n = d.size

@@ -1,4 +1,4 @@
-"""Geometry of SPEC §1–§2 against independently computed values."""
+"""Geometry of docs/model.md §1–§2 against independently computed values."""
 
 import math
 
@@ -15,7 +15,7 @@ def test_default_pair_matches_spec():
     assert g.contact_ratio == pytest.approx(1.6022, abs=1e-4)
     assert g.pinion.pitch_height * 1e3 == pytest.approx(4.043, abs=1e-3)
     assert g.pinion.tip_height * 1e3 == pytest.approx(7.329, abs=1e-3)
-    # radii derived from Z, m, α0 (SPEC §1 Resolved)
+    # radii derived from Z, m, α0 (docs/model.md §1.1, Resolved)
     assert g.pinion.Rb == pytest.approx(0.0032 * 19 / 2 * math.cos(math.radians(20)))
     assert g.gear.Rr == pytest.approx(0.0032 * (31 - 2.5) / 2)
 

@@ -1,4 +1,4 @@
-"""Pits, layouts, presets and their validation (SPEC §3)."""
+"""Pits, layouts, presets and their validation (docs/model.md §3)."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""Ranking (SPEC §8) against scipy.stats and hand-made cases."""
+"""Ranking (docs/model.md §8) against scipy.stats and hand-made cases."""
 
 import numpy as np
 import pytest

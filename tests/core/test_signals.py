@@ -1,4 +1,4 @@
-"""SPEC §6: order resampling, RAW/RES/DIFF/FSB decomposition, spectra, envelope and noise."""
+"""docs/model.md §6: order resampling, RAW/RES/DIFF/FSB decomposition, spectra, envelope and noise."""
 
 from __future__ import annotations
 

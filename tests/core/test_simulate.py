@@ -1,4 +1,4 @@
-"""End-to-end physics of `gearviz.simulate` with the real potential-energy stiffness (SPEC §5–§6)."""
+"""End-to-end physics of `gearviz.simulate` with the real potential-energy stiffness (docs/model.md §5–§6)."""
 
 import numpy as np
 import pytest

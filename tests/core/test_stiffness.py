@@ -1,4 +1,4 @@
-"""Potential-energy mesh stiffness (SPEC §4) against quad, the SPEC's figures and invariants."""
+"""Potential-energy mesh stiffness (docs/model.md §4) against quad, the figures of docs/model.md §10 and invariants."""
 
 import json
 
@@ -76,7 +76,7 @@ def test_slight_column_of_table2_within_half_a_point():
     t = _table("slight")
     np.testing.assert_allclose(t.double, paper_double, atol=0.5)
     np.testing.assert_allclose(t.single, paper_single, atol=0.5)
-    # and the SPEC's faithful-implementation figures to 0.02
+    # and an independent faithful implementation's figures to 0.02
     np.testing.assert_allclose(t.double[2:6], [0.17, 1.01, 1.52, 0.39], atol=0.02)
     np.testing.assert_allclose(t.single[2:5], [2.97, 12.07, 2.97], atol=0.02)
 

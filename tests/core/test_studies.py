@@ -1,4 +1,4 @@
-"""Damping / noise studies (SPEC §8) and their Dask path."""
+"""Damping / noise studies (docs/model.md §8) and their Dask path."""
 
 import pytest
 

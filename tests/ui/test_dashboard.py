@@ -119,7 +119,7 @@ def test_01_page_renders_every_view_with_data(dash):
     wait_sources(pg, names)
     assert pg.locator("canvas").count() >= 8
     k = cds(pg, "kt:perfect:source")["k_t"]
-    assert 1.0 < min(k) < 1.2 and 1.8 < max(k) < 1.9, "healthy k_t should span ~1.12–1.86 GN/m (SPEC §4)"
+    assert 1.0 < min(k) < 1.2 and 1.8 < max(k) < 1.9, "healthy k_t should span ~1.12–1.86 GN/m (docs/model.md §10)"
     assert len(cds(pg, "flank:source")["u_mm"]) == 36          # severe tooth n: two rows of 18
     assert not pg.blocked, f"the page requested hosts other than the loopback: {pg.blocked}"
     pg.wait_for_timeout(500)
