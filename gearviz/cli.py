@@ -100,7 +100,7 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=lambda a: __import__("gearviz.reproduce", fromlist=["main"]).main(a))
 
 
-_EXTRA_COMMANDS: list = [_add_simulate, _add_reproduce]
+_EXTRA_COMMANDS: list = [_add_simulate, _add_reproduce, __import__("gearviz.measured_cli", fromlist=["_"])._add_features]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
