@@ -31,6 +31,7 @@ import csv
 import io
 import math
 import os
+import warnings
 import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -256,7 +257,9 @@ def _read_wav(path: Path, max_samples: int) -> tuple[dict[str, NDArray], float]:
     from scipy.io import wavfile
 
     try:
-        rate, data = wavfile.read(path, mmap=True)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", wavfile.WavFileWarning)  # unknown chunks (LIST, …) are skipped
+            rate, data = wavfile.read(path, mmap=True)
     except ValueError as e:
         if "mmap" not in str(e):
             raise InputError(path.name, f"not a readable WAV file: {e}") from None

@@ -25,8 +25,9 @@ from .errors import InputError
 
 __all__ = ["run_features", "model_comparison", "SCALE_FREE"]
 
-#: Indicators whose value does not depend on the record's units or scale (ratios, shape factors).
-SCALE_FREE: frozenset[int] = frozenset({12, 13, 14, 15, 16, 17, 18, 22, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36})
+#: Indicators whose value does not depend on the record's units or scale (ratios, shape factors). The starred
+#: gear metrics (F28, F30, F32, F34, F36) are left out: the model's are normalised by its own perfect record.
+SCALE_FREE: frozenset[int] = frozenset({12, 13, 14, 15, 16, 17, 18, 22, 27, 29, 31, 33, 35})
 
 _GEARVIZ_ANGLE = "angle"   # the shaft angle channel of `gearviz simulate --out` records
 
@@ -84,7 +85,8 @@ def model_comparison(values: np.ndarray, top: int = 5) -> list[str]:
              "model features are of the pinion displacement y1 in m):"]
     head = f"  {'feature':<9}{'PCC':>7}{'record':>12}" + "".join(f"{n:>12}" for n in names) + "   nearest"
     for title, rows in (("top-ranked features", scored[:top]),
-                        ("top-ranked scale-free features (independent of the record's units)",
+                        ("top-ranked scale-free features (independent of the record's units; starred metrics left out, "
+                         "the model's being normalised by its perfect record)",
                          [s for s in scored if _indicator(s.feature) in SCALE_FREE][:top])):
         lines += [f" {title}:", head]
         for s in rows:
@@ -121,9 +123,12 @@ def run_features(args: argparse.Namespace, out: TextIO = sys.stdout, err: TextIO
     else:
         out.write(text)
     tr, sig = a.tracking, a.signals
-    how = {"tachometer": f"tachometer {args.tach!r}, {args.pulses_per_rev} pulse(s) per revolution",
-           "constant speed": f"constant shaft speed {args.shaft_hz:g} Hz",
-           "angle channel": f"the record's shaft angle channel {_GEARVIZ_ANGLE!r}"}[tr.method]
+    if tr.method == "tachometer":
+        how = f"tachometer {args.tach!r}, {args.pulses_per_rev} pulse(s) per revolution"
+    elif tr.method == "constant speed":
+        how = f"constant shaft speed {args.shaft_hz:g} Hz"
+    else:
+        how = f"the record's shaft angle channel {_GEARVIZ_ANGLE!r}"
     lines = [f"{a.record.name}, channel {a.channel!r}: {a.record.n} samples at {a.record.fs:.6g} Hz; order tracked by "
              f"{how}; {tr.n_rev} whole revolutions at {tr.shaft_freq:.5g} Hz mean ({tr.speed_min:.5g}–"
              f"{tr.speed_max:.5g} Hz); {sig.points_per_rev} points per revolution, Z1 = {sig.Z1}"

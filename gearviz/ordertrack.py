@@ -210,8 +210,11 @@ def track_pulses(t: ArrayLike, tach: ArrayLike, pulses_per_rev: int = 1, field: 
 
 
 def track_constant(t: ArrayLike, shaft_hz: float, field: str = "shaft_hz") -> Tracking:
-    """Shaft angle ``2π·f·(t − t0)`` for a constant shaft speed ``f`` [Hz] (no tachometer)."""
-    f = check_range(field, shaft_hz, 0.0, 1e5, lo_open=True, unit=" Hz")
+    """Shaft angle ``2π·f·(t − t0)`` for a constant shaft speed ``f`` [Hz] (no tachometer).
+
+    ``field`` names the record in the error for a record shorter than :data:`MIN_REVOLUTIONS`.
+    """
+    f = check_range("shaft_hz", shaft_hz, 0.0, 1e5, lo_open=True, unit=" Hz")
     tt = np.asarray(t, dtype=float)
     step = _TWO_PI * f * float(np.median(np.diff(tt)))
     return _cut(tt, lambda s: _TWO_PI * f * (s - tt[0]), 0, _TWO_PI * f * float(tt[-1] - tt[0]) + step,
@@ -302,12 +305,13 @@ class Analysis:
 def analyse(record: Record, channel: str, *, tach: str | None = None, pulses_per_rev: int = 1,
             shaft_hz: float | None = None, angle: str | None = None, Z1: int = 19, tsa: bool = False,
             harmonics: int = DEFAULT_HARMONICS, sideband_orders: int = 1, order_tracking: bool = True,
-            tolerance: float = JITTER_TOLERANCE) -> Analysis:
+            tolerance: float = JITTER_TOLERANCE, points_per_rev: int | None = None) -> Analysis:
     """Order-track ``channel`` of ``record`` and decompose it (module docstring).
 
     Exactly one angle source: ``tach`` (with ``pulses_per_rev``), ``shaft_hz``, or ``angle`` (a channel of
     shaft angles in rad). ``order_tracking=False`` (for comparisons only) replaces the tachometer's angle by
-    the constant mean speed its pulses give.
+    the constant mean speed its pulses give. ``points_per_rev``: the angle grid (default: the mean samples
+    per revolution, see :func:`order_signals`).
     """
     y = record.channel(channel)
     where = record.where
@@ -319,12 +323,13 @@ def analyse(record: Record, channel: str, *, tach: str | None = None, pulses_per
         tr = track_pulses(record.t, record.channel(tach), pulses_per_rev, record.field_of(tach), where, tolerance)
         if not order_tracking:
             f_mean = (tr.pulses.size - 1) / pulses_per_rev / float(tr.pulses[-1] - tr.pulses[0])
-            tr = track_constant(record.t, f_mean)
+            tr = track_constant(record.t, f_mean, record.name)
     elif shaft_hz is not None:
-        tr = track_constant(record.t, shaft_hz)
+        tr = track_constant(record.t, shaft_hz, record.name)
     else:
         tr = track_angle(record.t, record.channel(angle), record.field_of(angle))
     time_field = record.field_of("t") if record.time_from_file else f"{record.name}, fs"
     check_sampling(tr, Z1, harmonics, sideband_orders, time_field, where)
     return Analysis(record=record, channel=channel, tracking=tr,
-                    signals=order_signals(y, tr, Z1, tsa=tsa, sideband_orders=sideband_orders), tsa=tsa)
+                    signals=order_signals(y, tr, Z1, tsa=tsa, sideband_orders=sideband_orders,
+                                          points_per_rev=points_per_rev), tsa=tsa)
