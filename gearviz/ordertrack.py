@@ -177,15 +177,18 @@ def _cut(t: NDArray, theta_of: Callable[[NDArray], NDArray], start: int, theta_e
     stop = start + int(np.searchsorted(theta_all, th0 + _TWO_PI * n_rev - 1e-9 * _TWO_PI * n_rev, side="left"))
     theta = theta_all[: stop - start]
     tt = t[start:stop]
-    # revolution boundaries in time, for the speed range
-    b = np.searchsorted(theta, th0 + _TWO_PI * np.arange(n_rev + 1))
-    b[-1] = theta.size - 1
-    rev_s = np.diff(tt[np.minimum(b, theta.size - 1)])
-    rev_s = rev_s[rev_s > 0]
-    f_mean = n_rev / float(tt[-1] - tt[0] + (tt[-1] - tt[-2]))
+    # revolution boundaries in time (interpolated between samples), for the mean speed and its range
+    targets = th0 + _TWO_PI * np.arange(n_rev + 1)
+    ts = t[start:]
+    times = np.interp(targets, theta_all, ts)
+    beyond = targets > theta_all[-1]            # less than a sample past the last one: extrapolate linearly
+    if np.any(beyond) and theta_all.size > 1:
+        slope = (ts[-1] - ts[-2]) / (theta_all[-1] - theta_all[-2])
+        times[beyond] = ts[-1] + (targets[beyond] - theta_all[-1]) * slope
+    rev_s = np.diff(times)
+    f_mean = n_rev / float(rev_s.sum())
     return Tracking(start=start, stop=stop, t=tt, theta=theta, n_rev=n_rev, shaft_freq=f_mean,
-                    speed_min=float(1.0 / rev_s.max()) if rev_s.size else f_mean,
-                    speed_max=float(1.0 / rev_s.min()) if rev_s.size else f_mean, method=method, pulses=pulses)
+                    speed_min=float(1.0 / rev_s.max()), speed_max=float(1.0 / rev_s.min()), method=method, pulses=pulses)
 
 
 def track_pulses(t: ArrayLike, tach: ArrayLike, pulses_per_rev: int = 1, field: str = "tach",

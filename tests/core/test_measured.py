@@ -422,7 +422,7 @@ def test_bad_sampling_rate_too_low_for_the_mesh_harmonics(tmp_path: Path) -> Non
            "needs more than 192")
     d = _small(fs=4e3)
     np.savez(tmp_path / "r.npz", vib=d["vib"])
-    _fails(tmp_path / "r.npz", "r.npz, fs", "sample ", "fs > 4830 Hz", channels=["vib"], fs=4e3, tach=None,
+    _fails(tmp_path / "r.npz", "r.npz, fs", "sample ", "at 25 Hz, fs > 4800 Hz", channels=["vib"], fs=4e3, tach=None,
            shaft_hz=25.0)
 
 
