@@ -23,7 +23,7 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["run_features", "model_comparison", "SCALE_FREE"]
+__all__ = ["run_features", "model_comparison", "damage_position", "SCALE_FREE"]
 
 #: Indicators whose value does not depend on the record's units or scale (ratios, shape factors). The starred
 #: gear metrics (F28, F30, F32, F34, F36) are left out: the model's are normalised by its own perfect record.
@@ -66,6 +66,43 @@ def _analyse(path: str, args: argparse.Namespace):
                    angle=angle, Z1=args.z1, tsa=args.tsa)
 
 
+def damage_position(model: np.ndarray, labels: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, float, float, float]:
+    """Where measured feature values sit on the model's damage scale.
+
+    Parameters
+    ----------
+    model
+        (k, C) the model's values of k features over C conditions.
+    labels
+        (C,) the conditions' damage labels (e.g. the largest pitted-area fraction).
+    values
+        (k,) the record's values of the same features.
+
+    Returns
+    -------
+    per_feature, median, low, high
+        For each feature, the label at which the model's piecewise-linear curve (conditions ordered by label)
+        first reaches the record's value, NaN if the value is outside the model's range; then the median and
+        the smallest and largest of the finite ones (NaN if none).
+    """
+    order = np.argsort(labels, kind="stable")
+    lab = np.asarray(labels, dtype=float)[order]
+    out = np.full(len(values), np.nan)
+    for j, v in enumerate(values):
+        m = np.asarray(model[j], dtype=float)[order]
+        if not math.isfinite(float(v)):
+            continue
+        for c in range(len(m) - 1):
+            a, b = m[c], m[c + 1]
+            if min(a, b) <= v <= max(a, b):
+                out[j] = lab[c] if a == b else lab[c] + (v - a) / (b - a) * (lab[c + 1] - lab[c])
+                break
+    ok = out[np.isfinite(out)]
+    if ok.size == 0:
+        return out, math.nan, math.nan, math.nan
+    return out, float(np.median(ok)), float(ok.min()), float(ok.max())
+
+
 def model_comparison(values: np.ndarray, top: int = 5) -> list[str]:
     """Lines setting ``values`` (114 features) beside the default model study's top-ranked features.
 
@@ -84,10 +121,10 @@ def model_comparison(values: np.ndarray, top: int = 5) -> list[str]:
     lines = [f"against the default model study ({', '.join(names)}; ζ = {res.scenario.zeta:g}, no noise; "
              "model features are of the pinion displacement y1 in m):"]
     head = f"  {'feature':<9}{'PCC':>7}{'record':>12}" + "".join(f"{n:>12}" for n in names) + "   nearest"
+    free = [s for s in scored if _indicator(s.feature) in SCALE_FREE][:top]
     for title, rows in (("top-ranked features", scored[:top]),
                         ("top-ranked scale-free features (independent of the record's units; starred metrics left out, "
-                         "the model's being normalised by its perfect record)",
-                         [s for s in scored if _indicator(s.feature) in SCALE_FREE][:top])):
+                         "the model's being normalised by its perfect record)", free)):
         lines += [f" {title}:", head]
         for s in rows:
             i = FEATURE_NAMES.index(s.feature)
@@ -96,6 +133,14 @@ def model_comparison(values: np.ndarray, top: int = 5) -> list[str]:
             near = names[int(np.nanargmin(np.abs(m - v)))] if math.isfinite(v) else "-"
             lines.append(f"  {s.feature:<9}{s.pcc_mean:>7.3f}{v:>12.4g}" + "".join(f"{x:>12.4g}" for x in m)
                          + f"   {near}")
+    idx = [FEATURE_NAMES.index(s.feature) for s in free]
+    per, med, lo, hi = damage_position(model[idx], res.labels, values[idx])
+    used = int(np.isfinite(per).sum())
+    lines.append(" estimated position on the model's damage scale (largest pitted-area fraction; per feature, where the "
+                 "model's curve through the conditions reaches the record's value; median of the "
+                 f"{len(idx)} scale-free features above, range over them): "
+                 + (f"{med:.3g} ({lo:.3g}–{hi:.3g}), {used} of {len(idx)} features inside the model's range"
+                    if used else "none of them inside the model's range"))
     return lines
 
 

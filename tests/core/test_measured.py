@@ -532,3 +532,17 @@ def test_cli_errors_are_one_line_exit_2(args: list, words: list, files: dict) ->
     assert len(err) == 1 and "Traceback" not in r.stderr, r.stderr
     for w in words:
         assert w in err[0], err[0]
+
+
+def test_damage_position_inverts_the_model_curves() -> None:
+    from gearviz.measured_cli import damage_position
+    labels = np.array([0.0, 0.1, 0.3, 0.6])
+    model = np.array([[1.0, 2.0, 3.0, 4.0],      # rising: 2.5 ↔ 0.2
+                      [9.0, 7.0, 5.0, 1.0],      # falling: 3.0 ↔ 0.45
+                      [1.0, 1.0, 1.0, 2.0]])     # outside its range: 5.0 → NaN
+    per, med, lo, hi = damage_position(model, labels, np.array([2.5, 3.0, 5.0]))
+    np.testing.assert_allclose(per[:2], [0.2, 0.45])
+    assert math.isnan(per[2]) and med == pytest.approx(0.325) and (lo, hi) == (pytest.approx(0.2), pytest.approx(0.45))
+    # labels given in any order: the curve runs through the conditions sorted by label
+    per2, *_ = damage_position(model[:, ::-1], labels[::-1], np.array([2.5, 3.0, 5.0]))
+    np.testing.assert_allclose(per2[:2], [0.2, 0.45])
