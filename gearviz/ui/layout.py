@@ -270,6 +270,12 @@ def studies_view(state: SessionState) -> Any:
     return StudiesView(state)
 
 
+def measured_view(state: SessionState) -> Any:
+    """The measured-record view (imported when its tab is first opened)."""
+    from .measured_panel import MeasuredPanel
+    return MeasuredPanel(state)
+
+
 def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] | None = ranking_view,
                     studies: Callable[[SessionState], Any] | None = studies_view) -> OfflineVanilla:
     """The template of one session.
@@ -326,6 +332,8 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
                   name="Feature ranking", sizing_mode="stretch_width"),
         pn.Column(later(lambda: _safe(studies and (lambda: studies(state)), "studies")), css_classes=["gv-studies"],
                   name="Studies", sizing_mode="stretch_width"),
+        pn.Column(later(lambda: _safe(lambda: measured_view(state), "measured record")), css_classes=["gv-measured"],
+                  name="Measured record", sizing_mode="stretch_width"),
         dynamic=True, sizing_mode="stretch_width", css_classes=["gv-tabs"])
     _sync_url(state)
     # Vanilla, not Fast: the same page renders ≈ 0.2 s sooner (no FAST web components), and it loads no web font

@@ -1,0 +1,307 @@
+"""Upload a measured record and set it beside the model: waveform, spectrum, feature trends, damage estimate.
+
+One :class:`MeasuredPanel` per session (its own tab, built when first opened). The record goes through the
+core only (:func:`gearviz.measured.read_record`, :func:`gearviz.ordertrack.analyse`,
+:func:`gearviz.ordertrack.record_features`, :func:`gearviz.measured_cli.damage_position`); the panel draws:
+
+* the "measured" waveform of the signal chosen in the waveform view (``state.signal``) over one revolution,
+  on the session's shared pinion-angle axis (zoom linked with the model's views) but on **its own y axis in
+  the file's units** — a measured acceleration is not mixed with the model's displacement in nm;
+* its amplitude spectrum against shaft order or Hz, with the mesh harmonics marked;
+* the normalised trend (Eq. 20) of the model's top-ranked scale-free features over its conditions, with the
+  record's value of each (a line at its height) and the estimated position on the damage scale (median over
+  those features, with their range).
+
+The upload is limited to :data:`UPLOAD_LIMIT_BYTES` (checked on the server; Bokeh's websocket refuses
+messages over 20 MB anyway). Named data sources (``measured-wave:source``, ``measured-spec:source``,
+``measured-marks:source``, ``measured-trend:source``, ``measured-value:source``) for the browser tests.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import panel as pn
+import param
+from bokeh.models import ColumnDataSource, Legend, LegendItem, Range1d
+
+from ..errors import InputError
+from ..features import FEATURE_NAMES
+from ..measured import FORMATS, Record, read_record
+from ..measured_cli import SCALE_FREE, damage_position
+from ..ordertrack import Analysis, analyse, record_features
+from ..ranking import normalised_trend
+from ..signals import amplitude_spectrum, order_spectrum
+from .figures import angle_figure, hover, padded, plain_figure, set_range
+from .views import SIGNAL_LABELS, condition_color
+
+log = logging.getLogger("gearviz.ui")
+
+__all__ = ["MeasuredPanel", "UPLOAD_LIMIT_BYTES"]
+
+#: Largest upload accepted [bytes]: 16 MiB (a 10 s, 50 kHz, 2-channel CSV is ≈ 12 MiB, the WAV 2 MiB).
+UPLOAD_LIMIT_BYTES: int = 16 * 2**20
+NO_TACH = "(none: constant shaft speed)"
+TOP = 5
+MEASURED_COLOR = "#1b9e77"
+
+HELP = """**A measured record beside the model.** Upload a record (CSV with a header row and a time column `t`,
+WAV, MATLAB v4–v7 `.mat` or NPZ; at most 16 MiB), choose its vibration channel and its tachometer (rising edges,
+*N* pulses per revolution) or a constant shaft speed, and *analyse*: it is order-tracked, optionally averaged over
+its revolutions (TSA), and split into RAW/RES/DIFF/FSB exactly like the model's conditions (docs/measured.md).
+Its waveform shares the pinion-angle axis of the model's views (angle 0 = the first tachometer pulse, not the
+model's tooth 0) but keeps its own units. The trend plot shows where its values of the model's best-ranked
+scale-free features fall on the model's damage scale."""
+
+
+def _wrap(theta: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    deg = np.degrees(np.mod(theta - theta[0], 2 * math.pi))
+    order = np.argsort(deg, kind="stable")
+    return deg[order], y[order]
+
+
+class MeasuredPanel(pn.viewable.Viewer):
+    """Upload, channel choice and the measured record's views (module docstring)."""
+
+    analysis = param.ClassSelector(class_=Analysis, allow_None=True, doc="The analysed record")
+    features = param.Array(default=None, allow_None=True, doc="Its 114 features (FEATURE_NAMES order)")
+    message = param.String("", doc="Why the last upload or analysis was refused ('' if it was not)")
+    unit = param.Selector(default="order", objects=["order", "Hz"], doc="Spectrum axis")
+
+    def __init__(self, state: Any, **params: Any) -> None:
+        super().__init__(**params)
+        self.state = state
+        self._record: Record | None = None
+        self._sources: dict[str, ColumnDataSource] = {}
+        self._file = pn.widgets.FileInput(accept=",".join(sorted(FORMATS)), multiple=False, name="record",
+                                          css_classes=["gv-measured-file"])
+        self._fs = pn.widgets.FloatInput(name="sampling rate [Hz] (files without a time column)", value=None,
+                                         start=1.0, width=300)
+        self._channel = pn.widgets.Select(name="vibration channel", options=[], width=220)
+        self._tach = pn.widgets.Select(name="tachometer channel", options=[NO_TACH], width=220)
+        self._ppr = pn.widgets.IntInput(name="pulses per revolution", value=1, start=1, end=10000, width=160)
+        self._shaft = pn.widgets.FloatInput(name="shaft speed [Hz] (without tachometer)", value=None, start=0.01, width=240)
+        self._tsa = pn.widgets.Checkbox(name="time-synchronous average over the revolutions", value=True)
+        self._go = pn.widgets.Button(name="analyse", button_type="primary", width=120, disabled=True,
+                                     css_classes=["gv-measured-go"])
+        self._alert = pn.pane.Alert("", alert_type="warning", visible=False, css_classes=["gv-measured-error"],
+                                    sizing_mode="stretch_width")
+        self._info = pn.pane.Markdown("", css_classes=["gv-measured-info"], sizing_mode="stretch_width")
+        self._file.param.watch(self._on_upload, ["value"])
+        self._fs.param.watch(lambda *_: self._on_upload(), ["value"])
+        self._go.on_click(lambda *_: self.run())
+        self._figs = self._build()
+        self.param.watch(lambda *_: self._redraw(), ["analysis", "unit"])
+        state.param.watch(lambda *_: self._redraw(), ["signal", "result"])
+
+    # --- input ----------------------------------------------------------------------------------------
+    def _refuse(self, text: str) -> None:
+        self.message = text
+        self._alert.object = text
+        self._alert.visible = True
+
+    def load(self, data: bytes, filename: str) -> bool:
+        """Read an uploaded file (its bytes and name); fill the channel choices. False, with a message, if refused."""
+        self._alert.visible, self.message = False, ""
+        suffix = Path(filename or "").suffix.lower()
+        if len(data) > UPLOAD_LIMIT_BYTES:
+            self._refuse(f"{filename}: {len(data) / 2**20:.1f} MiB is more than the upload limit of "
+                         f"{UPLOAD_LIMIT_BYTES / 2**20:.0f} MiB")
+            return False
+        if suffix not in FORMATS:
+            self._refuse(f"{filename}: unknown format {suffix!r}; one of {', '.join(sorted(FORMATS))}")
+            return False
+        try:
+            with tempfile.TemporaryDirectory(prefix="gearviz-upload-") as tmp:
+                path = Path(tmp) / ("record" + suffix)
+                path.write_bytes(data)
+                rec = read_record(path, None, self._fs.value or None, max_bytes=UPLOAD_LIMIT_BYTES)
+        except InputError as e:
+            self._refuse(str(e).replace("record" + suffix, filename))
+            return False
+        except Exception as e:  # noqa: BLE001 - the page must never see a traceback
+            log.exception("measured record upload failed")
+            self._refuse(f"{filename} could not be read ({type(e).__name__})")
+            return False
+        rec = Record(name=filename, fmt=rec.fmt, t=rec.t, fs=rec.fs, channels=rec.channels,
+                     time_from_file=rec.time_from_file)
+        self._record = rec
+        names = list(rec.channels)
+        self._channel.options = names
+        self._channel.value = "y1" if "y1" in names else next((n for n in names if not n.lower().startswith(("tach", "angle"))),
+                                                              names[0])
+        self._tach.options = [NO_TACH, *names]
+        self._tach.value = next((n for n in names if n.lower().startswith("tach")), NO_TACH)
+        self._go.disabled = False
+        self._info.object = (f"**{filename}**: {rec.n} samples at {rec.fs:.6g} Hz ({rec.duration:.3g} s), channels "
+                             + ", ".join(f"`{n}`" for n in names))
+        return True
+
+    def _on_upload(self, *_: Any) -> None:
+        if self._file.value:
+            self.load(self._file.value, self._file.filename or "record")
+
+    def run(self) -> bool:
+        """Analyse the loaded record with the chosen options; False, with a message, if refused."""
+        rec = self._record
+        if rec is None:
+            self._refuse("upload a record first")
+            return False
+        self._alert.visible, self.message = False, ""
+        tach = None if self._tach.value == NO_TACH else self._tach.value
+        shaft = None if tach is not None else self._shaft.value
+        angle = "angle" if tach is None and shaft is None and "angle" in rec.channels else None
+        try:
+            if tach is None and shaft is None and angle is None:
+                raise InputError("tachometer", "choose a tachometer channel or give the shaft speed [Hz]")
+            a = analyse(rec, self._channel.value, tach=tach, pulses_per_rev=self._ppr.value or 1, shaft_hz=shaft,
+                        angle=angle, Z1=self.state.scenario.geometry().pinion.Z, tsa=self._tsa.value)
+            feats = record_features(a.signals)
+        except InputError as e:
+            self._refuse(str(e))
+            return False
+        except Exception as e:  # noqa: BLE001
+            log.exception("measured record analysis failed")
+            self._refuse(f"the analysis failed ({type(e).__name__}: {e})")
+            return False
+        with param.parameterized.batch_call_watchers(self):
+            self.features = feats
+            self.analysis = a
+        return True
+
+    # --- figures --------------------------------------------------------------------------------------
+    def _source(self, name: str, columns: tuple[str, ...]) -> ColumnDataSource:
+        src = ColumnDataSource({c: [] for c in columns}, name=f"{name}:source")
+        self._sources[name] = src
+        return src
+
+    def _build(self) -> list[Any]:
+        wave = angle_figure(self.state, "measured: upload and analyse a record", 260, "measured (file units)",
+                            z=self.state.scenario.geometry().pinion.Z, y_range=Range1d(0.0, 1.0))
+        r = wave.line("angle", "w", source=self._source("measured-wave", ("angle", "w")), color=MEASURED_COLOR,
+                      line_width=1.5, name="measured-wave")
+        wave.add_tools(hover([r], [("pinion angle", "@angle{0.00} deg"), ("value", "@w{0.0000e}")]))
+        spec = plain_figure("measured: amplitude spectrum", 260, "pinion shaft order (-)", "amplitude (file units)",
+                            x_range=(0.0, 1.0), y_range=(0.0, 1.0))
+        spec.vspan("x", source=self._source("measured-marks", ("x",)), line_color="#888888", line_dash="dashed")
+        r = spec.line("f", "amp", source=self._source("measured-spec", ("f", "amp")), color=MEASURED_COLOR,
+                      line_width=1.5, name="measured-spec")
+        spec.add_tools(hover([r], [("x", "@f{0.00}"), ("amplitude", "@amp{0.0000e}")]))
+        trend = plain_figure("model's top scale-free features (normalised trend, Eq. 20) and the record's values", 300,
+                             "damage label (largest pitted-area fraction)", "normalised value (perfect 0, last 1)",
+                             tools="save,reset", x_range=(0.0, 1.0), y_range=(-0.2, 1.2))
+        model = trend.multi_line("xs", "ys", source=self._source("measured-trend", ("xs", "ys", "feature", "color")),
+                                 line_color="color", line_width=2, name="measured-trend")
+        meas = trend.multi_line("xs", "ys", source=self._source("measured-value", ("xs", "ys", "feature", "color", "value")),
+                                line_color="color", line_dash="dashed", line_width=1.5, name="measured-value")
+        trend.add_tools(hover([model], [("feature", "@feature")]),
+                        hover([meas], [("feature", "@feature"), ("record's value", "@value{0.0000}")]))
+        trend.add_layout(Legend(items=[LegendItem(label="model (solid)", renderers=[model]),
+                                       LegendItem(label="record (dashed)", renderers=[meas])],
+                                orientation="horizontal", label_text_font_size="11px", border_line_alpha=0), "above")
+        self._wave, self._spec, self._trend = wave, spec, trend
+        return [wave, spec, trend]
+
+    def _redraw(self) -> None:
+        a = self.analysis
+        if a is None:
+            return
+        try:
+            self._draw_wave(a)
+            self._draw_spectrum(a)
+            self._draw_trend()
+        except Exception:  # noqa: BLE001 - a drawing problem must not take the panel down
+            log.exception("measured panel redraw failed")
+
+    def _signal(self, a: Analysis) -> tuple[str, np.ndarray, np.ndarray]:
+        """The shown signal over the first revolution: (label, angle [rad], values)."""
+        sig, tr = a.signals, a.tracking
+        key = self.state.signal
+        if key == "y1":
+            first = tr.theta < tr.theta[0] + 2 * math.pi
+            return f"{a.channel} (mean removed)", tr.theta[first], np.asarray(sig.y_time)[first]
+        n = sig.angle.size // sig.n_rev
+        return SIGNAL_LABELS[key], sig.angle[:n], np.asarray(sig[key])[:n]
+
+    def _draw_wave(self, a: Analysis) -> None:
+        label, th, y = self._signal(a)
+        deg, w = _wrap(th, y)
+        self._sources["measured-wave"].data = {"angle": deg, "w": w}
+        set_range(self._wave.y_range, padded(float(w.min()), float(w.max())))
+        self._wave.title.text = (f"measured: {label} of {a.record.name}, channel '{a.channel}', over one revolution"
+                                 + (" (time-synchronous average)" if a.tsa else ""))
+        self._wave.yaxis.axis_label = f"{label} (file units)"
+
+    def _draw_spectrum(self, a: Analysis) -> None:
+        sig = a.signals
+        key = "raw" if self.state.signal == "y1" else self.state.signal
+        x = np.asarray(sig[key])
+        f, amp = order_spectrum(x, sig.n_rev) if self.unit == "order" else amplitude_spectrum(x, sig.fs)
+        mesh = float(sig.Z1) if self.unit == "order" else sig.mesh_freq
+        band = mesh * 5.5
+        sel = f <= band
+        self._sources["measured-spec"].data = {"f": f[sel], "amp": amp[sel]}
+        self._sources["measured-marks"].data = {"x": mesh * np.arange(1, 6)}
+        set_range(self._spec.x_range, (0.0, band))
+        top = float(amp[sel][1:].max(initial=0.0))
+        set_range(self._spec.y_range, (0.0, 1.08 * top if top > 0 else 1.0))
+        self._spec.xaxis.axis_label = "pinion shaft order (-)" if self.unit == "order" else "frequency (Hz)"
+        self._spec.title.text = f"measured: amplitude spectrum of {SIGNAL_LABELS[key]} (dashed: mesh harmonics)"
+
+    def _draw_trend(self) -> None:
+        res, values = self.state.result, self.features
+        if res is None or values is None:
+            return
+        free = [s for s in res.ranking if s.pcc is not None and int(s.feature.rsplit("-F", 1)[1]) in SCALE_FREE][:TOP]
+        idx = [FEATURE_NAMES.index(s.feature) for s in free]
+        labels = np.asarray(res.labels, dtype=float)
+        model = res.mean_features[idx]
+        order = np.argsort(labels, kind="stable")
+        xs, ys, mx, my, names, colors, vals = [], [], [], [], [], [], []
+        lo_x, hi_x = float(labels.min()), float(labels.max())
+        for j, (s, m) in enumerate(zip(free, model, strict=True)):
+            v = float(values[idx[j]])
+            span = m[-1] - m[0]     # Eq. 20 normalises by the first and last condition; the record's value likewise
+            xs.append(labels[order].tolist())
+            ys.append(normalised_trend(m)[order].tolist())
+            mx.append([lo_x, hi_x])
+            my.append([float((v - m[0]) / span)] * 2 if span != 0 else [math.nan] * 2)
+            names.append(s.feature)
+            colors.append(condition_color(j + 1))
+            vals.append(v)
+        self._sources["measured-trend"].data = {"xs": xs, "ys": ys, "feature": names, "color": colors}
+        self._sources["measured-value"].data = {"xs": mx, "ys": my, "feature": names, "color": colors, "value": vals}
+        set_range(self._trend.x_range, padded(lo_x, hi_x, 0.04))
+        finite = [v for pair in my for v in pair if math.isfinite(v)] + [0.0, 1.0]
+        set_range(self._trend.y_range, padded(max(min(finite), -3.0), min(max(finite), 4.0)))
+        per, med, lo, hi = damage_position(model, labels, np.asarray(vals))
+        used = int(np.isfinite(per).sum())
+        a = self.analysis
+        tr = a.tracking
+        estimate = (f"**estimated position on the model's damage scale: {med:.3g}** (range {lo:.3g}–{hi:.3g} over "
+                    f"{used} of {len(free)} features)" if used else
+                    f"no estimate: none of the {len(free)} features' values lies inside the model's range")
+        self._info.object = (
+            f"**{a.record.name}**, channel `{a.channel}`: {tr.n_rev} whole revolutions at {tr.shaft_freq:.5g} Hz mean "
+            f"({tr.speed_min:.5g}–{tr.speed_max:.5g} Hz), tracked by {tr.method}"
+            + (", time-synchronous average" if a.tsa else "") + ". Its values of the model's best-ranked scale-free "
+            f"features: {', '.join(f'{n} = {v:.4g}' for n, v in zip(names, vals, strict=True))}. {estimate}: per "
+            "feature, the damage label at which the model's curve through its conditions first reaches the record's "
+            "value; the median of those, with their range. Starred metrics normalised by the record itself.")
+
+    def __panel__(self) -> pn.viewable.Viewable:
+        controls = pn.Column(
+            pn.Row(self._file, self._fs, sizing_mode="stretch_width"),
+            pn.Row(self._channel, self._tach, self._ppr, self._shaft, sizing_mode="stretch_width"),
+            pn.Row(self._tsa, self._go, pn.widgets.RadioButtonGroup.from_param(
+                self.param.unit, options={"shaft orders": "order", "Hz": "Hz"}, button_type="primary",
+                button_style="outline", width=200)),
+            sizing_mode="stretch_width")
+        return pn.Column(pn.pane.Markdown(HELP, sizing_mode="stretch_width", css_classes=["gv-help"]), controls,
+                         self._alert, self._info, *[pn.pane.Bokeh(f, sizing_mode="stretch_width") for f in self._figs],
+                         sizing_mode="stretch_width", css_classes=["gv-view-measured"])

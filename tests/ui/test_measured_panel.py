@@ -1,0 +1,92 @@
+"""The measured-record panel: in process (its sources hold the core's numbers), then uploaded in a real browser."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gearviz.features import FEATURE_NAMES
+from gearviz.measured import read_record
+from gearviz.ordertrack import analyse, record_features
+from gearviz.pipeline import Scenario
+from gearviz.ui.measured_panel import UPLOAD_LIMIT_BYTES, MeasuredPanel
+from gearviz.ui.state import SessionState
+
+
+def _csv(path: Path, fs: float = 20e3, f0: float = 25.0, revs: float = 8.5) -> Path:
+    t = np.arange(int(revs / f0 * fs)) / fs
+    th = 2 * math.pi * f0 * t * (1 + 0.01 * np.sin(2 * math.pi * t / t[-1]))
+    acc = np.cos(19 * th) + 0.3 * np.cos(20 * th) + 0.2 * np.exp(-((np.mod(th, 2 * math.pi) - 2.0) / 0.05) ** 2)
+    tach = np.zeros_like(t)
+    for k in range(1, int(revs)):
+        tk = t[np.searchsorted(th, 2 * math.pi * k)]
+        tach += 0.5 * (np.tanh((t - tk) / 60e-6) - np.tanh((t - tk - 1e-3) / 60e-6))
+    np.savetxt(path, np.column_stack([t, acc, 5 * tach]), delimiter=",", header="t,acc,tach", comments="", fmt="%.12g")
+    return path
+
+
+@pytest.fixture(scope="module")
+def state() -> SessionState:
+    return SessionState(scenario=Scenario())
+
+
+def test_upload_and_analyse_in_process(state: SessionState, tmp_path: Path) -> None:
+    path = _csv(tmp_path / "rig.csv")
+    p = MeasuredPanel(state)
+    p.__panel__()
+    assert p.load(path.read_bytes(), "rig.csv"), p.message
+    assert p._channel.value == "acc" and p._tach.value == "tach"
+    assert p.run(), p.message
+    a = analyse(read_record(path, ["acc", "tach"]), "acc", tach="tach", tsa=True)
+    np.testing.assert_array_equal(p.features, record_features(a.signals))
+    wave = p._sources["measured-wave"].data
+    assert len(wave["angle"]) == a.signals.points_per_rev
+    np.testing.assert_allclose(np.sort(wave["w"]), np.sort(a.signals.raw))   # RAW of the averaged revolution
+    spec = p._sources["measured-spec"].data
+    assert spec["f"][int(np.argmax(spec["amp"]))] == 19                     # the mesh order dominates
+    trend = p._sources["measured-trend"].data
+    assert len(trend["feature"]) == 5 and all(int(n.rsplit("-F", 1)[1]) not in (28, 30, 32, 34, 36) for n in trend["feature"])
+    values = p._sources["measured-value"].data["value"]
+    assert values == [float(p.features[FEATURE_NAMES.index(n)]) for n in trend["feature"]]
+    assert "estimated position on the model's damage scale" in p._info.object or "no estimate" in p._info.object
+    state.signal = "fsb"
+    np.testing.assert_allclose(np.sort(p._sources["measured-wave"].data["w"]), np.sort(a.signals.fsb))
+    state.signal = "raw"
+
+
+def test_refusals_name_the_uploaded_file(state: SessionState, tmp_path: Path) -> None:
+    p = MeasuredPanel(state)
+    assert not p.load(b"\0" * (UPLOAD_LIMIT_BYTES + 1), "big.csv") and "upload limit of 16 MiB" in p.message
+    assert not p.load(b"x", "rig.xlsx") and "unknown format" in p.message
+    bad = _csv(tmp_path / "r.csv").read_text().splitlines()
+    bad[20] = bad[20].replace(",", ",abc,", 1).rsplit(",", 1)[0]
+    assert not p.load("\n".join(bad).encode(), "mine.csv")
+    assert "mine.csv, column" in p.message and "row 20 (line 21)" in p.message
+    assert p.load(_csv(tmp_path / "ok.csv").read_bytes(), "ok.csv")
+    p._tach.value = "(none: constant shaft speed)"
+    assert not p.run() and "shaft speed" in p.message
+    p._shaft.value = 25.0
+    assert p.run(), p.message
+    assert p.analysis.tracking.method == "constant speed"
+
+
+@pytest.mark.ui
+def test_browser_upload_shows_the_record_in_its_views(app_url: str, page, tmp_path: Path) -> None:
+    from test_dashboard import LOAD_TIMEOUT, cds, click_tab, deep_text, wait_sources, wait_until
+
+    path = _csv(tmp_path / "rig.csv")
+    page.goto(app_url, timeout=LOAD_TIMEOUT)
+    wait_sources(page, ["strip:source"], timeout=90)
+    click_tab(page, "Measured record")
+    page.locator(".gv-measured-file input[type=file]").set_input_files(str(path))
+    wait_until(lambda: "rig.csv" in deep_text(page, ".gv-measured-info"), 60, "the upload")
+    page.locator(".gv-measured-go button").click()
+    wait_sources(page, ["measured-wave:source", "measured-spec:source", "measured-trend:source",
+                        "measured-value:source"], timeout=60)
+    wave = cds(page, "measured-wave:source")
+    assert len(wave["w"]) > 500 and max(wave["angle"]) < 360
+    assert "whole revolutions" in deep_text(page, ".gv-measured-info")
+    assert not page.js_errors, page.js_errors
