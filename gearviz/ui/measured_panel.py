@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import panel as pn
 import param
-from bokeh.models import ColumnDataSource, Legend, LegendItem, Range1d
+from bokeh.models import ColumnDataSource, Range1d
 
 from ..errors import InputError
 from ..features import FEATURE_NAMES
@@ -192,18 +192,19 @@ class MeasuredPanel(pn.viewable.Viewer):
         r = spec.line("f", "amp", source=self._source("measured-spec", ("f", "amp")), color=MEASURED_COLOR,
                       line_width=1.5, name="measured-spec")
         spec.add_tools(hover([r], [("x", "@f{0.00}"), ("amplitude", "@amp{0.0000e}")]))
-        trend = plain_figure("model's top scale-free features (normalised trend, Eq. 20) and the record's values", 300,
-                             "damage label (largest pitted-area fraction)", "normalised value (perfect 0, last 1)",
-                             tools="save,reset", x_range=(0.0, 1.0), y_range=(-0.2, 1.2))
+        trend = plain_figure("model's top scale-free features over its conditions (solid, normalised trend Eq. 20) and "
+                             "the record's values (dashed)", 300, "damage label (largest pitted-area fraction)",
+                             "normalised value (perfect 0, last 1)", tools="save,reset", x_range=(0.0, 1.0),
+                             y_range=(-0.2, 1.2))
         model = trend.multi_line("xs", "ys", source=self._source("measured-trend", ("xs", "ys", "feature", "color")),
-                                 line_color="color", line_width=2, name="measured-trend")
+                                 line_color="color", line_width=2, name="measured-trend", legend_field="feature")
         meas = trend.multi_line("xs", "ys", source=self._source("measured-value", ("xs", "ys", "feature", "color", "value")),
                                 line_color="color", line_dash="dashed", line_width=1.5, name="measured-value")
         trend.add_tools(hover([model], [("feature", "@feature")]),
                         hover([meas], [("feature", "@feature"), ("record's value", "@value{0.0000}")]))
-        trend.add_layout(Legend(items=[LegendItem(label="model (solid)", renderers=[model]),
-                                       LegendItem(label="record (dashed)", renderers=[meas])],
-                                orientation="horizontal", label_text_font_size="11px", border_line_alpha=0), "above")
+        trend.legend.orientation = "horizontal"
+        trend.legend.label_text_font_size = "11px"
+        trend.legend.location = "bottom_right"
         self._wave, self._spec, self._trend = wave, spec, trend
         return [wave, spec, trend]
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -15,14 +16,17 @@ from gearviz.pipeline import Scenario
 from gearviz.ui.measured_panel import UPLOAD_LIMIT_BYTES, MeasuredPanel
 from gearviz.ui.state import SessionState
 
+DOCS = Path(__file__).resolve().parents[2] / "docs"
+
 
 def _csv(path: Path, fs: float = 20e3, f0: float = 25.0, revs: float = 8.5) -> Path:
     t = np.arange(int(revs / f0 * fs)) / fs
-    th = 2 * math.pi * f0 * t * (1 + 0.01 * np.sin(2 * math.pi * t / t[-1]))
+    T = revs / f0       # the speed varies ±2 % once over the record
+    th = 2 * math.pi * f0 * (t - 0.02 * T / (2 * math.pi) * (np.cos(2 * math.pi * t / T) - 1))
     acc = np.cos(19 * th) + 0.3 * np.cos(20 * th) + 0.2 * np.exp(-((np.mod(th, 2 * math.pi) - 2.0) / 0.05) ** 2)
     tach = np.zeros_like(t)
     for k in range(1, int(revs)):
-        tk = t[np.searchsorted(th, 2 * math.pi * k)]
+        tk = np.interp(2 * math.pi * k, th, t)
         tach += 0.5 * (np.tanh((t - tk) / 60e-6) - np.tanh((t - tk - 1e-3) / 60e-6))
     np.savetxt(path, np.column_stack([t, acc, 5 * tach]), delimiter=",", header="t,acc,tach", comments="", fmt="%.12g")
     return path
@@ -90,3 +94,10 @@ def test_browser_upload_shows_the_record_in_its_views(app_url: str, page, tmp_pa
     assert len(wave["w"]) > 500 and max(wave["angle"]) < 360
     assert "whole revolutions" in deep_text(page, ".gv-measured-info")
     assert not page.js_errors, page.js_errors
+    trend = cds(page, "measured-trend:source")
+    assert len(trend["feature"]) == 5 and all(len(ys) == 4 for ys in trend["ys"])
+    page.set_viewport_size({"width": 1400, "height": 1700})   # the whole panel on screen, so every figure paints
+    view = page.locator(".gv-view-measured").first
+    view.scroll_into_view_if_needed()
+    time.sleep(1.5)  # the figures' next paint
+    view.screenshot(path=str(DOCS / "screenshot_measured.png"))
