@@ -253,7 +253,7 @@ def _read_csv(path: Path, columns: Sequence[str] | None, max_samples: int) -> tu
 # --------------------------------------------------------------------------------------------------
 # WAV, MAT, NPZ
 # --------------------------------------------------------------------------------------------------
-def _read_wav(path: Path, max_samples: int) -> tuple[dict[str, NDArray], float]:
+def _read_wav(path: Path, columns: Sequence[str] | None, max_samples: int) -> tuple[dict[str, NDArray], float]:
     from scipy.io import wavfile
 
     try:
@@ -277,12 +277,21 @@ def _read_wav(path: Path, max_samples: int) -> tuple[dict[str, NDArray], float]:
         scale, offset = 1.0 / 128.0, 128.0
     elif np.issubdtype(kind, np.integer):
         scale = 1.0 / float(2 ** (8 * kind.itemsize - 1))
+    names = [f"ch{j}" for j in range(data.shape[1])]
+    if columns is not None:
+        missing = [c for c in columns if c not in names]
+        if missing:
+            raise InputError(f"{path.name}, column {missing[0]!r}", f"no such channel; the file has {_names(names)}")
     out = {}
-    for j in range(data.shape[1]):
+    for j, name in enumerate(names):
+        if columns is not None and name not in columns:
+            continue              # only the channels asked for are converted from the memory map
         col = np.asarray(data[:, j], dtype=float)
         if offset:
             col = col - offset
-        out[f"ch{j}"] = col * scale if scale != 1.0 else col
+        out[name] = col * scale if scale != 1.0 else col
+    if columns is not None:
+        out = {c: out[c] for c in dict.fromkeys(columns)}
     return out, float(rate)
 
 
@@ -327,9 +336,10 @@ def _read_mat(path: Path, columns: Sequence[str] | None, max_samples: int) -> tu
         raise InputError(path.name, "MATLAB v7.3 (HDF5) files are not read: save with save(..., '-v7')") from None
     except Exception as e:  # noqa: BLE001 - scipy.io raises assorted errors on broken files
         raise InputError(path.name, f"not a readable MATLAB file: {e}") from None
-    for var, shape, _ in info:
-        _check_length(path.name, var, math.prod(shape), max_samples)
     wanted = None if columns is None else list(dict.fromkeys([*columns, *TIME_NAMES, "fs"]))
+    for var, shape, _ in info:
+        if wanted is None or var in wanted:   # only what will be loaded
+            _check_length(path.name, var, math.prod(shape), max_samples)
     present = {v for v, _, _ in info}
     try:
         mat = loadmat(path, variable_names=None if wanted is None else [w for w in wanted if w in present])
@@ -396,12 +406,7 @@ def read_record(path: str | os.PathLike, channels: Sequence[str] | None = None, 
     if fmt == "csv":
         cols, fs_file = _read_csv(p, channels, max_samples)
     elif fmt == "wav":
-        cols, fs_file = _read_wav(p, max_samples)
-        if channels is not None:
-            missing = [c for c in channels if c not in cols]
-            if missing:
-                raise InputError(f"{p.name}, column {missing[0]!r}", f"no such channel; the file has {_names(cols)}")
-            cols = {c: cols[c] for c in dict.fromkeys(channels)}
+        cols, fs_file = _read_wav(p, channels, max_samples)
     elif fmt == "mat":
         cols, fs_file = _read_mat(p, channels, max_samples)
     else:
