@@ -207,8 +207,9 @@ def test_dispersion_features_within_1pct_of_the_constant_speed_model(fmt: str, t
 
     F8 and F9 of the four signals within 1 % of the noiseless constant-speed model (measured ≤ 0.6 %).
     F10 and F11 (median absolute deviation, IQR: order statistics) are held to 5 %: the noise left after the
-    average (1.6 % of RAW's r.m.s.) moves them by up to 4 % (FSB-F10 +3 % here, measured; without noise they
-    are within 1 %, :func:`test_noiseless_record_all_within_1pct`). See docs/measured.md.
+    average (1.6 % of RAW's r.m.s.) moves them by up to 4–5 % — as much with the exact shaft angle instead of the
+    tachometer, and at constant speed (measured) — while without noise they are within 1 %
+    (:func:`test_noiseless_record_all_within_1pct`). See docs/measured.md.
     """
     names = ("ch0", "ch1") if fmt == "wav" else ("vib", "tach")
     rec = read_record(files[fmt], names, fs=FS if fmt == "mat" else None)
