@@ -461,6 +461,10 @@ def test_bad_no_time_base_and_other_file_errors(tmp_path: Path) -> None:
     _fails(tmp_path / "l.mat", "l.mat, column", "samples but column")
     d["tach"][:] = 1.0
     _fails(_csv(tmp_path / "c.csv", d), "c.csv, column 'tach'", "constant")
+    # a MATLAB v7.3 (HDF5) file: its 128-byte header says version 0x0200
+    head = b"MATLAB 7.3 MAT-file, Platform: GLNXA64, HDF5 schema 1.00 .".ljust(116, b" ") + bytes(8) + b"\x00\x02IM"
+    (tmp_path / "v73.mat").write_bytes(head + b"\x89HDF\r\n\x1a\n" + bytes(512))
+    _fails(tmp_path / "v73.mat", "v73.mat", "v7.3 (HDF5)", "-v7")
 
 
 # --------------------------------------------------------------------------------------------------
