@@ -39,8 +39,8 @@ __all__ = ["JITTER_TOLERANCE", "MIN_REVOLUTIONS", "DEFAULT_HARMONICS", "Tracking
 
 #: Largest accepted deviation of a tachometer interval from the mean of its two neighbours, relative.
 JITTER_TOLERANCE: float = 0.05
-#: A tachometer interval longer than this many times the local median is a missing pulse, shorter than
-#: its inverse-ish :data:`EXTRA_RATIO` an extra one.
+#: A tachometer interval longer than :data:`MISSING_RATIO` × the local median is a missing pulse, one shorter
+#: than :data:`EXTRA_RATIO` × it an extra one.
 MISSING_RATIO: float = 1.5
 EXTRA_RATIO: float = 0.6
 #: Fewest whole revolutions analysed.
@@ -92,8 +92,7 @@ class Tracking:
 # --------------------------------------------------------------------------------------------------
 # tachometer
 # --------------------------------------------------------------------------------------------------
-def pulse_times(t: ArrayLike, x: ArrayLike, field: str = "tach", where: Where = _default_where
-                ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def pulse_times(t: ArrayLike, x: ArrayLike, field: str = "tach") -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Rising-edge times of a pulse train and the sample index just before each edge.
 
     A sample at or above 2/3 of the channel's range (from its minimum) is high, one at or below 1/3 low,
@@ -204,7 +203,7 @@ def track_pulses(t: ArrayLike, tach: ArrayLike, pulses_per_rev: int = 1, field: 
         raise InputError("pulses_per_rev", f"must be a whole number in [1, 10000], got {pulses_per_rev!r}")
     n_ppr = int(pulses_per_rev)
     tt = np.asarray(t, dtype=float)
-    times, index = pulse_times(tt, tach, field, where)
+    times, index = pulse_times(tt, tach, field)
     check_pulses(times, index, n_ppr, field, where, tolerance)
     angle = _TWO_PI * np.arange(times.size) / n_ppr
     interp = PchipInterpolator(times, angle, extrapolate=True)
