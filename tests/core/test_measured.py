@@ -13,7 +13,7 @@ shifted by a fraction of a grid step (the signal repeats nearly every mesh perio
 see about 90 distinct phases); so the model record is evaluated on the angles of the measured grid (the
 tachometer's pulse phase is known to the test). With 20 dB noise and no averaging, the noise alone moves
 F10 of DIFF by ~50 % (DIFF is impulsive, its median deviation small); the time-synchronous average over the
-38 revolutions takes the noise down 38-fold in power, so the noisy record is compared with TSA and the
+37 revolutions takes the noise down 37-fold in power, so the noisy record is compared with TSA and the
 noiseless one without it.
 """
 
