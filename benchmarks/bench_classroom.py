@@ -14,7 +14,8 @@ one student a second).
 **Page open** = from starting the connection until the document is fully pulled (``pull`` returns; the
 session's page has been built by the server, serialised, sent and deserialised here). The first-tab data
 sources (strip, flank, Eq. 10 table, k_t and waveform of every condition) are checked to hold data then; a
-page whose sources are still empty waits for them (``ready`` ≥ ``open``).
+page whose sources are still empty waits for them (``ready`` ≥ ``open``). The time until the server's
+PULL-DOC reply has arrived (before this client deserialises it, ≈ 0.5 s of CPU here) is printed too.
 
 **Edits.** After its page is open a session waits a think time (uniform ``--think`` s, default 3–10) before
 each edit, for ``--duration`` s; the edits cycle ζ → SNR → pit drag (starting at kind ``i mod 3``):
@@ -140,6 +141,24 @@ class Server:
             self.log.close()
 
 
+def cpu_seconds(pid: int | None) -> float | None:
+    """User + system CPU time of the server process and its children [s]."""
+    if pid is None:
+        return None
+    import psutil
+    try:
+        p = psutil.Process(pid)
+        procs = [p, *p.children(recursive=True)]
+        total = 0.0
+        for q in procs:
+            with contextlib.suppress(psutil.Error):
+                t = q.cpu_times()
+                total += t.user + t.system
+        return total
+    except psutil.Error:
+        return None
+
+
 def rss_bytes(pid: int) -> int:
     import psutil
     p = psutil.Process(pid)
@@ -187,6 +206,7 @@ class Student(threading.Thread):
         self.page_open: float | None = None
         self.page_ready: float | None = None
         self.pull_cpu: float | None = None
+        self.page_reply: float | None = None
         self.edits: list[dict[str, Any]] = []
         self.errors: list[str] = []
         self.patches: list[float] = []       # client time applying each patch [s]
@@ -239,6 +259,13 @@ class Student(threading.Thread):
             session = TimedSession(session_id=generate_session_id(), websocket_url=websocket_url_for_server_url(self.url),
                                    io_loop=loop)
             guard = loop.call_later(self.args.timeout, lambda: session.close("page open timed out"))
+            conn, ask = session._connection, session._connection._send_message_wait_for_reply
+
+            def timed_ask(message: Any) -> Any:
+                reply = ask(message)
+                self.page_reply = perf() - t0      # the PULL-DOC reply is here (not yet deserialised)
+                return reply
+            conn._send_message_wait_for_reply = timed_ask
             session.pull()
             loop.remove_timeout(guard)
             self.page_open, self.pull_cpu = perf() - t0, time.thread_time() - c0
@@ -404,7 +431,7 @@ def main() -> int:
         time.sleep(2.0)
         idle = rss_bytes(pid) if pid else None
         load0 = os.getloadavg()
-        cpu0, t_class = time.process_time(), perf()
+        cpu0, scpu0, t_class = time.process_time(), cpu_seconds(pid), perf()
         students = [Student(i, url, t_class + (arrive * i / n if n > 1 else 0.0), args) for i in range(n)]
         for s in students:
             s.start()
@@ -413,6 +440,8 @@ def main() -> int:
             s.join(max(0.1, limit - perf()))
         t_left = perf()
         cpu = time.process_time() - cpu0
+        scpu1 = cpu_seconds(pid)
+        server_cpu = None if scpu0 is None or scpu1 is None else scpu1 - scpu0
         hung = [s.idx for s in students if s.is_alive()]
         load1 = os.getloadavg()
         peak = sampler.peak(t_class, t_left)
@@ -438,9 +467,11 @@ def main() -> int:
                         "server_ms": stats([e["server_ms"] for e in edits if e["kind"] == k and e["server_ms"] is not None])}
                     for k in KINDS},
         "page_open": stats([s.page_open for s in students if s.page_open is not None]),
+        "page_reply": stats([s.page_reply for s in students if s.page_reply is not None]),
         "page_ready": stats([s.page_ready for s in students if s.page_ready is not None]),
         "busy_spinner_patches": sum(s.busy_patches for s in students),
         "errors": errors, "lost_sessions": lost,
+        "server_cpu_s": server_cpu,
         "rss_idle": idle, "rss_peak": peak, "rss_after": after,
         "client": {"cpu_s": cpu, "wall_s": t_left - t_class, "patch_apply": stats(patches),
                    "pull_cpu": stats([s.pull_cpu for s in students if s.pull_cpu is not None]),
@@ -458,9 +489,13 @@ def main() -> int:
         print(f"  {k:5s} latency [s] {fmt(bk['latency'])}; server compute [ms] {fmt(bk['server_ms'])}")
     print(f"  to the marker data [s] {fmt(out['edit_data'])}")
     print(f"page open [s] {fmt(out['page_open'])}; first tab with data [s] {fmt(out['page_ready'])}")
+    print(f"  the server's reply received [s] {fmt(out['page_reply'])} (the rest is deserialising it here)")
     print(f"errors {len(errors)}; lost sessions {lost}; busy-spinner-only patches received {out['busy_spinner_patches']}")
     for e in errors[:10]:
         print(f"  {e}")
+    if server_cpu is not None:
+        print(f"server CPU during the class {server_cpu:.1f} s over {c['wall_s']:.0f} s wall "
+              f"({100 * server_cpu / max(c['wall_s'], 1e-9):.0f} % of one core)")
     print(f"server RSS idle {mb(idle)}, peak {mb(peak)}, after the class left ({args.after_wait:g} s) {mb(after)}")
     print(f"client overhead: CPU {cpu:.1f} s over {c['wall_s']:.0f} s wall ({100 * cpu / max(c['wall_s'], 1e-9):.0f} % of "
           f"one core); patch apply [ms] {fmt(c['patch_apply'], 1e3)}; page deserialise CPU [s] {fmt(c['pull_cpu'])}; "
