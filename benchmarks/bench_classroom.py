@@ -340,11 +340,20 @@ class Student(threading.Thread):
         finally:
             self.session.close()
 
-    def _apply(self, kind: str) -> None:
+    def _apply(self, kind: str) -> Any:
+        """Send one edit (never the value already shown: that would send nothing); returns the value sent."""
         if kind == "zeta":
-            self.zeta.value = round(self.rng.uniform(0.02, 0.15), 3)
-        elif kind == "snr":
-            self.snr.value = f"{self.rng.uniform(-5.0, 20.0):.1f}"
+            v = self.zeta.value
+            while v == self.zeta.value:
+                v = round(self.rng.uniform(0.02, 0.15), 3)
+            self.zeta.value = v
+            return v
+        if kind == "snr":
+            v = self.snr.value
+            while v == self.snr.value or float(v or "nan") == 0.0:
+                v = f"{self.rng.uniform(-5.0, 20.0):.1f}"
+            self.snr.value = v
+            return v
         else:
             data = {k: list(v) for k, v in self.flank.data.items()}
             top = max(range(len(data["u_mm"])), key=lambda j: (data["u_mm"][j], data["z_mm"][j]))
@@ -352,19 +361,22 @@ class Student(threading.Thread):
                 self.base_u = float(data["u_mm"][top])
             data["u_mm"][top] = self.base_u + self.rng.uniform(0.02, 0.27)
             self.flank.data = data
+            return data["u_mm"][top]
 
     async def edit(self, kind: str) -> None:
         a = self.args
         self._marker, self._marker_t, self._last_patch = {self.ids[kind]}, None, None
         status_before = self.status.text
         t_send = perf()
-        self._apply(kind)
+        value = self._apply(kind)
         deadline = t_send + a.timeout
         while self._marker_t is None and perf() < deadline:
             await self._wait(deadline)
         if self._marker_t is None:
             self.lost = True
-            self.errors.append(f"{kind} edit: no answer within {a.timeout:g} s (session lost)")
+            self.errors.append(f"{kind} edit to {value!r}: no answer within {a.timeout:g} s (session lost; last patch "
+                               f"{'none' if self._last_patch is None else f'{self._last_patch - t_send:.2f} s'} after "
+                               f"the edit; status {self.status.text!r})")
             return
         while perf() < self._last_patch + a.settle:
             await self._wait(self._last_patch + a.settle)
@@ -372,8 +384,8 @@ class Student(threading.Thread):
         text = self.status.text or ""
         m = re.search(r"updated in (\d+) ms", text)
         self.edits.append({"kind": kind, "latency": self._last_patch - t_send, "data": self._marker_t - t_send,
-                           "refused": "refused" in text, "server_ms": int(m.group(1)) if m and text != status_before else None,
-                           "t": t_send})
+                           "value": value, "refused": "refused" in text, "t": t_send,
+                           "server_ms": int(m.group(1)) if m and text != status_before else None})
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -423,7 +435,7 @@ def main() -> int:
         if args.url:
             url, pid, started = args.url, args.server_pid, None
         else:
-            server = Server(args.serve_args, ROOT / "bench-classroom-serve.log")
+            server = Server(args.serve_args, ROOT / f"bench-classroom-serve-{n}.log")
             started = server.wait_live()
             url, pid = server.url, server.proc.pid
         sampler = Sampler(pid)
