@@ -430,6 +430,8 @@ def main() -> int:
     arrive = float(n if args.arrive_over is None else args.arrive_over)
 
     register_panel_models()
+    # a SIGTERM (or SIGINT, which a background job ignores) runs the finally below: the server is killed too
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     server = None
     try:
         if args.url:
