@@ -15,7 +15,10 @@ one student a second).
 session's page has been built by the server, serialised, sent and deserialised here). The first-tab data
 sources (strip, flank, Eq. 10 table, k_t and waveform of every condition) are checked to hold data then; a
 page whose sources are still empty waits for them (``ready`` ≥ ``open``). The time until the server's
-PULL-DOC reply has arrived (before this client deserialises it, ≈ 0.5 s of CPU here) is printed too.
+PULL-DOC reply has arrived (before this client deserialises it, ≈ 0.5–0.8 s of CPU here) is printed first:
+it is what the server costs a student (a browser renders the page on the student's own machine), while the
+``pull`` time also holds this process's deserialising, which the GIL serialises: when 20 documents arrive
+together (``--arrive-over 0``) the last one waits ≈ 10 s for this client, not for the server.
 
 **Edits.** After its page is open a session waits a think time (uniform ``--think`` s, default 3–10) before
 each edit, for ``--duration`` s; the edits cycle ζ → SNR → pit drag (starting at kind ``i mod 3``):
@@ -502,8 +505,9 @@ def main() -> int:
         bk = out["by_kind"][k]
         print(f"  {k:5s} latency [s] {fmt(bk['latency'])}; server compute [ms] {fmt(bk['server_ms'])}")
     print(f"  to the marker data [s] {fmt(out['edit_data'])}")
-    print(f"page open [s] {fmt(out['page_open'])}; first tab with data [s] {fmt(out['page_ready'])}")
-    print(f"  the server's reply received [s] {fmt(out['page_reply'])} (the rest is deserialising it here)")
+    print(f"page open, the server's document received [s] {fmt(out['page_reply'])}")
+    print(f"page open, pull_session returned (+ deserialised here) [s] {fmt(out['page_open'])}; first tab with data "
+          f"{fmt(out['page_ready'])}")
     print(f"errors {len(errors)}; lost sessions {lost}; busy-spinner-only patches received {out['busy_spinner_patches']}")
     for e in errors[:10]:
         print(f"  {e}")
