@@ -5,8 +5,9 @@
 
 No browser: each student is a :class:`bokeh.client.ClientSession` (Panel's Bokeh models registered first, so
 the document deserialises), because each student's laptop renders its own page and only the server is
-shared. Every session runs in its own thread with its own Tornado IOLoop, and that loop keeps running for the
-whole session, so server patches are applied as they arrive.
+shared. A session is what ``pull_session`` makes (a ``ClientSession`` whose ``pull()`` returns the document; a
+subclass here, to time each patch it applies). Every session runs in its own thread with its own Tornado
+IOLoop, and that loop keeps running for the whole session, so server patches are applied as they arrive.
 
 **Arrival.** Session *i* connects at ``i·A/N`` s (``--arrive-over 0``: all in the same second; default A = N,
 one student a second).
@@ -162,10 +163,16 @@ def cpu_seconds(pid: int | None) -> float | None:
         return None
 
 
-def rss_bytes(pid: int) -> int:
+def rss_bytes(pid: int | None) -> int | None:
+    """RSS of the server process and its children [bytes]; None when there is no (live) server."""
     import psutil
-    p = psutil.Process(pid)
-    total = p.memory_info().rss
+    try:
+        p = psutil.Process(pid) if pid else None
+        if p is None or p.status() == psutil.STATUS_ZOMBIE:
+            return None
+        total = p.memory_info().rss
+    except psutil.Error:
+        return None
     for c in p.children(recursive=True):
         with contextlib.suppress(psutil.Error):
             total += c.memory_info().rss
@@ -188,8 +195,9 @@ class Sampler(threading.Thread):
             self.lags.append(perf() - t - 0.02)
             if self.pid is not None and perf() >= next_rss:
                 next_rss = perf() + 0.5
-                with contextlib.suppress(Exception):
-                    self.samples.append((perf(), rss_bytes(self.pid)))
+                r = rss_bytes(self.pid)
+                if r is not None:
+                    self.samples.append((perf(), r))
 
     def peak(self, t0: float, t1: float) -> int | None:
         xs = [r for t, r in self.samples if t0 <= t <= t1]
@@ -214,6 +222,7 @@ class Student(threading.Thread):
         self.errors: list[str] = []
         self.patches: list[float] = []       # client time applying each patch [s]
         self.lost = False
+        self.script_done = False
         self.done = False
         self.ids: dict[str, str] = {}
         self.cosmetic: set[str] = set()
@@ -279,6 +288,9 @@ class Student(threading.Thread):
             self.page_ready = self.page_open if self._first_tab_ready() else None
             loop.add_callback(self.script, t0)
             session._connection.loop_until_closed()
+            if not self.script_done:         # the loop ended before the script: the server dropped the session
+                self.lost = True
+                self.errors.append("the connection was closed by the server mid-session")
         except Exception as e:  # noqa: BLE001 - counted and reported
             self.errors.append(f"{type(e).__name__}: {e}")
         finally:
@@ -341,6 +353,7 @@ class Student(threading.Thread):
         except Exception as e:  # noqa: BLE001
             self.errors.append(f"{type(e).__name__}: {e}")
         finally:
+            self.script_done = True
             self.session.close()
 
     def _apply(self, kind: str) -> Any:
@@ -446,7 +459,7 @@ def main() -> int:
         sampler = Sampler(pid)
         sampler.start()
         time.sleep(2.0)
-        idle = rss_bytes(pid) if pid else None
+        idle = rss_bytes(pid)
         load0 = os.getloadavg()
         cpu0, scpu0, t_class = time.process_time(), cpu_seconds(pid), perf()
         students = [Student(i, url, t_class + (arrive * i / n if n > 1 else 0.0), args) for i in range(n)]
@@ -463,7 +476,7 @@ def main() -> int:
         load1 = os.getloadavg()
         peak = sampler.peak(t_class, t_left)
         time.sleep(args.after_wait)
-        after = rss_bytes(pid) if pid else None
+        after = rss_bytes(pid)
         sampler.stop_event.set()
         sampler.join(5)
     finally:
