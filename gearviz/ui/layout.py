@@ -11,7 +11,6 @@ so a link restores the what-if; the downloads are the scenario JSON and the feat
 
 from __future__ import annotations
 
-import asyncio
 import base64
 import binascii
 import csv
@@ -188,25 +187,31 @@ def _report_controls(state: SessionState) -> list[pn.viewable.Viewable]:
     note = pn.widgets.StaticText(value="", css_classes=["gv-report-note"], styles={"font-size": "12px"},
                                  sizing_mode="stretch_width")
 
-    async def on_build(_: Any) -> None:
+    def on_build(_: Any) -> None:
         build.loading, build.disabled, save.visible = True, True, False
         note.value = "running the damping and noise studies and drawing the report (≈ 6 s) …"
-        await asyncio.sleep(0.05)   # let the page show the spinner before the work blocks this session
         t0 = time.perf_counter()
-        try:
-            from ..report import scenario_report
-            state.run_studies()
-            if state.damping is None or state.noise is None:
-                raise RuntimeError(state.error or "the studies did not run")
-            page = scenario_report(state.result, state.damping, state.noise)
+
+        def done_building(page: str | None, problem: str) -> None:
+            build.loading, build.disabled = False, False
+            if page is None:
+                note.value = f"the report could not be built ({problem})"
+                return
             save.file = io.BytesIO(page.encode("utf-8"))
             save.visible = True
             note.value = f"report ready: {len(page) / 1e6:.1f} MB, built in {time.perf_counter() - t0:.1f} s"
-        except Exception as e:  # noqa: BLE001 - a message, never a traceback
-            log.exception("report failed")
-            note.value = f"the report could not be built ({type(e).__name__}: {e})"
-        finally:
-            build.loading, build.disabled = False, False
+
+        def studies_done(ok: bool) -> None:
+            if not ok or state.damping is None or state.noise is None:
+                done_building(None, state.error or "the studies did not finish: the scenario changed")
+                return
+            res, damp, noise = state.result, state.damping, state.noise
+
+            def draw() -> str:
+                from ..report import scenario_report
+                return scenario_report(res, damp, noise)
+            run_long(state, draw, done_building)
+        state.start_studies(done=studies_done)
 
     def on_scenario(*_: Any) -> None:
         if save.visible:
@@ -215,6 +220,24 @@ def _report_controls(state: SessionState) -> list[pn.viewable.Viewable]:
     build.on_click(on_build)
     state.param.watch(on_scenario, ["scenario"])
     return [build, save, note]
+
+
+def run_long(state: SessionState, work: Callable[[], Any], done: Callable[[Any, str], None]) -> None:
+    """``work()`` in the study pool (off the session's loop when there is one), then ``done(value, problem)`` on it."""
+    from .state import STUDY_POOL
+
+    def outcome(fut: Any) -> tuple[Any, str]:
+        try:
+            return fut.result(), ""
+        except Exception as e:  # noqa: BLE001 - a message, never a traceback
+            log.exception("long work failed")
+            return None, f"{type(e).__name__}: {e}"
+    if state._schedule is None:
+        fut = STUDY_POOL.submit(work)
+        done(*outcome(fut))
+        return
+    fut = STUDY_POOL.submit(work)
+    fut.add_done_callback(lambda f: state._schedule(lambda: None if state._closed else done(*outcome(f))))
 
 
 def _sync_url(state: SessionState) -> None:
@@ -345,7 +368,9 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
         title="gearviz — spur-gear pitting lab",
         sidebar=[pn.Column(scenario, css_classes=["gv-view-scenario"], sizing_mode="stretch_width"), _downloads(state)],
         header=[status_line], main=[pn.Column(alert, tabs, sizing_mode="stretch_width")], sidebar_width=360,
-        header_background="#0072B5")
+        # no busy indicator: Panel's follows the process-wide busy state, so every student's edit would send a
+        # patch to every open page; the status line shows this session's own progress
+        header_background="#0072B5", busy_indicator=None)
     template.gv = {"state": state, "scenario": scenario, "pits": pits, "stiffness": stiff, "waveform": wave,
                    "spectrum": spec}
     return template
@@ -363,3 +388,7 @@ def serve(page: pn.viewable.Viewable) -> None:
         return
     with doc.models.freeze():
         page.servable()
+    state = getattr(page, "gv", {}).get("state")
+    if state is not None and doc.session_context is not None:
+        state.attach(doc.add_next_tick_callback)     # edits evaluated off the loop from now on (state.py)
+        doc.on_session_destroyed(lambda ctx: state.close())

@@ -128,6 +128,7 @@ class PitEditor(FigureView):
         self._delete.on_click(self._on_delete)
         self._clear.on_click(self._on_clear)
         self.param.watch(self._on_selection, ["condition", "tooth"])
+        state.param.watch(self._on_refused, ["refused"])
         self._syncing = False
         self._sync_widgets()
 
@@ -328,6 +329,7 @@ class PitEditor(FigureView):
             if layout.teeth == cond.layout.teeth:
                 return True
             conditions = sc.conditions[:i] + (Condition(cond.name, layout, cond.label),) + sc.conditions[i + 1:]
+            self.state.origin = "pits"
             ok = self.state.submit(conditions=conditions)
         except Exception as e:  # noqa: BLE001 - never a traceback on the page
             log.exception("pit edit failed")
@@ -340,6 +342,13 @@ class PitEditor(FigureView):
             self._alert.visible = True
             self._revert()
         return ok
+
+    def _on_refused(self, *_: Any) -> None:
+        """A pit edit accepted by its checks but refused while it was evaluated: say so, show the accepted layout."""
+        if getattr(self.state, "origin", "") == "pits":
+            self._alert.object = f"**Pit edit refused**: {self.state.error}. The last valid layout is shown."
+            self._alert.visible = True
+            self._revert()
 
     def _revert(self) -> None:
         """Put the table and the flank drawing back to the accepted layout."""

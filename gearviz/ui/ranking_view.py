@@ -595,11 +595,10 @@ class StudiesView(pn.viewable.Viewer):
             if self.running:
                 return
             self.running = True
-        doc = pn.state.curdoc
-        if wait or doc is None or doc.session_context is None:
+        if wait:
             self._work(None)
-        else:
-            threading.Thread(target=self._work, args=(doc,), name="gearviz-studies", daemon=True).start()
+        else:  # in the session's study pool (off the loop, cancelled with the scenario or the session)
+            self.state.start_studies(done=lambda ok: self._finish())
 
     def __panel__(self) -> pn.viewable.Viewable:
         return self._layout

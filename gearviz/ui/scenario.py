@@ -178,7 +178,13 @@ class ScenarioPanel(pn.viewable.Viewer):
             lambda v: self._submit(flank_area_mm2=parse_number(v, field="flank_area_mm2"))), "value")
         self._add_cond.on_click(self._callback(lambda _: self._add_condition()))
         state.param.watch(self._on_scenario, ["scenario"])
+        state.param.watch(self._on_refused, ["refused"])
         self.sync()
+
+    def _on_refused(self, *_: Any) -> None:
+        """A change accepted by its checks but refused while it was evaluated (e.g. no steady state)."""
+        if getattr(self.state, "origin", "") != "pits":
+            self._show_error()
 
     # ---- widget factory ------------------------------------------------------------------------------------
     def _make(self, cls: type[param.Parameterized], name: str) -> pn.widgets.Widget:
@@ -244,17 +250,24 @@ class ScenarioPanel(pn.viewable.Viewer):
         for t in targets:
             t.loading = True
 
+        def clear(*_: Any) -> None:
+            if not self.state.busy:
+                self.state.param.unwatch(watcher)
+                for t in targets:
+                    t.loading = False
+        watcher = self.state.param.watch(clear, "busy")
+
         def later() -> None:
             try:
                 self._do_submit(scenario, changes)
             except Exception:  # noqa: BLE001
                 log.exception("deferred submit failed")
             finally:
-                for t in targets:
-                    t.loading = False
+                clear()
         doc.add_next_tick_callback(later)
 
     def _do_submit(self, scenario: Scenario | None, changes: dict[str, Any]) -> None:
+        self.state.origin = "scenario"
         if self.state.submit(scenario, **changes):
             self._alert.visible = False
         else:
