@@ -16,6 +16,7 @@ setting is then one task evaluated on a worker.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -57,6 +58,10 @@ class StudyTable:
         return out
 
 
+#: Longest a study may take on Dask before it is given up [s].
+DASK_STUDY_TIMEOUT_S = 300
+
+
 def _ranking_task(scenario: Scenario) -> tuple[FeatureScore, ...]:
     return shared_pipeline().run(scenario).ranking
 
@@ -76,13 +81,21 @@ def run_rankings(scenarios: Sequence[Scenario], pipeline: Pipeline | None = None
         return out
     from dask.distributed import as_completed
 
+    scenarios = list(scenarios)
+    # one key per scenario's content: every server process asking for the same setting shares one task (computed
+    # once while the scheduler holds it); a worker lost mid-task is retried on another one
+    keys = [f"gearviz-ranking-{hashlib.sha1(sc.to_json().encode()).hexdigest()}" for sc in scenarios]
     with dask_client(scheduler) as client:
-        futures = client.map(_ranking_task, list(scenarios), pure=False)
+        futures = client.map(_ranking_task, scenarios, key=keys, pure=True, retries=2)
         index = {f.key: i for i, f in enumerate(futures)}
         results: list = [None] * len(futures)
-        for n, fut in enumerate(as_completed(futures), 1):
-            results[index[fut.key]] = fut.result()
-            say(f"setting {n}/{len(futures)} (dask)", n / len(futures))
+        try:
+            for n, fut in enumerate(as_completed(futures, timeout=DASK_STUDY_TIMEOUT_S), 1):
+                results[index[fut.key]] = fut.result()
+                say(f"setting {n}/{len(futures)} (dask)", n / len(futures))
+        except TimeoutError:
+            raise InputError("scheduler", f"the Dask cluster at {scheduler} did not finish the study within "
+                                          f"{DASK_STUDY_TIMEOUT_S} s (no workers?)") from None
     return results
 
 
