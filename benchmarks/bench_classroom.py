@@ -2,24 +2,33 @@
 
     python benchmarks/bench_classroom.py [--sessions 30] [--arrive-over A] [--duration 90] [--think 3 10]
                                          [--serve-args "..."] [--url http://host:port/app] [--json out.json]
+                                         [--client light|bokeh]
 
-No browser: each student is a :class:`bokeh.client.ClientSession` (Panel's Bokeh models registered first, so
-the document deserialises), because each student's laptop renders its own page and only the server is
-shared. A session is what ``pull_session`` makes (a ``ClientSession`` whose ``pull()`` returns the document; a
-subclass here, to time each patch it applies). Every session runs in its own thread with its own Tornado
-IOLoop, and that loop keeps running for the whole session, so server patches are applied as they arrive.
+No browser: each student's laptop renders its own page and only the server is shared, so this one process
+must cost the server's replies nothing (all the students share its GIL). Every session runs in its own thread
+with its own event loop, which keeps running for the whole session, so server patches are read as they arrive.
+
+* ``--client light`` (default, :class:`LightStudent`): a bare Bokeh-protocol websocket client (Tornado's
+  ``websocket_connect``; the handshake, framing and messages of ``bokeh.client``: ACK, PULL-DOC-REQ/REPLY,
+  PATCH-DOC, OK/ERROR). It parses the page with :mod:`json` only and keeps the attributes of the few models
+  it edits or watches; no Bokeh model is built. A page costs it ≈ 0.01–0.1 s of CPU, a patch ≤ 0.3 ms.
+* ``--client bokeh`` (:class:`BokehStudent`, the former client): a :class:`bokeh.client.ClientSession` as
+  ``pull_session`` makes it (Panel's Bokeh models registered first, so the document deserialises; a subclass,
+  to time each patch it applies). It deserialises every page (≈ 0.6 s of GIL-bound CPU) and builds Bokeh models
+  for every patch: with 20 sessions at once (``--arrive-over 0``) it measures itself, not the server.
 
 **Arrival.** Session *i* connects at ``i·A/N`` s (``--arrive-over 0``: all in the same second; default A = N,
 one student a second).
 
-**Page open** = from starting the connection until the document is fully pulled (``pull`` returns; the
-session's page has been built by the server, serialised, sent and deserialised here). The first-tab data
-sources (strip, flank, Eq. 10 table, k_t and waveform of every condition) are checked to hold data then; a
-page whose sources are still empty waits for them (``ready`` ≥ ``open``). The time until the server's
-PULL-DOC reply has arrived (before this client deserialises it, ≈ 0.5–0.8 s of CPU here) is printed first:
-it is what the server costs a student (a browser renders the page on the student's own machine), while the
-``pull`` time also holds this process's deserialising, which the GIL serialises: when 20 documents arrive
-together (``--arrive-over 0``) the last one waits ≈ 10 s for this client, not for the server.
+**Page open** = from starting the connection until the document is fully pulled (the session's page has
+been built by the server, serialised, sent and parsed here: the light client's JSON scan, or ``pull``
+returning with the document deserialised, ``--client bokeh``). The first-tab data sources (strip, flank,
+Eq. 10 table, k_t and waveform of every condition) are checked to hold data then; a page whose sources are
+still empty waits for them (``ready`` ≥ ``open``). The time until the server's PULL-DOC reply has arrived
+(before this client parses it) is printed first: it is what the server costs a student (a browser renders
+the page on the student's own machine). With ``--client bokeh`` the ``pull`` time also holds this process's
+deserialising (≈ 0.5–0.8 s of CPU a page), which the GIL serialises: when 20 documents arrive together the
+last one waits ≈ 10 s for this client, not for the server.
 
 **Edits.** After its page is open a session waits a think time (uniform ``--think`` s, default 3–10) before
 each edit, for ``--duration`` s; the edits cycle ζ → SNR → pit drag (starting at kind ``i mod 3``):
@@ -40,12 +49,16 @@ marker within ``--timeout`` s makes its session **lost** (it stops editing). Ser
 edit is read from the status line (``updated in … ms``).
 
 **Client overhead** (the benchmark must not be what is slow): the CPU time this process used, the time
-spent applying patches (per patch), the CPU time of deserialising a page, and the lag of a 20 ms sleep in a
-probe thread (how long a ready client thread may wait for the GIL).
+spent applying patches (per patch; the light client's JSON scan), the CPU time of opening a page (connect,
+pull and parse / deserialise), and the lag of a 20 ms sleep in a probe thread (how long a ready client
+thread may wait for the GIL).
 
 **Server** (started here unless ``--url``): ``python3 -m panel serve app.py`` with ``--serve-args``
 (default the README's: ``--address 127.0.0.1 --port <free> --warm``) plus ``--allow-websocket-origin`` and
-``--liveness``; killed by its PID at the end (``try/finally`` and ``atexit``). Its RSS (with children) is
+``--liveness``; killed by its PID at the end (``try/finally`` and ``atexit``: the process group, so the
+``--num-procs`` children too). Its RSS and CPU are those of the process *and its children* (psutil, recursive;
+with ``--num-procs N`` the parent and its N forked workers; the process count is printed; summed RSS counts
+the pages the forks share copy-on-write once per process, so it overstates their memory). RSS is
 sampled every 0.5 s: *idle* before the first session, *peak* during the class, *after* the class left (all
 sessions closed, ``--after-wait`` s later: Bokeh drops an unused session after 15 s, checked every 17 s).
 """
@@ -55,9 +68,11 @@ from __future__ import annotations
 import argparse
 import asyncio
 import atexit
+import base64
 import contextlib
 import importlib
 import json
+import math
 import os
 import random
 import re
@@ -163,6 +178,15 @@ def cpu_seconds(pid: int | None) -> float | None:
         return None
 
 
+def server_procs(pid: int | None) -> int | None:
+    """How many processes the server is: the process and its (recursive) children."""
+    import psutil
+    try:
+        return 1 + len(psutil.Process(pid).children(recursive=True)) if pid else None
+    except psutil.Error:
+        return None
+
+
 def rss_bytes(pid: int | None) -> int | None:
     """RSS of the server process and its children [bytes]; None when there is no (live) server."""
     import psutil
@@ -208,7 +232,8 @@ class Sampler(threading.Thread):
 # one student
 # ---------------------------------------------------------------------------------------------------
 class Student(threading.Thread):
-    """One client session in its own thread and IOLoop: pull the page, then edit until ``duration`` is over."""
+    """One student in its own thread: open the page, then edit until ``duration`` is over. The subclasses are the
+    two clients (:class:`LightStudent`, :class:`BokehStudent`); the script, the edits and their timing are shared."""
 
     def __init__(self, idx: int, url: str, start_at: float, args: argparse.Namespace) -> None:
         super().__init__(daemon=True, name=f"student-{idx}")
@@ -227,17 +252,29 @@ class Student(threading.Thread):
         self.ids: dict[str, str] = {}
         self.cosmetic: set[str] = set()
         self.busy_patches = 0
+        self.base_u: float | None = None
         self._event: asyncio.Event | None = None
         self._marker: set[str] = set()
         self._marker_t: float | None = None
         self._last_patch: float | None = None
 
+    # -- what a client provides ------------------------------------------------------------------------------
+    def status_text(self) -> str:
+        raise NotImplementedError
+
+    def _first_tab_ready(self) -> bool:
+        raise NotImplementedError
+
+    async def _apply(self, kind: str) -> Any:
+        """Send one edit (never the value already shown: that would send nothing); returns the value sent."""
+        raise NotImplementedError
+
+    def _close(self) -> None:
+        raise NotImplementedError
+
     # -- patches ------------------------------------------------------------------------------------------
-    def on_patch(self, t_arrive: float, message: Any, apply: Any) -> None:
-        c0 = perf()
-        apply(message)
-        self.patches.append(perf() - c0)
-        ids = {(e.get("model") or {}).get("id") for e in message.content.get("events", []) if isinstance(e, dict)}
+    def _on_ids(self, t_arrive: float, ids: set[Any]) -> None:
+        """A PATCH-DOC touching the models ``ids`` arrived at ``t_arrive`` (and has been applied)."""
         if ids and ids <= self.cosmetic:
             self.busy_patches += 1      # Panel's busy spinner (process-wide state: any session's event toggles it)
             return
@@ -245,10 +282,89 @@ class Student(threading.Thread):
         if self._marker_t is None and self._marker:
             if ids & self._marker:
                 self._marker_t = t_arrive
-            elif self.ids.get("status") in ids and "refused" in (self.status.text or ""):
+            elif self.ids.get("status") in ids and "refused" in (self.status_text() or ""):
                 self._marker_t = t_arrive
         if self._event is not None:
             self._event.set()
+
+    async def _wait(self, until: float) -> None:
+        """Wait for the next patch or until ``until`` (perf time)."""
+        rem = until - perf()
+        if rem <= 0:
+            return
+        self._event.clear()
+        with contextlib.suppress(asyncio.TimeoutError, TimeoutError):
+            await asyncio.wait_for(self._event.wait(), rem)
+
+    async def script(self, t0: float) -> None:
+        a = self.args
+        self._event = asyncio.Event()
+        try:
+            if self.page_ready is None:       # the page's data came after the document (patches)
+                deadline = perf() + a.timeout
+                while not self._first_tab_ready() and perf() < deadline:
+                    await self._wait(deadline)
+                if not self._first_tab_ready():
+                    raise RuntimeError("the first tab's views never held data")
+                self.page_ready = perf() - t0
+            end = perf() + a.duration
+            k = self.idx % 3
+            while True:
+                think = self.rng.uniform(*a.think)
+                if perf() + think > end:
+                    break
+                await asyncio.sleep(think)
+                await self.edit(KINDS[k % 3])
+                k += 1
+                if self.lost:
+                    break
+        except Exception as e:  # noqa: BLE001
+            self.errors.append(f"{type(e).__name__}: {e}")
+        finally:
+            self.script_done = True
+            self._close()
+
+    async def edit(self, kind: str) -> None:
+        a = self.args
+        self._marker, self._marker_t, self._last_patch = {self.ids[kind]}, None, None
+        status_before = self.status_text()
+        t_send = perf()
+        value = await self._apply(kind)
+        deadline = t_send + a.timeout
+        while self._marker_t is None and perf() < deadline:
+            await self._wait(deadline)
+        if self._marker_t is None:
+            self.lost = True
+            self.errors.append(f"{kind} edit to {value!r}: no answer within {a.timeout:g} s (session lost; last patch "
+                               f"{'none' if self._last_patch is None else f'{self._last_patch - t_send:.2f} s'} after "
+                               f"the edit; status {self.status_text()!r})")
+            return
+        while perf() < self._last_patch + a.settle:
+            await self._wait(self._last_patch + a.settle)
+        self._marker = set()
+        text = self.status_text() or ""
+        m = re.search(r"updated in (\d+) ms", text)
+        self.edits.append({"kind": kind, "latency": self._last_patch - t_send, "data": self._marker_t - t_send,
+                           "value": value, "refused": "refused" in text, "t": t_send,
+                           "server_ms": int(m.group(1)) if m and text != status_before else None})
+
+
+class BokehStudent(Student):
+    """``--client bokeh``: a :class:`bokeh.client.ClientSession` (what ``pull_session`` makes) in its own Tornado
+    IOLoop; it deserialises the whole document and applies every patch to it (the heavy client)."""
+
+    def on_patch(self, t_arrive: float, message: Any, apply: Any) -> None:
+        c0 = perf()
+        apply(message)
+        self.patches.append(perf() - c0)
+        ids = {(e.get("model") or {}).get("id") for e in message.content.get("events", []) if isinstance(e, dict)}
+        self._on_ids(t_arrive, ids)
+
+    def status_text(self) -> str:
+        return self.status.text
+
+    def _close(self) -> None:
+        self.session.close()
 
     # -- thread ---------------------------------------------------------------------------------------------
     def run(self) -> None:
@@ -310,7 +426,6 @@ class Student(threading.Thread):
         self.flank = self.doc.get_model_by_name("flank:source")
         self.ids = {"status": self.status.id, **{k: self.doc.get_model_by_name(v).id for k, v in MARKER.items()}}
         self.cosmetic = {m.id for m in self.doc.models if getattr(m, "name", None) == "busy_indicator"}
-        self.base_u = None
 
     def _first_tab_ready(self) -> bool:
         for name in FIRST_TAB:
@@ -319,45 +434,7 @@ class Student(threading.Thread):
                 return False
         return True
 
-    async def _wait(self, until: float) -> None:
-        """Wait for the next patch or until ``until`` (perf time)."""
-        rem = until - perf()
-        if rem <= 0:
-            return
-        self._event.clear()
-        with contextlib.suppress(asyncio.TimeoutError, TimeoutError):
-            await asyncio.wait_for(self._event.wait(), rem)
-
-    async def script(self, t0: float) -> None:
-        a = self.args
-        self._event = asyncio.Event()
-        try:
-            if self.page_ready is None:       # the page's data came after the document (patches)
-                deadline = perf() + a.timeout
-                while not self._first_tab_ready() and perf() < deadline:
-                    await self._wait(deadline)
-                if not self._first_tab_ready():
-                    raise RuntimeError("the first tab's views never held data")
-                self.page_ready = perf() - t0
-            end = perf() + a.duration
-            k = self.idx % 3
-            while True:
-                think = self.rng.uniform(*a.think)
-                if perf() + think > end:
-                    break
-                await asyncio.sleep(think)
-                await self.edit(KINDS[k % 3])
-                k += 1
-                if self.lost:
-                    break
-        except Exception as e:  # noqa: BLE001
-            self.errors.append(f"{type(e).__name__}: {e}")
-        finally:
-            self.script_done = True
-            self.session.close()
-
-    def _apply(self, kind: str) -> Any:
-        """Send one edit (never the value already shown: that would send nothing); returns the value sent."""
+    async def _apply(self, kind: str) -> Any:
         if kind == "zeta":
             v = self.zeta.value
             while v == self.zeta.value:
@@ -379,29 +456,261 @@ class Student(threading.Thread):
             self.flank.data = data
             return data["u_mm"][top]
 
-    async def edit(self, kind: str) -> None:
-        a = self.args
-        self._marker, self._marker_t, self._last_patch = {self.ids[kind]}, None, None
-        status_before = self.status.text
-        t_send = perf()
-        value = self._apply(kind)
-        deadline = t_send + a.timeout
-        while self._marker_t is None and perf() < deadline:
-            await self._wait(deadline)
-        if self._marker_t is None:
-            self.lost = True
-            self.errors.append(f"{kind} edit to {value!r}: no answer within {a.timeout:g} s (session lost; last patch "
-                               f"{'none' if self._last_patch is None else f'{self._last_patch - t_send:.2f} s'} after "
-                               f"the edit; status {self.status.text!r})")
-            return
-        while perf() < self._last_patch + a.settle:
-            await self._wait(self._last_patch + a.settle)
-        self._marker = set()
-        text = self.status.text or ""
-        m = re.search(r"updated in (\d+) ms", text)
-        self.edits.append({"kind": kind, "latency": self._last_patch - t_send, "data": self._marker_t - t_send,
-                           "value": value, "refused": "refused" in text, "t": t_send,
-                           "server_ms": int(m.group(1)) if m and text != status_before else None})
+
+def _decode(rep: Any, bufs: dict[str, bytes]) -> Any:
+    """A ``data`` value as Bokeh 3 serialises it, decoded just enough: a ``map`` → dict, an ``ndarray`` (inline
+    base64 or a binary buffer) → numpy array; lists are kept as sent (their items may be number reps)."""
+    import numpy as np
+    if isinstance(rep, dict):
+        typ = rep.get("type")
+        if typ == "map":
+            return {_decode(k, bufs): _decode(v, bufs) for k, v in rep.get("entries", [])}
+        if typ == "ndarray":
+            arr = rep["array"]
+            if isinstance(arr, dict) and arr.get("type") == "bytes":
+                raw = arr["data"]
+                raw = bufs[raw["id"]] if isinstance(raw, dict) else base64.b64decode(raw)
+                dt = np.dtype(rep["dtype"]).newbyteorder("<" if rep.get("order", "little") == "little" else ">")
+                return np.frombuffer(raw, dtype=dt).reshape(rep.get("shape") or [-1])
+            return np.asarray(arr)
+    return rep
+
+
+def _encode_list(col: Any) -> list[Any]:
+    """A column as Bokeh sends a Python list: numbers as JSON numbers, a non-finite float as a number rep."""
+    out = col.tolist() if hasattr(col, "tolist") else list(col)
+    return [{"type": "number", "value": "nan" if x != x else ("+inf" if x > 0 else "-inf")}
+            if isinstance(x, float) and not math.isfinite(x) else x for x in out]
+
+
+def _models_in(obj: Any, found: dict[str, dict[str, Any]]) -> None:
+    """Every model definition (``{"type": "object", "id": …, "attributes": …}``) inside a JSON value."""
+    stack = [obj]
+    while stack:
+        o = stack.pop()
+        if isinstance(o, dict):
+            if o.get("type") == "object" and "id" in o:
+                found.setdefault(o["id"], o)
+            stack.extend(v for v in o.values() if isinstance(v, (dict, list)))
+        elif isinstance(o, list):
+            stack.extend(v for v in o if isinstance(v, (dict, list)))
+
+
+class LightStudent(Student):
+    """``--client light`` (default): a bare Bokeh-protocol websocket client, as a browser's BokehJS would be but with
+    no document. It connects as ``bokeh.client`` does (``ws://host:port/app/ws``, subprotocols ``["bokeh", token]``
+    for a new session id; waits for the ACK), sends PULL-DOC-REQ and parses the PULL-DOC-REPLY with :mod:`json`
+    only: it keeps the attributes of the few models the script needs (found by ``css_classes`` / ``name``) and
+    builds no Bokeh models. Edits are PATCH-DOC messages with a ``ModelChanged`` event, as ``ClientSession`` sends
+    them; an incoming PATCH-DOC is timed on arrival, and only its events on those few models are applied (to the
+    kept attributes). The server's OK / ERROR replies are read (an ERROR is an error); Tornado answers pings."""
+
+    MAX_MESSAGE = 20 * 1024 * 1024      # bokeh.client's default
+
+    def __init__(self, *a: Any, **kw: Any) -> None:
+        super().__init__(*a, **kw)
+        self.ws: Any = None
+        self.models: dict[str, dict[str, Any]] = {}      # id → attributes, for the models the script needs
+        self.names: dict[str, str] = {}
+        self._msgid = 0
+
+    # -- wire ---------------------------------------------------------------------------------------------------
+    async def _read(self) -> tuple[dict[str, Any], str, dict[str, bytes]] | None:
+        """One message: header, metadata, content (+ a buffer header and payload per buffer); None once closed."""
+        frames = []
+        for _ in range(3):
+            f = await self.ws.read_message()
+            if f is None:
+                return None
+            frames.append(f)
+        header = json.loads(frames[0])
+        bufs: dict[str, bytes] = {}
+        for _ in range(header.get("num_buffers", 0)):
+            bh, payload = await self.ws.read_message(), await self.ws.read_message()
+            if bh is None or payload is None:
+                return None
+            bufs[json.loads(bh)["id"]] = payload
+        return header, frames[2], bufs
+
+    async def _send(self, msgtype: str, content: dict[str, Any]) -> str:
+        self._msgid += 1
+        msgid = f"{self.idx}-{self._msgid}"
+        for frame in (json.dumps({"msgid": msgid, "msgtype": msgtype}), "{}", json.dumps(content)):
+            await self.ws.write_message(frame)
+        return msgid
+
+    # -- thread ---------------------------------------------------------------------------------------------
+    def run(self) -> None:
+        try:
+            asyncio.run(self._main())
+        except Exception as e:  # noqa: BLE001 - counted and reported
+            self.errors.append(f"{type(e).__name__}: {e}")
+        finally:
+            self.done = True
+
+    async def _main(self) -> None:
+        time.sleep(max(0.0, self.start_at - perf()))
+        t0, c0 = perf(), time.thread_time()
+        try:
+            try:
+                await asyncio.wait_for(self._open(t0), self.args.timeout)
+            except TimeoutError:
+                raise RuntimeError("page open timed out") from None
+            self.page_open, self.pull_cpu = perf() - t0, time.thread_time() - c0
+            self.page_ready = self.page_open if self._first_tab_ready() else None
+            script = asyncio.ensure_future(self.script(t0))
+            while (msg := await self._read()) is not None:
+                self._dispatch(perf(), *msg)
+            if not self.script_done:         # the socket closed before the script ended: the server dropped us
+                self.lost = True
+                self.errors.append("the connection was closed by the server mid-session")
+                script.cancel()
+                with contextlib.suppress(asyncio.CancelledError):
+                    await script
+        finally:
+            if self.ws is not None:
+                self.ws.close()
+
+    async def _open(self, t0: float) -> None:
+        from bokeh.util.token import generate_jwt_token, generate_session_id
+        from tornado.websocket import websocket_connect
+        ws_url = re.sub("^http", "ws", self.url) + "/ws"
+        token = generate_jwt_token(generate_session_id())
+        self.ws = await websocket_connect(ws_url, subprotocols=["bokeh", token], max_message_size=self.MAX_MESSAGE)
+        msg = await self._read()
+        if msg is None or msg[0].get("msgtype") != "ACK":
+            raise RuntimeError(f"page open failed: no ACK ({'closed' if msg is None else msg[0].get('msgtype')})")
+        req = await self._send("PULL-DOC-REQ", {})
+        while True:
+            msg = await self._read()
+            if msg is None:
+                raise RuntimeError("page open failed: the connection closed before the PULL-DOC-REPLY")
+            header, content, bufs = msg
+            if header.get("reqid") == req:
+                break
+            self._dispatch(perf(), header, content, bufs)
+        self.page_reply = perf() - t0        # the PULL-DOC reply is here (not yet parsed)
+        if header["msgtype"] != "PULL-DOC-REPLY":
+            raise RuntimeError(f"page open failed: {header['msgtype']} {content[:200]}")
+        found: dict[str, dict[str, Any]] = {}
+        _models_in(json.loads(content)["doc"], found)
+        self._find_models(found, bufs)
+
+    def _find_models(self, found: dict[str, dict[str, Any]], bufs: dict[str, bytes]) -> None:
+        by_css: dict[str, str] = {}
+        for mid, m in found.items():
+            attrs = m.get("attributes") or {}
+            for c in attrs.get("css_classes") or []:
+                if isinstance(c, str):
+                    by_css.setdefault(c, mid)
+            if isinstance(attrs.get("name"), str):
+                self.names.setdefault(attrs["name"], mid)
+        self.zeta, self.snr, self.status = by_css["gv-zeta"], by_css["gv-snr-db"], by_css["gv-status"]
+        self.flank = self.names["flank:source"]
+        self.ids = {"status": self.status, **{k: self.names[v] for k, v in MARKER.items()}}
+        self.cosmetic = {mid for mid, m in found.items() if (m.get("attributes") or {}).get("name") == "busy_indicator"}
+        self._keep(found, bufs)
+
+    def _keep(self, found: dict[str, dict[str, Any]], bufs: dict[str, bytes]) -> None:
+        """Keep (a copy of) the attributes of the models the script reads, their ``data`` decoded."""
+        want = {self.zeta, self.snr, self.status, self.flank, *(self.names.get(n) for n in FIRST_TAB)}
+        for mid in want & found.keys() - self.models.keys():
+            attrs = dict(found[mid].get("attributes") or {})
+            if "data" in attrs:
+                attrs["data"] = _decode(attrs["data"], bufs)
+            self.models[mid] = attrs
+
+    def _dispatch(self, t_arrive: float, header: dict[str, Any], content: str, bufs: dict[str, bytes]) -> None:
+        kind = header.get("msgtype")
+        if kind == "PATCH-DOC":
+            self._on_patch(t_arrive, content, bufs)
+        elif kind == "ERROR":
+            self.errors.append(f"server ERROR reply: {content[:300]}")
+
+    def _on_patch(self, t_arrive: float, content: str, bufs: dict[str, bytes]) -> None:
+        c0 = perf()
+        events = json.loads(content).get("events", [])
+        ids = {(e.get("model") or {}).get("id") for e in events if isinstance(e, dict)}
+        if '"object"' in content:             # models new to this page (e.g. a view built later): learn their names
+            found: dict[str, dict[str, Any]] = {}
+            _models_in(events, found)
+            for mid, m in found.items():
+                name = (m.get("attributes") or {}).get("name")
+                if isinstance(name, str):
+                    self.names.setdefault(name, mid)
+                    if name == "busy_indicator":
+                        self.cosmetic.add(mid)
+            self._keep(found, bufs)
+        for e in events:
+            mid = (e.get("model") or {}).get("id") if isinstance(e, dict) else None
+            if mid in self.models:
+                self._apply_event(self.models[mid], e, bufs)
+        self.patches.append(perf() - c0)
+        self._on_ids(t_arrive, ids)
+
+    @staticmethod
+    def _apply_event(attrs: dict[str, Any], e: dict[str, Any], bufs: dict[str, bytes]) -> None:
+        kind = e.get("kind")
+        if kind == "ModelChanged":
+            attrs[e["attr"]] = _decode(e["new"], bufs) if e["attr"] == "data" else e["new"]
+        elif kind == "ColumnDataChanged":
+            data = attrs.setdefault("data", {})
+            new = _decode(e.get("data"), bufs) or {}
+            for col in e.get("cols") or new.keys():
+                if col in new:
+                    data[col] = new[col]
+        elif kind == "ColumnsStreamed":
+            import numpy as np
+            data = attrs.setdefault("data", {})
+            for col, v in (_decode(e.get("data"), bufs) or {}).items():
+                old = data.get(col, [])
+                data[col] = np.concatenate([np.asarray(old), np.asarray(v)]) if hasattr(v, "dtype") or hasattr(old, "dtype") \
+                    else list(old) + list(v)
+
+    # -- what the script reads and sends --------------------------------------------------------------------
+    def status_text(self) -> str:
+        return self.models[self.status].get("text") or ""
+
+    def _first_tab_ready(self) -> bool:
+        for name in FIRST_TAB:
+            attrs = self.models.get(self.names.get(name, ""))
+            data = None if attrs is None else attrs.get("data")
+            if not isinstance(data, dict) or not any(len(v) for v in data.values()):
+                return False
+        return True
+
+    async def _change(self, mid: str, attr: str, new: Any) -> None:
+        await self._send("PATCH-DOC", {"events": [{"kind": "ModelChanged", "model": {"id": mid}, "attr": attr, "new": new}]})
+
+    async def _apply(self, kind: str) -> Any:
+        if kind == "zeta":
+            z = self.models[self.zeta]
+            v = z.get("value")
+            while v == z.get("value"):
+                v = round(self.rng.uniform(0.02, 0.15), 3)
+            z["value"] = v
+            await self._change(self.zeta, "value", v)
+            return v
+        if kind == "snr":
+            b = self.models[self.snr]
+            v = b.get("value")
+            while v == b.get("value") or float(v or "nan") == 0.0:
+                v = f"{self.rng.uniform(-5.0, 20.0):.1f}"
+            b["value"] = v
+            await self._change(self.snr, "value", v)
+            return v
+        data = {k: list(v) for k, v in self.models[self.flank]["data"].items()}
+        top = max(range(len(data["u_mm"])), key=lambda j: (data["u_mm"][j], data["z_mm"][j]))
+        if self.base_u is None:
+            self.base_u = float(data["u_mm"][top])
+        data["u_mm"][top] = self.base_u + self.rng.uniform(0.02, 0.27)
+        self.models[self.flank]["data"] = data
+        await self._change(self.flank, "data", {"type": "map", "entries": [[k, _encode_list(v)] for k, v in data.items()]})
+        return data["u_mm"][top]
+
+    def _close(self) -> None:
+        if self.ws is not None:
+            self.ws.close()
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -441,11 +750,15 @@ def main() -> int:
     ap.add_argument("--server-pid", type=int, help="with --url: the server's PID, for its RSS")
     ap.add_argument("--after-wait", type=float, default=35.0, help="wait after the class left before 'after' RSS [s]")
     ap.add_argument("--json", help="write the figures (and every edit) to this file")
+    ap.add_argument("--client", choices=("light", "bokeh"), default="light",
+                    help="light: a bare websocket client (no Document); bokeh: bokeh.client's ClientSession (heavy)")
     args = ap.parse_args()
     n = args.sessions
     arrive = float(n if args.arrive_over is None else args.arrive_over)
 
-    register_panel_models()
+    if args.client == "bokeh":
+        register_panel_models()
+    student_cls = BokehStudent if args.client == "bokeh" else LightStudent
     # a SIGTERM (or SIGINT, which a background job ignores) runs the finally below: the server is killed too
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     server = None
@@ -459,10 +772,10 @@ def main() -> int:
         sampler = Sampler(pid)
         sampler.start()
         time.sleep(2.0)
-        idle = rss_bytes(pid)
+        idle, procs = rss_bytes(pid), server_procs(pid)
         load0 = os.getloadavg()
         cpu0, scpu0, t_class = time.process_time(), cpu_seconds(pid), perf()
-        students = [Student(i, url, t_class + (arrive * i / n if n > 1 else 0.0), args) for i in range(n)]
+        students = [student_cls(i, url, t_class + (arrive * i / n if n > 1 else 0.0), args) for i in range(n)]
         for s in students:
             s.start()
         limit = t_class + arrive + args.duration + 2 * args.timeout + 60
@@ -488,6 +801,7 @@ def main() -> int:
     lost = sum(1 for s in students if s.lost or s.idx in hung or (s.page_open is None))
     patches = [p for s in students for p in s.patches]
     out: dict[str, Any] = {
+        "client_kind": args.client,
         "sessions": n, "arrive_over": arrive, "duration": args.duration, "think": list(args.think), "settle": args.settle,
         "url": url, "serve_cmd": None if server is None else shlex.join(server.cmd[1:]),
         "server_live_after_s": started, "loadavg_before": load0, "loadavg_after": load1,
@@ -502,14 +816,14 @@ def main() -> int:
         "busy_spinner_patches": sum(s.busy_patches for s in students),
         "errors": errors, "lost_sessions": lost,
         "server_cpu_s": server_cpu,
-        "rss_idle": idle, "rss_peak": peak, "rss_after": after,
+        "server_procs": procs, "rss_idle": idle, "rss_peak": peak, "rss_after": after,
         "client": {"cpu_s": cpu, "wall_s": t_left - t_class, "patch_apply": stats(patches),
                    "pull_cpu": stats([s.pull_cpu for s in students if s.pull_cpu is not None]),
                    "gil_lag": stats(sampler.lags)},
         "all_edits": edits,
     }
     c = out["client"]
-    print(f"server: {out['serve_cmd'] or url} (live after {started or 0:.1f} s)")
+    print(f"server: {out['serve_cmd'] or url} (live after {started or 0:.1f} s); client: {args.client}")
     print(f"load average before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}; after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")
     print(f"sessions {n} arriving over {arrive:g} s, editing {args.duration:g} s each (think {args.think[0]:g}–"
           f"{args.think[1]:g} s, settle {args.settle:g} s)")
@@ -527,7 +841,8 @@ def main() -> int:
     if server_cpu is not None:
         print(f"server CPU during the class {server_cpu:.1f} s over {c['wall_s']:.0f} s wall "
               f"({100 * server_cpu / max(c['wall_s'], 1e-9):.0f} % of one core)")
-    print(f"server RSS idle {mb(idle)}, peak {mb(peak)}, after the class left ({args.after_wait:g} s) {mb(after)}")
+    print(f"server RSS ({procs or '?'} processes) idle {mb(idle)}, peak {mb(peak)}, after the class left "
+          f"({args.after_wait:g} s) {mb(after)}")
     print(f"client overhead: CPU {cpu:.1f} s over {c['wall_s']:.0f} s wall ({100 * cpu / max(c['wall_s'], 1e-9):.0f} % of "
           f"one core); patch apply [ms] {fmt(c['patch_apply'], 1e3)}; page deserialise CPU [s] {fmt(c['pull_cpu'])}; "
           f"GIL lag [ms] {fmt(c['gil_lag'], 1e3)}")
