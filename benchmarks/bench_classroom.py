@@ -160,22 +160,28 @@ class Server:
             self.log.close()
 
 
-def cpu_seconds(pid: int | None) -> float | None:
-    """User + system CPU time of the server process and its children [s]."""
+def cpu_by_proc(pid: int | None) -> dict[int, float] | None:
+    """User + system CPU time of the server process and of each of its children, by PID [s]."""
     if pid is None:
         return None
     import psutil
     try:
         p = psutil.Process(pid)
         procs = [p, *p.children(recursive=True)]
-        total = 0.0
-        for q in procs:
-            with contextlib.suppress(psutil.Error):
-                t = q.cpu_times()
-                total += t.user + t.system
-        return total
     except psutil.Error:
         return None
+    out = {}
+    for q in procs:
+        with contextlib.suppress(psutil.Error):
+            t = q.cpu_times()
+            out[q.pid] = t.user + t.system
+    return out
+
+
+def cpu_seconds(pid: int | None) -> float | None:
+    """User + system CPU time of the server process and its children [s]."""
+    by = cpu_by_proc(pid)
+    return None if by is None else sum(by.values())
 
 
 def server_procs(pid: int | None) -> int | None:
@@ -774,7 +780,7 @@ def main() -> int:
         time.sleep(2.0)
         idle, procs = rss_bytes(pid), server_procs(pid)
         load0 = os.getloadavg()
-        cpu0, scpu0, t_class = time.process_time(), cpu_seconds(pid), perf()
+        cpu0, scpu0, t_class = time.process_time(), cpu_by_proc(pid), perf()
         students = [student_cls(i, url, t_class + (arrive * i / n if n > 1 else 0.0), args) for i in range(n)]
         for s in students:
             s.start()
@@ -783,8 +789,10 @@ def main() -> int:
             s.join(max(0.1, limit - perf()))
         t_left = perf()
         cpu = time.process_time() - cpu0
-        scpu1 = cpu_seconds(pid)
-        server_cpu = None if scpu0 is None or scpu1 is None else scpu1 - scpu0
+        scpu1 = cpu_by_proc(pid)
+        # per process (the parent first; with --num-procs its workers): how the class was shared out
+        cpu_split = None if scpu0 is None or scpu1 is None else [t - scpu0.get(q, 0.0) for q, t in scpu1.items()]
+        server_cpu = None if cpu_split is None else sum(cpu_split)
         hung = [s.idx for s in students if s.is_alive()]
         load1 = os.getloadavg()
         peak = sampler.peak(t_class, t_left)
@@ -815,7 +823,7 @@ def main() -> int:
         "page_ready": stats([s.page_ready for s in students if s.page_ready is not None]),
         "busy_spinner_patches": sum(s.busy_patches for s in students),
         "errors": errors, "lost_sessions": lost,
-        "server_cpu_s": server_cpu,
+        "server_cpu_s": server_cpu, "server_cpu_by_process_s": cpu_split,
         "server_procs": procs, "rss_idle": idle, "rss_peak": peak, "rss_after": after,
         "client": {"cpu_s": cpu, "wall_s": t_left - t_class, "patch_apply": stats(patches),
                    "pull_cpu": stats([s.pull_cpu for s in students if s.pull_cpu is not None]),
@@ -840,7 +848,8 @@ def main() -> int:
         print(f"  {e}")
     if server_cpu is not None:
         print(f"server CPU during the class {server_cpu:.1f} s over {c['wall_s']:.0f} s wall "
-              f"({100 * server_cpu / max(c['wall_s'], 1e-9):.0f} % of one core)")
+              f"({100 * server_cpu / max(c['wall_s'], 1e-9):.0f} % of one core)"
+              + (f"; by process (parent first) {' / '.join(f'{x:.1f}' for x in cpu_split)} s" if len(cpu_split) > 1 else ""))
     print(f"server RSS ({procs or '?'} processes) idle {mb(idle)}, peak {mb(peak)}, after the class left "
           f"({args.after_wait:g} s) {mb(after)}")
     print(f"client overhead: CPU {cpu:.1f} s over {c['wall_s']:.0f} s wall ({100 * cpu / max(c['wall_s'], 1e-9):.0f} % of "
