@@ -6,7 +6,9 @@ import panel as pn
 
 from gearviz.ui.layout import build_dashboard, serve, session_state
 
-pn.extension("tabulator", sizing_mode="stretch_width", notifications=False)
+# reconnect: a dropped websocket (Wi-Fi, a proxy) re-attaches to the session instead of freezing the page; when that
+# fails the page offers a reload, and the URL (?s=) brings the scenario back
+pn.extension("tabulator", sizing_mode="stretch_width", notifications=True, reconnect=True)
 
 try:
     link = pn.state.session_args.get("s", [b""])[0].decode("utf-8", "replace") if pn.state.session_args else ""
