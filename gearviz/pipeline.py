@@ -358,28 +358,52 @@ class Pipeline:
         self.sigs = BoundedCache(max_entries=512, max_bytes=max_bytes // 2, name="signals")
         self.feats = BoundedCache(max_entries=512, max_bytes=64 * 2**20, name="features")
 
-    # --- stages ---------------------------------------------------------------------------------------
-    def stiffness(self, sc: Scenario, i: int) -> MeshStiffness:
-        return _stiffness(sc.geometry(), sc.conditions[i].layout)
+    # --- stages, keyed by their inputs (the API calls these directly; a Scenario delegates to them) -----
+    def pair_stiffness(self, geo: PairGeometry, layout: PitLayout) -> MeshStiffness:
+        """k_t(θ) of the pair with ``layout`` (cached per tooth inside :mod:`.stiffness`)."""
+        return _stiffness(geo, layout)
 
-    def _sim_key(self, sc: Scenario, i: int) -> tuple:
-        return (sc.geometry(), self.stiffness(sc, i).keys, sc.dynamics_params())
+    def _record_key(self, geo: PairGeometry, layout: PitLayout, dyn: DynamicsParams) -> tuple:
+        return (geo, self.pair_stiffness(geo, layout).keys, dyn)
+
+    def _signal_key(self, geo: PairGeometry, layout: PitLayout, dyn: DynamicsParams, snr_db: float | None,
+                    seed: int | None, n_harmonics: int | None, sideband_orders: int) -> tuple:
+        return (self._record_key(geo, layout, dyn), snr_db, seed, n_harmonics, sideband_orders)
+
+    def record(self, geo: PairGeometry, layout: PitLayout, dyn: DynamicsParams) -> DynamicsResult:
+        """The steady-state record of one condition, cached by (geometry, per-tooth pit keys, ``dyn``)."""
+        return self.sims.get_or_compute(self._record_key(geo, layout, dyn),
+                                        lambda: simulate_dynamics(self.pair_stiffness(geo, layout), _kbar(geo), dyn))
+
+    def signals(self, geo: PairGeometry, layout: PitLayout, dyn: DynamicsParams, snr_db: float | None = None,
+                seed: int | None = None, n_harmonics: int | None = None, sideband_orders: int = 1) -> SignalSet:
+        """RAW/RES/DIFF/FSB of one condition (docs/model.md §6), cached by the record key and the options.
+
+        ``seed=None`` stands for seed 0 (the seed only matters with noise).
+        """
+        key = self._signal_key(geo, layout, dyn, snr_db, seed, n_harmonics, sideband_orders)
+
+        def compute() -> SignalSet:
+            r = self.record(geo, layout, dyn)
+            return make_signals(r.t, r.theta, r.y1, n_rev=r.n_rev, Z1=geo.pinion.Z, snr_db=snr_db,
+                                seed=0 if seed is None else seed, n_harmonics=n_harmonics,
+                                sideband_orders=sideband_orders)
+        return self.sigs.get_or_compute(key, compute)
+
+    # --- the same stages for condition ``i`` of a scenario --------------------------------------------
+    def stiffness(self, sc: Scenario, i: int) -> MeshStiffness:
+        return self.pair_stiffness(sc.geometry(), sc.conditions[i].layout)
 
     def simulation(self, sc: Scenario, i: int) -> DynamicsResult:
-        key = self._sim_key(sc, i)
-        geo, _, dyn = key
-        return self.sims.get_or_compute(key, lambda: simulate_dynamics(self.stiffness(sc, i), _kbar(geo), dyn))
+        return self.record(sc.geometry(), sc.conditions[i].layout, sc.dynamics_params())
 
     def _sig_key(self, sc: Scenario, i: int, seed: int | None) -> tuple:
-        return (self._sim_key(sc, i), sc.snr_db, seed, sc.n_harmonics, sc.sideband_orders)
+        return self._signal_key(sc.geometry(), sc.conditions[i].layout, sc.dynamics_params(), sc.snr_db, seed,
+                                sc.n_harmonics, sc.sideband_orders)
 
     def signal_set(self, sc: Scenario, i: int, seed: int | None = None) -> SignalSet:
-        def compute() -> SignalSet:
-            r = self.simulation(sc, i)
-            return make_signals(r.t, r.theta, r.y1, n_rev=r.n_rev, Z1=sc.geometry().pinion.Z, snr_db=sc.snr_db,
-                                seed=0 if seed is None else seed, n_harmonics=sc.n_harmonics,
-                                sideband_orders=sc.sideband_orders)
-        return self.sigs.get_or_compute(self._sig_key(sc, i, seed), compute)
+        return self.signals(sc.geometry(), sc.conditions[i].layout, sc.dynamics_params(), sc.snr_db, seed,
+                            sc.n_harmonics, sc.sideband_orders)
 
     def feature_values(self, sc: Scenario, seed: int | None = None) -> np.ndarray:
         """The (114, n_conditions) feature matrix of one noise realisation."""

@@ -82,3 +82,30 @@ def test_cli_simulate_errors_name_the_field(argv, field, tmp_path, capsys):
 def test_cli_rejects_non_numeric_snr(tmp_path):
     with pytest.raises(SystemExit):
         main(["simulate", "--snr", "loud", "--out", str(tmp_path / "x.npz")])
+
+
+def test_cli_simulate_arrays_give_the_pipelines_features(tmp_path, outdir):
+    """One chain (issue 10, point 1): the arrays `gearviz simulate --out` writes for the four presets give
+    exactly the features of the same scenario through the pipeline (what `reproduce` writes to features.csv)."""
+    from gearviz.features import feature_matrix
+    from gearviz.pipeline import Pipeline, Scenario
+
+    sets, fs = [], []
+    for lvl in ("perfect", "slight", "moderate", "severe"):
+        out = tmp_path / f"{lvl}.npz"
+        assert main(["simulate", "--level", lvl, "--out", str(out)]) == 0
+        d = np.load(out)
+        sets.append({k: d[k] for k in ("raw", "res", "diff", "fsb")})
+        fs.append(json.loads(str(d["params"]))["record"]["fs_order_hz"])
+        assert d["t"].shape == d["angle"].shape == d["y1"].shape == d["raw"].shape
+    assert fs[0] == fs[-1]
+    expected = Pipeline().run(Scenario()).mean_features
+    got = feature_matrix(sets, fs[0], healthy_index=0)
+    np.testing.assert_array_equal(np.isfinite(got), np.isfinite(expected))
+    ok = np.isfinite(expected)
+    np.testing.assert_allclose(got[ok], expected[ok], rtol=1e-12, atol=0)
+    with open(outdir / "features.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0] == ["feature", "perfect", "slight", "moderate", "severe"]
+    csv_values = np.array([[float(v) for v in r[1:]] for r in rows[1:]])
+    np.testing.assert_allclose(got[ok], csv_values[ok], rtol=1e-12, atol=0)
