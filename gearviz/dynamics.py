@@ -96,10 +96,11 @@ the analytic Jacobian ``A(k_t(t))``, ``max_step`` one sample. Seconds per revolu
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any, Protocol
 
@@ -108,7 +109,7 @@ import param
 from numpy.typing import NDArray
 
 from .errors import InputError, check_int, check_range
-from .params import Integer, Number, check_param
+from .params import Integer, Number, Schema, check_param
 
 __all__ = [
     "STATE_NAMES",
@@ -156,7 +157,7 @@ MAX_RECORD_SAMPLES = 2_000_000
 scenario several times that)."""
 
 
-class DynamicsConfig(param.Parameterized):
+class DynamicsConfig(Schema):
     """Parameters of the dynamic model (docs/model.md §1.2 and §5, paper Table 1 and Section 3.2). Defaults: the paper's.
 
     The radii are not here: they come from the gear pair (:mod:`gearviz.geometry`); build the hashable
@@ -208,65 +209,71 @@ class DynamicsConfig(param.Parameterized):
         return DynamicsParams.from_config(self, Rb1=g1.Rb, Rb2=g2.Rb, R1=g1.R, R2=g2.R, Z1=g1.Z, Z2=g2.Z)
 
 
-_CONFIG_FIELDS = ("m1", "m2", "k1", "k2", "c1", "c2", "kp", "kg", "cp", "cg", "M1", "f_load", "zeta",
-                  "I1", "I2", "Im", "fs", "n_rev", "max_harmonic", "theta0", "method", "solver")
+class _PairInputs(Schema):
+    """What a :class:`DynamicsParams` snapshot takes from the gear pair (defaults: the paper's pair, Table 1)."""
+
+    Rb1 = Number(0.0304 * math.cos(math.radians(20.0)), bounds=(1e-4, 10.0), unit="m", doc="Pinion base radius [m]")
+    Rb2 = Number(0.0496 * math.cos(math.radians(20.0)), bounds=(1e-4, 10.0), unit="m", doc="Gear base radius [m]")
+    Z1 = Integer(19, bounds=(8, 400), doc="Pinion number of teeth [-]")
+    Z2 = Integer(31, bounds=(8, 400), doc="Gear number of teeth [-]")
 
 
-def _check_param(name: str, value: Any) -> Any:
-    """``value`` checked against ``DynamicsConfig.<name>`` (type, bounds, choices: one source of the ranges)."""
-    return check_param(DynamicsConfig, name, value)
+#: The snapshot's inertias for the paper's pair: solid discs at the pitch radii 30.4 and 49.6 mm (I = m R²/2).
+_RESOLVED_DEFAULTS: dict[str, float] = {"I1": 0.700 * 0.0304**2 / 2, "I2": 1.822 * 0.0496**2 / 2}
 
 
-@dataclass(frozen=True)
-class DynamicsParams:
-    """Frozen, hashable input of :func:`simulate` (docs/model.md §5); a pipeline can cache on it.
+def _schema_fields(owner: type[param.Parameterized]) -> tuple[str, ...]:
+    return tuple(n for n in owner.param if n != "name")
 
-    Same fields and units as :class:`DynamicsConfig`, with the inertias resolved to numbers and the
-    pair's base radii ``Rb1, Rb2`` [m] and tooth counts ``Z1, Z2``. Validated on construction
-    (:class:`InputError` naming the field and its allowed range). The radii must share one base
-    pitch, ``Rb1/Z1 = Rb2/Z2``, to 0.1 % (rounded radii pass; derive them from the geometry): the
-    deviation equations impose ``Rb1 Ω1 = Rb2 Ω2`` exactly and use the radii only as lever arms.
-    """
 
-    m1: float = 0.700
-    m2: float = 1.822
-    k1: float = 5.0e8
-    k2: float = 5.0e8
-    c1: float = 4.0e5
-    c2: float = 4.0e5
-    kp: float = 4.0e7
-    kg: float = 4.0e7
-    cp: float = 3.0e4
-    cg: float = 3.0e4
-    M1: float = 11.9
-    f_load: float = 18.4
-    zeta: float = 0.07
-    I1: float = 0.700 * 0.0304**2 / 2
-    I2: float = 1.822 * 0.0496**2 / 2
-    Im: float = 1.0e-3
-    fs: float = 100e3
-    n_rev: int = 4
-    max_harmonic: int = 5
-    theta0: float = 0.0
-    method: str = "fast"
-    solver: str = "BDF"
-    Rb1: float = 0.0304 * math.cos(math.radians(20.0))
-    Rb2: float = 0.0496 * math.cos(math.radians(20.0))
-    Z1: int = 19
-    Z2: int = 31
+#: The snapshot's fields: every :class:`DynamicsConfig` parameter, then the pair's radii and tooth counts.
+_CONFIG_FIELDS: tuple[str, ...] = _schema_fields(DynamicsConfig)
+_PAIR_FIELDS: tuple[str, ...] = _schema_fields(_PairInputs)
+_OWNER: dict[str, type[param.Parameterized]] = {**dict.fromkeys(_CONFIG_FIELDS, DynamicsConfig),
+                                                **dict.fromkeys(_PAIR_FIELDS, _PairInputs)}
+
+
+def _annotation(p: param.Parameter) -> type:
+    return int if isinstance(p, param.Integer) else str if isinstance(p, param.Selector) else float
+
+
+class _DynamicsParamsBase:
+    """Behaviour of :class:`DynamicsParams`; its dataclass fields are generated from the schema (below)."""
+
+    # for readers and type checkers only; the fields themselves come from DynamicsConfig and _PairInputs
+    m1: float
+    m2: float
+    k1: float
+    k2: float
+    c1: float
+    c2: float
+    kp: float
+    kg: float
+    cp: float
+    cg: float
+    M1: float
+    f_load: float
+    zeta: float
+    I1: float
+    I2: float
+    Im: float
+    fs: float
+    n_rev: int
+    max_harmonic: int
+    theta0: float
+    method: str
+    solver: str
+    Rb1: float
+    Rb2: float
+    Z1: int
+    Z2: int
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            name, v = f.name, getattr(self, f.name)
-            if name in ("Z1", "Z2"):
-                val: Any = check_int(name, v, 8, 400)
-            elif name in ("Rb1", "Rb2"):
-                val = check_range(name, v, 1e-4, 10.0, unit=" m")
-            elif name in ("I1", "I2") and v is None:
+        for name, owner in _OWNER.items():
+            v = getattr(self, name)
+            if name in ("I1", "I2") and v is None:
                 raise InputError(name, "must be a number here (resolve None with DynamicsConfig.snapshot)")
-            else:
-                val = _check_param(name, v)
-            object.__setattr__(self, name, val)
+            object.__setattr__(self, name, check_param(owner, name, v))
         # meshing gears share one base pitch: Rb1/Z1 = Rb2/Z2, i.e. Rb1·Ω1 = Rb2·Ω2 (module docstring)
         mismatch = self.Rb2 * self.Z1 / (self.Rb1 * self.Z2) - 1.0
         if abs(mismatch) > 1e-3:
@@ -295,19 +302,17 @@ class DynamicsParams:
         R2 = check_range("R2", R2, 0.0, 10.0, lo_open=True, unit=" m")
         kw: dict[str, Any] = {name: getattr(config, name) for name in _CONFIG_FIELDS}
         if kw["I1"] is None:
-            kw["I1"] = _check_param("m1", kw["m1"]) * R1**2 / 2.0
+            kw["I1"] = check_param(DynamicsConfig, "m1", kw["m1"]) * R1**2 / 2.0
         if kw["I2"] is None:
-            kw["I2"] = _check_param("m2", kw["m2"]) * R2**2 / 2.0
+            kw["I2"] = check_param(DynamicsConfig, "m2", kw["m2"]) * R2**2 / 2.0
         return cls(**kw, Rb1=Rb1, Rb2=Rb2, Z1=Z1, Z2=Z2)
 
     def replace(self, **changes: Any) -> DynamicsParams:
         """A copy with some fields changed (validated again)."""
-        kw = {f.name: getattr(self, f.name) for f in fields(self)}
-        unknown = set(changes) - set(kw)
+        unknown = set(changes) - set(_OWNER)
         if unknown:
-            raise InputError(sorted(unknown)[0], f"not a dynamics parameter; known: {sorted(kw)}")
-        kw.update(changes)
-        return DynamicsParams(**kw)
+            raise InputError(sorted(unknown)[0], f"not a dynamics parameter; known: {sorted(_OWNER)}")
+        return dataclasses.replace(self, **changes)  # type: ignore[type-var]
 
     # ---- derived quantities --------------------------------------------------------------------
     @property
@@ -348,6 +353,23 @@ class DynamicsParams:
     def static_y1(self) -> float:
         """Mean pinion displacement of the steady state, −M1/(Rb1·k1) [m] (module docstring)."""
         return -self.M1 / (self.Rb1 * self.k1)
+
+
+_PARAMS_DOC = """Frozen, hashable input of :func:`simulate` (docs/model.md §5); a pipeline can cache on it.
+
+    Generated from the schema: one field per :class:`DynamicsConfig` parameter (same names, units, bounds and
+    defaults), with the inertias resolved to numbers, then the pair's base radii ``Rb1, Rb2`` [m] and tooth
+    counts ``Z1, Z2``. Validated on construction (:class:`InputError` naming the field and its allowed range).
+    The radii must share one base pitch, ``Rb1/Z1 = Rb2/Z2``, to 0.1 % (rounded radii pass; derive them from
+    the geometry): the deviation equations impose ``Rb1 Ω1 = Rb2 Ω2`` exactly and use the radii only as
+    lever arms.
+    """
+
+DynamicsParams = dataclasses.make_dataclass(
+    "DynamicsParams",
+    [(n, _annotation(o.param[n]), dataclasses.field(default=_RESOLVED_DEFAULTS.get(n, o.param[n].default)))
+     for n, o in _OWNER.items()],
+    bases=(_DynamicsParamsBase,), frozen=True, namespace={"__module__": __name__, "__doc__": _PARAMS_DOC})
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -1116,17 +1138,15 @@ def simulate(kt: StiffnessFunction, kbar: float, params: DynamicsParams, method:
         raise InputError("params", f"must be a DynamicsParams, got {type(params).__name__}")
     method = params.method if method is None else method
     solver = params.solver if solver is None else solver
-    if method not in ("fast", "reference"):
-        raise InputError("method", f"must be 'fast' or 'reference', got {method!r}")
-    if solver not in ("BDF", "Radau"):
-        raise InputError("solver", f"must be 'BDF' or 'Radau', got {solver!r}")
+    method = check_param(DynamicsConfig, "method", method)
+    solver = check_param(DynamicsConfig, "solver", solver)
     kbar = check_range("kbar", kbar, 0.0, None, lo_open=True, unit=" N/m")
-    n_nodes = _check_small_int("n_nodes", n_nodes, 2, 64)
-    k_grid = _check_small_int("k_grid", k_grid, 64, 2**22)
+    n_nodes = check_int("n_nodes", n_nodes, 2, 64)
+    k_grid = check_int("k_grid", k_grid, 64, 2**22)
     rtol = check_range("rtol", rtol, 1e-14, 1e-3)
     internal_rate = check_range("internal_rate", internal_rate, 1.0, 1e8, unit=" Hz")
     if ref_k_grid is not None:
-        ref_k_grid = _check_small_int("ref_k_grid", ref_k_grid, 64, 2**24)
+        ref_k_grid = check_int("ref_k_grid", ref_k_grid, 64, 2**24)
     if step_model not in ("linear", "mean"):
         raise InputError("step_model", f"must be 'linear' or 'mean', got {step_model!r}")
     _check_kt(kt)
@@ -1155,11 +1175,3 @@ def simulate(kt: StiffnessFunction, kbar: float, params: DynamicsParams, method:
         f_shaft=params.f_shaft, f_mesh=params.f_mesh, y1_static=params.static_y1, method=method,
         solver=solver_name, params=params, info=info,
     )
-
-
-def _check_small_int(name: str, value: Any, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise InputError(name, f"must be a whole number in [{lo}, {hi}], got {value!r}")
-    if not lo <= int(value) <= hi:
-        raise InputError(name, f"{value} is outside the allowed range [{lo}, {hi}]")
-    return int(value)

@@ -13,7 +13,7 @@ import math
 import numbers
 from typing import Any
 
-__all__ = ["InputError", "check_range", "check_int", "excerpt", "parse_json", "MAX_JSON_CHARS", "MAX_JSON_DEPTH"]
+__all__ = ["InputError", "check_range", "check_int", "range_text", "excerpt", "parse_json", "MAX_JSON_CHARS", "MAX_JSON_DEPTH"]
 
 #: Longest JSON text (scenario files, layouts, links) accepted [characters].
 MAX_JSON_CHARS = 2_000_000
@@ -51,7 +51,8 @@ def excerpt(value: Any, limit: int = 48) -> str:
     return r if len(r) <= limit else r[: limit - 1] + "…"
 
 
-def _range_text(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool, unit: str) -> str:
+def range_text(lo: float | None, hi: float | None, lo_open: bool = False, hi_open: bool = False, unit: str = "") -> str:
+    """``[lo, hi]`` / ``(lo, hi)`` as the checks quote it (``-inf``/``inf`` for a missing end), unit appended."""
     left = "(" if lo_open or lo is None else "["
     right = ")" if hi_open or hi is None else "]"
     lo_s = "-inf" if lo is None else f"{lo:g}"
@@ -67,7 +68,7 @@ def check_range(field: str, value: Any, lo: float | None = None, hi: float | Non
     or containers). Non-finite values and values outside ``[lo, hi]`` (open ends with ``lo_open``/``hi_open``)
     are refused.
     """
-    rng = _range_text(lo, hi, lo_open, hi_open, unit)
+    rng = range_text(lo, hi, lo_open, hi_open, unit)
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise InputError(field, f"must be a number in {rng}, got {excerpt(value)}")
     try:
@@ -88,7 +89,7 @@ def check_int(field: str, value: Any, lo: int | None = None, hi: int | None = No
 
     A float is refused even when whole (``3.0``): integer fields are counts and indices.
     """
-    rng = _range_text(lo, hi, False, False, unit)
+    rng = range_text(lo, hi, False, False, unit)
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise InputError(field, f"must be a whole number in {rng}, got {excerpt(value)}")
     v = int(value)

@@ -24,10 +24,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import param
 
 from .errors import InputError
-from .params import Integer, Number, check_param
+from .params import Integer, Number, Schema, check_param
 
 __all__ = ["GearPair", "ToothGeometry", "PairGeometry", "derive", "involute"]
 
@@ -37,7 +36,7 @@ def involute(alpha: float) -> float:
     return math.tan(alpha) - alpha
 
 
-class GearPair(param.Parameterized):
+class GearPair(Schema):
     """A spur-gear pair: pinion (driving, index 1) and gear (driven, index 2). Defaults: paper Table 1."""
 
     Z1 = Integer(19, bounds=(8, 200), doc="Pinion number of teeth [-]")

@@ -1,8 +1,9 @@
-"""``param`` parameter types whose bad values raise :class:`~gearviz.errors.InputError`.
+"""The parameter schema: ``param`` types with a unit, and the one check of a value against them.
 
 One description of each parameter (bounds, unit, doc) serves the widgets, the CLI help and the
-validation; these types make the validation speak the project's error language: the field name and
-the allowed range, e.g. ``zeta: -1 is outside the allowed range [0, 1]``.
+validation; :func:`check_param` makes the validation speak the project's error language (the field name
+and the allowed range, e.g. ``zeta: -1 is outside the allowed range [0, 1]``), and :class:`Schema` applies it
+to the values a parameter class is constructed with.
 """
 
 from __future__ import annotations
@@ -13,17 +14,7 @@ import param
 
 from .errors import InputError, check_int, check_range, excerpt
 
-__all__ = ["Number", "Integer", "range_text", "check_param"]
-
-
-def range_text(bounds: tuple[Any, Any], inclusive: tuple[bool, bool], unit: str = "") -> str:
-    """``[lo, hi]``/``(lo, hi)`` text of a param bound, with an optional unit."""
-    lo, hi = bounds
-    left = "[" if inclusive[0] and lo is not None else "("
-    right = "]" if inclusive[1] and hi is not None else ")"
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
-    return f"{left}{lo_s}, {hi_s}{right}{(' ' + unit) if unit else ''}"
+__all__ = ["Schema", "Number", "Integer", "check_param"]
 
 
 def check_param(owner: type[param.Parameterized], name: str, value: Any, field: str | None = None) -> Any:
@@ -49,42 +40,35 @@ def check_param(owner: type[param.Parameterized], name: str, value: Any, field: 
     return check_range(field, value, lo, hi, lo_open=not ilo, hi_open=not ihi, unit=unit)
 
 
-class _Checked:
-    """Mixin: translate param's ValueError on bounds and type into :class:`InputError`."""
+class Schema(param.Parameterized):
+    """A parameter class that checks the values it is constructed with by :func:`check_param`.
 
-    unit: str
-    name: str
+    ``Schema(**values)`` raises :class:`InputError` naming the field and its allowed range (param itself would
+    raise a bare ``ValueError``); widgets bound to the parameters cannot leave the bounds anyway.
+    """
 
-    def _validate_bounds(self, val: Any, bounds: Any, inclusive_bounds: Any) -> None:
-        try:
-            super()._validate_bounds(val, bounds, inclusive_bounds)  # type: ignore[misc]
-        except ValueError:
-            raise InputError(self.name, f"{val!r} is outside the allowed range "
-                                        f"{range_text(bounds, inclusive_bounds, self.unit)}") from None
-
-    def _validate_value(self, val: Any, allow_None: bool) -> None:
-        try:
-            super()._validate_value(val, allow_None)  # type: ignore[misc]
-        except ValueError:
-            raise InputError(self.name, f"must be a {self._kind}, got {val!r}") from None
+    def __init__(self, **params: Any) -> None:
+        cls = type(self)
+        for k, v in params.items():
+            if k != "name" and k in cls.param:
+                params[k] = check_param(cls, k, v)
+        super().__init__(**params)
 
 
-class Number(_Checked, param.Number):
-    """``param.Number`` with a ``unit`` and :class:`InputError` on bad values."""
+class Number(param.Number):
+    """``param.Number`` with a ``unit`` (shown in range texts and messages)."""
 
     __slots__ = ["unit"]
-    _kind = "number"
 
     def __init__(self, default: Any = 0.0, *, unit: str = "", **kw: Any) -> None:
         super().__init__(default, **kw)
         self.unit = unit
 
 
-class Integer(_Checked, param.Integer):
-    """``param.Integer`` with a ``unit`` and :class:`InputError` on bad values."""
+class Integer(param.Integer):
+    """``param.Integer`` with a ``unit`` (shown in range texts and messages)."""
 
     __slots__ = ["unit"]
-    _kind = "whole number"
 
     def __init__(self, default: Any = 0, *, unit: str = "", **kw: Any) -> None:
         super().__init__(default, **kw)

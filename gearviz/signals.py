@@ -72,11 +72,6 @@ _TWO_PI = 2.0 * math.pi
 # --------------------------------------------------------------------------------------------------
 # validation helpers
 # --------------------------------------------------------------------------------------------------
-def _check_int(field: str, value: object, lo: int, hi: int | None = None) -> int:
-    """Return ``value`` as int if it is an integer in ``[lo, hi]`` (:func:`gearviz.errors.check_int`)."""
-    return check_int(field, value, lo, hi)
-
-
 def _as_signal(field: str, x: ArrayLike, min_len: int = 2) -> NDArray[np.float64]:
     """A finite 1-D float array of at least ``min_len`` samples, or :class:`InputError`."""
     try:
@@ -141,7 +136,7 @@ def order_resample(theta: ArrayLike, y: ArrayLike, n_rev: int, points_per_rev: i
         point excluded: the grid is periodic), and the interpolated signal. Shaft order ``q`` falls on
         bin ``n_rev·q`` of ``numpy.fft.rfft(y_angle)``.
     """
-    n_rev = _check_int("n_rev", n_rev, 1)
+    n_rev = check_int("n_rev", n_rev, 1)
     th = _as_signal("theta", theta, min_len=4)
     yy = _as_signal("y", y, min_len=4)
     if th.size != yy.size:
@@ -165,7 +160,7 @@ def order_resample(theta: ArrayLike, y: ArrayLike, n_rev: int, points_per_rev: i
                                   f"n_rev = {n_rev} (at most two sample steps less)")
     if points_per_rev is None:
         points_per_rev = _fast_points_per_rev(th_k.size, n_rev)
-    ppr = _check_int("points_per_rev", points_per_rev, 4)
+    ppr = check_int("points_per_rev", points_per_rev, 4)
     m = n_rev * ppr
     grid = th[0] + full * (np.arange(m, dtype=float) / m)
     if method == "linear":
@@ -219,9 +214,9 @@ class Decomposition:
 def _resolve_orders(m: int, n_rev: int, Z1: int, n_harmonics: int | None, sideband_orders: int
                     ) -> tuple[int, int, int]:
     """Validate the decomposition options against a grid of ``m`` points; return (Z1, n_h, n_sb)."""
-    Z1 = _check_int("Z1", Z1, 3)
+    Z1 = check_int("Z1", Z1, 3)
     k_max = (Z1 - 1) // 2  # largest integer strictly below Z1/2
-    sideband_orders = _check_int("sideband_orders", sideband_orders, 1, k_max)
+    sideband_orders = check_int("sideband_orders", sideband_orders, 1, k_max)
     nyq = (m // 2) / n_rev
     if Z1 + sideband_orders >= nyq:
         raise InputError("points_per_rev", f"the grid's Nyquist order {nyq:g} must exceed Z1 + sideband_orders "
@@ -232,7 +227,7 @@ def _resolve_orders(m: int, n_rev: int, Z1: int, n_harmonics: int | None, sideba
     if n_harmonics is None:
         n_h = int(math.floor(nyq / Z1))  # every mesh harmonic up to the Nyquist order
     else:
-        n_h = _check_int("n_harmonics", n_harmonics, 1, h_max_explicit)
+        n_h = check_int("n_harmonics", n_harmonics, 1, h_max_explicit)
     return Z1, n_h, sideband_orders
 
 
@@ -263,7 +258,7 @@ def decompose(y_angle: ArrayLike, n_rev: int, Z1: int = 19, n_harmonics: int | N
         With ``raw = y − mean(y)`` (bin 0 zeroed), ``res = raw − mesh``, ``diff = res − fsb``, all computed
         as ``irfft`` of disjoint bin sets so the identities hold to round-off.
     """
-    n_rev = _check_int("n_rev", n_rev, 1)
+    n_rev = check_int("n_rev", n_rev, 1)
     y = _as_signal("y_angle", y_angle, min_len=8)
     m = y.size
     Z1, n_h, n_sb = _resolve_orders(m, n_rev, Z1, n_harmonics, sideband_orders)
@@ -350,7 +345,7 @@ def order_spectrum(x: ArrayLike, n_rev: int) -> tuple[NDArray[np.float64], NDArr
         ``orders[k] = k/n_rev`` (so order ``q`` is line ``n_rev·q``) and the amplitudes with the same
         convention as :func:`amplitude_spectrum`.
     """
-    n_rev = _check_int("n_rev", n_rev, 1)
+    n_rev = check_int("n_rev", n_rev, 1)
     a = np.asarray(x, dtype=float)
     if a.ndim < 1 or a.shape[-1] < 2:
         raise InputError("x", "needs at least 2 samples along its last axis")
@@ -551,7 +546,7 @@ def make_signals(t: ArrayLike, theta: ArrayLike, y1: ArrayLike, n_rev: int = 4, 
     dt_mean = (tt[-1] - tt[0]) / (tt.size - 1)
     if np.max(np.abs(dt - dt_mean)) > 1e-6 * dt_mean:
         raise InputError("t", "must be uniformly sampled (steps equal within 1e-6 relative)")
-    n_rev = _check_int("n_rev", n_rev, 1)
+    n_rev = check_int("n_rev", n_rev, 1)
     snr = _check_snr(snr_db)
     seed = _check_seed(seed)
 

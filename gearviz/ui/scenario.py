@@ -22,16 +22,17 @@ import panel as pn
 import param
 
 from ..dynamics import DynamicsConfig
-from ..errors import InputError
+from ..errors import InputError, check_range, range_text
 from ..geometry import GearPair, PairGeometry
-from ..pipeline import Condition, Scenario
+from ..pipeline import MAX_SEEDS, Condition, Scenario
 from ..pitting import LEVELS, PitLayout, preset_layout
+from ..signals import SNR_RANGE_DB
 from .state import SessionState
 
 log = logging.getLogger("gearviz.ui")
 
-__all__ = ["ScenarioPanel", "COMMON_PAIR", "ADVANCED_PAIR", "DYNAMICS_UI", "UI_LIMITS", "check_bounds", "parse_number",
-           "set_value"]
+__all__ = ["ScenarioPanel", "COMMON_PAIR", "ADVANCED_PAIR", "DYNAMICS_UI", "UI_LIMITS", "ZETA_SLIDER", "check_bounds",
+           "parse_number", "set_value"]
 
 COMMON_PAIR = ("Z1", "Z2", "module_mm", "pressure_angle_deg", "face_width_mm")
 ADVANCED_PAIR = ("youngs_modulus_gpa", "poisson")
@@ -39,6 +40,8 @@ DYNAMICS_UI = ("m1", "m2", "I1", "I2", "Im", "k1", "k2", "c1", "c2", "kp", "kg",
                "fs", "n_rev", "max_harmonic", "theta0")
 UI_LIMITS: dict[str, tuple[float, float]] = {"fs": (10e3, 400e3), "n_rev": (1, 16), "max_harmonic": (1, 20)}
 """Dashboard-only limits (a shared server must stay responsive); the model itself allows more."""
+ZETA_SLIDER: tuple[float, float] = (0.0, 0.3)
+"""Range of the ζ slider (the paper's damping study and some margin); the box beside it takes the model's range."""
 
 SNR_LEVELS = {"none": None, "10 dB": 10.0, "0 dB": 0.0, "−10 dB": -10.0}
 SIGNAL_NAMES = {"y1": "y1", "RAW": "raw", "RES": "res", "DIFF": "diff", "FSB": "fsb"}
@@ -75,20 +78,18 @@ def _range_text(p: param.Parameter, name: str) -> str:
     lo, hi, ilo, ihi = _bounds(p, name)
     if lo is None and hi is None:
         return ""
-    return f"{'[' if ilo else '('}{'−∞' if lo is None else f'{lo:g}'}, {'∞' if hi is None else f'{hi:g}'}{']' if ihi else ')'}"
+    return range_text(lo, hi, not ilo, not ihi).replace("-inf", "−∞").replace("inf", "∞")
 
 
 def check_bounds(cls: type[param.Parameterized], name: str, value: Any) -> None:
     """Raise :class:`InputError` if ``value`` is outside the bounds of ``cls.param[name]`` (or the UI limit)."""
     if value is None:
         return
-    p = cls.param[name]
-    lo, hi, ilo, ihi = _bounds(p, name)
-    bad = (lo is not None and (value < lo or (not ilo and value == lo))) or (
-        hi is not None and (value > hi or (not ihi and value == hi)))
-    if bad:
-        limit = " (dashboard limit)" if name in UI_LIMITS else ""
-        raise InputError(name, f"{value:g} is outside the allowed range {_range_text(p, name)}{limit}")
+    lo, hi, ilo, ihi = _bounds(cls.param[name], name)
+    try:
+        check_range(name, value, lo, hi, lo_open=not ilo, hi_open=not ihi)
+    except InputError as e:
+        raise InputError(name, e.message + (" (dashboard limit)" if name in UI_LIMITS else "")) from None
 
 
 def set_value(widget: pn.widgets.Widget, value: Any) -> None:
@@ -121,7 +122,8 @@ class ScenarioPanel(pn.viewable.Viewer):
         zp = DynamicsConfig.param["zeta"]
         # a slider (submits on release, value_throttled) and a box for exact values (submits on Enter)
         zeta_tip = f"{zp.doc}. Allowed range {_range_text(zp, 'zeta')}; the paper's damping study uses 0–0.15."
-        self._zeta_slider = pn.widgets.FloatSlider(name="", start=0.0, end=0.3, step=0.01, value=state.scenario.zeta,
+        self._zeta_slider = pn.widgets.FloatSlider(name="", start=ZETA_SLIDER[0], end=ZETA_SLIDER[1], step=0.01,
+                                                   value=state.scenario.zeta,
                                                    show_value=False, sizing_mode="stretch_width",
                                                    css_classes=["gv-zeta-slider"])
         self._zeta = pn.widgets.FloatInput(name="mesh damping ratio ζ", value=state.scenario.zeta, step=0.01, width=150,
@@ -131,9 +133,10 @@ class ScenarioPanel(pn.viewable.Viewer):
                                                 css_classes=["gv-snr"])
         self._snr_db = pn.widgets.TextInput(name="SNR [dB] (custom)", value="", width=120, css_classes=["gv-snr-db"],
                                             description="Signal-to-noise ratio of the added white noise [dB], range "
-                                                        "[−60, 200]; empty: no noise (docs/model.md §6)")
+                                                        f"{range_text(*SNR_RANGE_DB).replace('-', '−')}; empty: no "
+                                                        "noise (docs/model.md §6)")
         self._seeds = pn.widgets.IntInput(name="noise seeds", value=state.scenario.seeds, width=100, css_classes=["gv-seeds"],
-                                          description="Number of noise realisations (1–64); the ranking shows their "
+                                          description=f"Number of noise realisations (1–{MAX_SEEDS}); the ranking shows their "
                                                       "mean ± spread. Ignored without noise.")
         self._seed = pn.widgets.IntInput(name="first seed", value=state.scenario.seed, width=90,
                                          description="Seeds used: first … first + n − 1 (reproducible noise)")
@@ -399,7 +402,7 @@ class ScenarioPanel(pn.viewable.Viewer):
                 v = dyn.get(n, DynamicsConfig.param[n].default)
                 set_value(w, v if isinstance(w, pn.widgets.IntInput) else _fmt(v))
             set_value(self._zeta, sc.zeta)
-            set_value(self._zeta_slider, min(max(sc.zeta, 0.0), 0.3))
+            set_value(self._zeta_slider, min(max(sc.zeta, ZETA_SLIDER[0]), ZETA_SLIDER[1]))
             set_value(self._snr, next((k for k, v in SNR_LEVELS.items() if v == sc.snr_db), "custom"))
             set_value(self._snr_db, _fmt(sc.snr_db))
             set_value(self._seeds, sc.seeds)

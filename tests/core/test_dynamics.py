@@ -437,3 +437,22 @@ def test_a_record_too_long_to_allocate_is_refused_naming_the_field():
     with pytest.raises(InputError) as e:
         params(f_load=0.01, fs=1e7, n_rev=1000)
     assert e.value.field == "f_load" and f"{MAX_RECORD_SAMPLES:.0e}" in str(e.value)
+
+
+def test_snapshot_fields_come_from_the_schema():
+    """One schema (issue 10, point 2): DynamicsParams has exactly DynamicsConfig's parameters (same defaults,
+    the inertias resolved for the paper's pair) plus the pair's radii and tooth counts, so the two cannot drift."""
+    import dataclasses
+
+    from gearviz.geometry import derive
+
+    names = [f.name for f in dataclasses.fields(DynamicsParams)]
+    config = [n for n in DynamicsConfig.param if n != "name"]
+    assert names == [*config, "Rb1", "Rb2", "Z1", "Z2"]
+    defaults = DynamicsParams()
+    snap = DynamicsConfig().snapshot(derive())
+    for n in names:
+        if n in config and DynamicsConfig.param[n].default is not None:
+            assert getattr(defaults, n) == DynamicsConfig.param[n].default, n
+        assert getattr(defaults, n) == pytest.approx(getattr(snap, n), rel=1e-12), n
+    assert defaults.replace(zeta=0.1).zeta == 0.1 and hash(defaults) == hash(DynamicsParams())
