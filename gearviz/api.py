@@ -25,7 +25,7 @@ from .errors import InputError, check_int
 from .geometry import GearPair, PairGeometry
 from .pipeline import Pipeline, shared_pipeline
 from .pitting import LEVELS, PitLayout, preset_layout, validate_layout
-from .signals import SignalSet, order_resample
+from .signals import SIGNAL_KEYS, SignalSet, order_resample
 from .stiffness import MeshStiffness
 
 __all__ = ["Simulation", "simulate"]
@@ -83,7 +83,7 @@ class Simulation:
                        "f_shaft_hz": self.record.f_shaft, "f_mesh_hz": self.record.f_mesh,
                        "y1_static_m": self.record.y1_static, "method": self.record.method,
                        "solver": self.record.solver},
-            "units": {"t": "s", "angle": "rad", "y1": "m", "raw": "m", "res": "m", "diff": "m", "fsb": "m"},
+            "units": {"t": "s", "angle": "rad", "y1": "m", **dict.fromkeys(SIGNAL_KEYS, "m")},
             "grid": "order domain: n_rev · points_per_rev pinion angles (t at the mean shaft speed, fs_order_hz); "
                     "y1 interpolated onto it (noise free), raw/res/diff/fsb as analysed (docs/model.md §6)",
         }

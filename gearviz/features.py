@@ -74,7 +74,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError, check_range
-from .signals import SIGNAL_KEYS
+from .signals import SIGNAL_KEYS, SIGNAL_LABELS, envelope, envelope_from_rfft, one_sided_scale
 
 __all__ = [
     "Indicator",
@@ -93,10 +93,7 @@ __all__ = [
 #: Default trimmed-mean proportion cut from *each* tail for F6 (10 % in total).
 TRIM_PROPORTION: float = 0.05
 
-#: Signal labels used in feature names, keyed by the signal keys of :mod:`gearviz.signals`.
-SIGNAL_LABELS: dict[str, str] = {"raw": "RAW", "res": "RES", "diff": "DIFF", "fsb": "FSB"}
-
-_ALL4 = ("RAW", "RES", "DIFF", "FSB")
+_ALL4 = tuple(SIGNAL_LABELS[k] for k in SIGNAL_KEYS)   # RAW, RES, DIFF, FSB (labels of gearviz.signals)
 
 
 @dataclass(frozen=True)
@@ -301,35 +298,30 @@ class _Block:
     env_m4: NDArray
 
 
-def _one_sided(z: NDArray, n: int, out: NDArray) -> NDArray:
-    np.abs(z, out=out)
-    out *= 2.0 / n
-    out[:, 0] *= 0.5
-    if n % 2 == 0:
-        out[:, -1] *= 0.5
-    return out
-
-
 def _envelope_from_rfft(b: NDArray, z: NDArray) -> NDArray:
-    """|b + jH(b)| per row from the rows ``b`` and their ``rfft`` ``z`` (a workspace array).
+    """|b + jH(b)| per row (:func:`gearviz.signals.envelope_from_rfft`) into workspace arrays."""
+    return envelope_from_rfft(b, z, spec=_WS.get("hilbert_spec", z.shape, complex), out=_WS.get("envelope", b.shape),
+                              square=_WS.get("envelope_b2", b.shape))
 
-    Same result as ``abs(scipy.signal.hilbert(b))`` to round-off: the analytic signal's real part is ``b``
-    and its imaginary part is the Hilbert transform ``H(b) = irfft(−j·Z)`` with the DC (and, for even
-    ``N``, the Nyquist) line zeroed, a real inverse transform at half the cost of the complex one.
+
+def _central_moments(x: NDArray, mean: NDArray, w: NDArray, w2: NDArray, high_rows: slice
+                     ) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray, NDArray]:
+    """m2, m3, mean |x − x̄|, m4 of every row and m6, m8 of ``high_rows`` (1/N moments; the one kernel).
+
+    ``w`` and ``w2`` are scratch arrays of ``x``'s shape; afterwards ``w2`` holds (x − x̄)² and ``w`` (x − x̄)⁴.
     """
-    n_rows, n = b.shape
-    y = _WS.get("hilbert_spec", z.shape, complex)
-    np.multiply(z, -1j, out=y)
-    y[:, 0] = 0.0
-    if n % 2 == 0:
-        y[:, -1] = 0.0
-    e = _WS.get("envelope", (n_rows, n))
-    np.fft.irfft(y, n=n, axis=1, out=e)
-    e *= e
-    sq = _WS.get("envelope_b2", (n_rows, n))
-    np.multiply(b, b, out=sq)
-    e += sq
-    return np.sqrt(e, out=e)
+    n = x.shape[1]
+    np.subtract(x, mean[:, None], out=w)
+    np.multiply(w, w, out=w2)
+    m2 = w2.mean(axis=1)
+    m3 = np.einsum("ij,ij->i", w2, w) / n
+    np.abs(w, out=w)
+    mad = w.mean(axis=1)
+    np.multiply(w2, w2, out=w)
+    m4 = w.mean(axis=1)
+    m6 = np.einsum("ij,ij->i", w[high_rows], w2[high_rows]) / n
+    m8 = np.einsum("ij,ij->i", w[high_rows], w[high_rows]) / n
+    return m2, m3, mad, m4, m6, m8
 
 
 def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
@@ -373,16 +365,7 @@ def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
     _select(w, [h] if n % 2 else [h - 1, h])
     out[:, 9] = _median_of_selected(w)
     # central moments
-    np.subtract(x, mean[:, None], out=w)
-    np.multiply(w, w, out=w2)
-    m2 = w2.mean(axis=1)
-    m3 = np.einsum("ij,ij->i", w2, w) / n
-    np.abs(w, out=w)
-    out[:, 8] = w.mean(axis=1)
-    np.multiply(w2, w2, out=w)
-    m4 = w.mean(axis=1)
-    m6 = np.einsum("ij,ij->i", w[high_rows], w2[high_rows]) / n
-    m8 = np.einsum("ij,ij->i", w[high_rows], w[high_rows]) / n
+    m2, m3, out[:, 8], m4, m6, m8 = _central_moments(x, mean, w, w2, high_rows)
     out[:, 6] = m2
     out[:, 7] = np.sqrt(m2)
     out[:, 12] = m3 / m2 ** 1.5
@@ -416,7 +399,7 @@ def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
     k = n // 2 + 1
     z = _WS.get("rfft", (n_rows, k), complex)
     np.fft.rfft(x, axis=1, out=z)
-    amp = _one_sided(z, n, _WS.get("amp", (n_rows, k)))
+    amp = one_sided_scale(z, n, _WS.get("amp", (n_rows, k)))
     f = np.arange(k, dtype=float) * (fs / n)
     sa = amp.sum(axis=1)
     fc = (amp @ f) / sa
@@ -428,10 +411,8 @@ def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
     out[:, 25] = np.sqrt(np.maximum(f2 - fc * fc, 0.0))
     # envelope moments (NB4) for the rows asked, reusing the forward transform
     e = _envelope_from_rfft(x[env_rows], z[env_rows])
-    e -= e.mean(axis=1, keepdims=True)
-    np.multiply(e, e, out=e)
-    env_m2 = e.mean(axis=1)
-    env_m4 = np.einsum("ij,ij->i", e, e) / n
+    n_env = e.shape[0]
+    env_m2, _, _, env_m4, _, _ = _central_moments(e, e.mean(axis=1), w[:n_env], w2[:n_env], slice(0, 0))
     return _Block(ind=out, m2=m2, m4=m4, m6=m6, m8=m8, env_m2=env_m2, env_m4=env_m4)
 
 
@@ -441,24 +422,10 @@ def _indicators_rows(x: NDArray, fs: float, trim: float) -> NDArray:
 
 
 def _central_moments_rows(a: NDArray, orders: tuple[int, ...]) -> dict[int, NDArray]:
-    """Central moments (1/N) of each row for the even ``orders`` (subset of 2, 4, 6, 8)."""
-    n = a.shape[1]
-    c2 = a - a.mean(axis=1, keepdims=True)
-    c2 *= c2
-    out = {2: c2.mean(axis=1)}
-    if max(orders) >= 4:
-        c4 = c2 * c2
-        out[4] = c4.mean(axis=1)
-        if 6 in orders:
-            out[6] = np.einsum("ij,ij->i", c4, c2) / n
-        if 8 in orders:
-            out[8] = np.einsum("ij,ij->i", c4, c4) / n
-    return out
-
-
-def _envelope_rows(b: NDArray) -> NDArray:
-    """|b + jH(b)| per row (the FFT Hilbert transform of ``scipy.signal.hilbert``); a new array."""
-    return _envelope_from_rfft(b, np.fft.rfft(b, axis=1)).copy()
+    """Central moments (1/N) of each row for the even ``orders`` (subset of 2, 4, 6, 8), by :func:`_central_moments`."""
+    w, w2 = np.empty_like(a), np.empty_like(a)
+    m2, _, _, m4, m6, m8 = _central_moments(a, a.mean(axis=1), w, w2, slice(None) if max(orders) > 4 else slice(0, 0))
+    return {2: m2, 4: m4, 6: m6, 8: m8}
 
 
 # --------------------------------------------------------------------------------------------------
@@ -525,8 +492,7 @@ def normalized_moment(x: ArrayLike, order: int, healthy: ArrayLike | None = None
 def envelope_batch(b: ArrayLike) -> NDArray[np.float64]:
     """Envelope ``|b + jH(b)|`` along the last axis (as :func:`gearviz.signals.envelope`), 1-D or 2-D."""
     one = np.ndim(b) == 1
-    a = _as_batch("b", b)
-    e = _envelope_rows(a)
+    e = envelope(_as_batch("b", b))
     return e[0] if one else e
 
 
@@ -555,8 +521,8 @@ def gear_metrics(current: Mapping[str, ArrayLike], healthy: Mapping[str, ArrayLi
             if a.shape[0] != 1:
                 raise InputError(f"{name}[{k!r}]", "must be 1-D")
     with np.errstate(all="ignore"):
-        env_c = _envelope_rows(cur["fsb"])
-        env_h = _envelope_rows(hea["fsb"])
+        env_c = envelope(cur["fsb"])
+        env_h = envelope(hea["fsb"])
         mr, mrh = _central_moments_rows(cur["res"], (4,)), _central_moments_rows(hea["res"], (2,))
         md, mdh = _central_moments_rows(cur["diff"], (4, 6, 8)), _central_moments_rows(hea["diff"], (2,))
         me, meh = _central_moments_rows(env_c, (4,)), _central_moments_rows(env_h, (2,))

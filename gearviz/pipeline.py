@@ -42,8 +42,8 @@ from .features import FEATURE_NAMES, feature_matrix
 from .geometry import GearPair, PairGeometry, derive
 from .params import check_param
 from .pitting import LEVELS, PAPER_FLANK_AREA_MM2, PitLayout, pitted_area_fraction, preset_layout, validate_layout
-from .ranking import Score, check_labels, rank_features
-from .signals import SNR_RANGE_DB, SignalSet, make_signals
+from .ranking import FeatureScore, check_labels, rank_features
+from .signals import SIGNAL_KEYS, SIGNAL_LABELS, SNR_RANGE_DB, SignalSet, make_signals
 from .stiffness import MeshStiffness, mean_healthy_stiffness, mesh_stiffness
 
 __all__ = ["Condition", "Scenario", "Pipeline", "StudyResult", "FeatureScore", "shared_pipeline",
@@ -279,24 +279,6 @@ class Scenario:
         return cls.from_dict(parse_json(text, "scenario"))
 
 
-@dataclass(frozen=True)
-class FeatureScore:
-    """Ranking row of one feature: scores of the (seed-)mean feature values and the spread over seeds."""
-
-    feature: str
-    pcc: float | None
-    spearman: float | None
-    monotonicity: float | None
-    pcc_mean: float | None
-    pcc_std: float | None
-    reason: str = ""
-
-    def to_dict(self) -> dict:
-        return {"feature": self.feature, "pcc": self.pcc, "spearman": self.spearman,
-                "monotonicity": self.monotonicity, "pcc_mean": self.pcc_mean, "pcc_std": self.pcc_std,
-                **({"reason": self.reason} if self.reason else {})}
-
-
 @dataclass(frozen=True, eq=False)
 class StudyResult:
     """Everything the views show for one scenario."""
@@ -317,8 +299,13 @@ class StudyResult:
     def mean_features(self) -> np.ndarray:
         return self.features.mean(axis=0)
 
+    @property
+    def negligible(self) -> frozenset[str]:
+        """Features zero by construction, their values round-off (:func:`negligible_features`; unscored)."""
+        return frozenset(f for f, z in zip(FEATURE_NAMES, negligible_features(self.features), strict=True) if z)
 
-def _combine(per_seed: list[list[Score]], mean_scores: list[Score]) -> tuple[FeatureScore, ...]:
+
+def _combine(per_seed: list[list[FeatureScore]], mean_scores: list[FeatureScore]) -> tuple[FeatureScore, ...]:
     pcc = {}
     for scores in per_seed:
         for s in scores:
@@ -328,17 +315,16 @@ def _combine(per_seed: list[list[Score]], mean_scores: list[Score]) -> tuple[Fea
         vals = pcc.get(s.feature, [])
         ok = [v for v in vals if v is not None]
         if s.pcc is None or len(ok) < len(vals):
-            rows.append(FeatureScore(s.feature, None, None, None, None, None,
-                                     s.reason or "no score for some noise seeds (not finite or constant)"))
+            rows.append(FeatureScore(s.feature, None, None, None,
+                                     reason=s.reason or "no score for some noise seeds (not finite or constant)"))
         else:
-            rows.append(FeatureScore(s.feature, s.pcc, s.spearman, s.monotonicity, float(np.mean(ok)),
-                                     float(np.std(ok)) if len(ok) > 1 else 0.0))
+            rows.append(replace(s, pcc_mean=float(np.mean(ok)), pcc_std=float(np.std(ok)) if len(ok) > 1 else 0.0))
     scored = sorted((r for r in rows if r.pcc is not None), key=lambda r: -abs(r.pcc_mean))
     return tuple(scored + [r for r in rows if r.pcc is None])
 
 
-_MEAN_ROWS = np.array([FEATURE_NAMES.index(f"{s}-F3") for s in ("RAW", "RES", "DIFF", "FSB")])
-_RMS_ROWS = np.array([FEATURE_NAMES.index(f"{s}-F21") for s in ("RAW", "RES", "DIFF", "FSB")])
+_MEAN_ROWS = np.array([FEATURE_NAMES.index(f"{SIGNAL_LABELS[k]}-F3") for k in SIGNAL_KEYS])
+_RMS_ROWS = np.array([FEATURE_NAMES.index(f"{SIGNAL_LABELS[k]}-F21") for k in SIGNAL_KEYS])
 
 
 def negligible_features(feats: np.ndarray, rel: float = 1e-9) -> np.ndarray:

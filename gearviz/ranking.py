@@ -22,24 +22,35 @@ from numpy.typing import ArrayLike
 
 from .errors import InputError, excerpt
 
-__all__ = ["Score", "check_labels", "rank_features", "normalised_trend", "monotonicity", "pearson", "average_ranks"]
+__all__ = ["FeatureScore", "Score", "check_labels", "rank_features", "normalised_trend", "monotonicity", "pearson",
+           "average_ranks"]
 
 
 @dataclass(frozen=True)
-class Score:
-    """The scores of one feature; ``pcc`` etc. are ``None`` when ``reason`` says why there is none."""
+class FeatureScore:
+    """The scores of one feature; ``pcc`` etc. are ``None`` when ``reason`` says why there is none.
+
+    ``pcc``, ``spearman``, ``monotonicity`` score one set of values (:func:`rank_features`: the given ones; a
+    study: the seed-mean features); ``pcc_mean``, ``pcc_std`` are the mean and spread of the PCC over noise
+    seeds where a study has them (:class:`gearviz.pipeline.Pipeline`), else ``None``.
+    """
 
     feature: str
     pcc: float | None
     spearman: float | None
     monotonicity: float | None
+    pcc_mean: float | None = None
+    pcc_std: float | None = None
     reason: str = ""
 
     def to_dict(self) -> dict:
-        d = {"feature": self.feature, "pcc": self.pcc, "spearman": self.spearman, "monotonicity": self.monotonicity}
-        if self.reason:
-            d["reason"] = self.reason
-        return d
+        return {"feature": self.feature, "pcc": self.pcc, "spearman": self.spearman,
+                "monotonicity": self.monotonicity, "pcc_mean": self.pcc_mean, "pcc_std": self.pcc_std,
+                **({"reason": self.reason} if self.reason else {})}
+
+
+#: The former name of :class:`FeatureScore` (one type).
+Score = FeatureScore
 
 
 def check_labels(labels: Sequence[float], n_conditions: int) -> np.ndarray:
@@ -66,12 +77,17 @@ def pearson(v: np.ndarray, y: np.ndarray) -> float:
 
 def monotonicity(v: np.ndarray, y: np.ndarray) -> float:
     """|#(Δv > 0) − #(Δv < 0)| / (n − 1) with the values taken in increasing label order."""
-    d = np.diff(v[np.argsort(y, kind="stable")])
-    return float(abs(np.sum(d > 0) - np.sum(d < 0)) / len(d))
+    return float(_monotonicity_rows(np.asarray(v, dtype=float)[None, :], np.asarray(y, dtype=float))[0])
+
+
+def _monotonicity_rows(v: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """:func:`monotonicity` of every row of ``v`` against ``y``."""
+    d = np.diff(v[:, np.argsort(y, kind="stable")], axis=1)
+    return np.abs(np.sum(d > 0, axis=1) - np.sum(d < 0, axis=1)) / d.shape[1]
 
 
 def rank_features(names: Sequence[str], values: np.ndarray, labels: Sequence[float],
-                  negligible: Sequence[bool] | None = None) -> list[Score]:
+                  negligible: Sequence[bool] | None = None) -> list[FeatureScore]:
     """Score every feature (rows of ``values``, shape (n_features, n_conditions)) and sort by |PCC|.
 
     ``negligible`` marks features that are zero by construction and only carry round-off (e.g. the mean of a
@@ -92,19 +108,19 @@ def rank_features(names: Sequence[str], values: np.ndarray, labels: Sequence[flo
         constant = np.ptp(safe, axis=1) <= 1e-12 * scale
     pcc = _pearson_rows(safe, y)
     rho = _pearson_rows(average_ranks(safe), average_ranks(y))
-    d = np.diff(safe[:, np.argsort(y, kind="stable")], axis=1)
-    mono = np.abs(np.sum(d > 0, axis=1) - np.sum(d < 0, axis=1)) / d.shape[1]
+    mono = _monotonicity_rows(safe, y)
     zero = np.zeros(len(names), bool) if negligible is None else np.asarray(negligible, bool)
     scores = []
     for i, n in enumerate(names):
         if zero[i]:
-            scores.append(Score(n, None, None, None, "zero by construction (round-off only)"))
+            scores.append(FeatureScore(n, None, None, None, reason="zero by construction (round-off only)"))
         elif not finite[i]:
-            scores.append(Score(n, None, None, None, "not finite in some condition"))
+            scores.append(FeatureScore(n, None, None, None, reason="not finite in some condition"))
         elif constant[i]:
-            scores.append(Score(n, None, None, None, "constant over the conditions"))
+            scores.append(FeatureScore(n, None, None, None, reason="constant over the conditions"))
         else:
-            scores.append(Score(n, float(pcc[i]), float(rho[i]) if np.isfinite(rho[i]) else None, float(mono[i])))
+            scores.append(FeatureScore(n, float(pcc[i]), float(rho[i]) if np.isfinite(rho[i]) else None,
+                                       float(mono[i])))
     scored = sorted((s for s in scores if s.pcc is not None), key=lambda s: -abs(s.pcc))
     return scored + [s for s in scores if s.pcc is None]
 

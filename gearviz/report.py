@@ -24,14 +24,13 @@ from bokeh.resources import INLINE
 
 from .pipeline import StudyResult
 from .ranking import normalised_trend
-from .signals import amplitude_spectrum
+from .signals import SIGNAL_KEYS, SIGNAL_LABELS, amplitude_spectrum
 from .stiffness import reduction_table, sample_revolution
 from .studies import StudyTable, recommended_features, stable_features
 
 __all__ = ["write_report", "report_html", "scenario_report", "figures"]
 
 _W = 1100
-_SIG = ("raw", "res", "diff", "fsb")
 
 
 def _stiffness_fig(res: StudyResult) -> hv.Overlay:
@@ -44,13 +43,13 @@ def _stiffness_fig(res: StudyResult) -> hv.Overlay:
 
 def _waveform_fig(res: StudyResult) -> hv.Layout:
     plots = []
-    for key in _SIG:
+    for key in SIGNAL_KEYS:
         curves = []
         for c, s in zip(res.scenario.conditions, res.signals[0], strict=True):
             n = s.points_per_rev
             curves.append(hv.Curve((np.degrees(s.angle[:n] - s.angle[0]), s[key][:n] * 1e9), "pinion angle (deg)",
                                    "displacement (nm)", label=c.name))
-        plots.append(hv.Overlay(curves).opts(title=f"{key.upper()} over one revolution"))
+        plots.append(hv.Overlay(curves).opts(title=f"{SIGNAL_LABELS[key]} over one revolution"))
     return hv.Layout(plots).cols(1).opts(shared_axes=False)
 
 

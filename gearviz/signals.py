@@ -53,18 +53,23 @@ __all__ = [
     "Decomposition",
     "SignalSet",
     "SIGNAL_KEYS",
+    "SIGNAL_LABELS",
     "SNR_RANGE_DB",
     "order_resample",
     "decompose",
     "amplitude_spectrum",
     "order_spectrum",
     "envelope",
+    "envelope_from_rfft",
+    "one_sided_scale",
     "add_noise",
     "make_signals",
 ]
 
 #: Keys of the four analysed signals, in the order of the feature list of docs/model.md §7.
 SIGNAL_KEYS: tuple[str, ...] = ("raw", "res", "diff", "fsb")
+#: Their labels, as in the feature names (``RAW-F1`` …) and on screen.
+SIGNAL_LABELS: dict[str, str] = {k: k.upper() for k in SIGNAL_KEYS}
 
 _TWO_PI = 2.0 * math.pi
 
@@ -292,10 +297,13 @@ def decompose(y_angle: ArrayLike, n_rev: int, Z1: int = 19, n_harmonics: int | N
 # --------------------------------------------------------------------------------------------------
 # spectra and envelope
 # --------------------------------------------------------------------------------------------------
-def _one_sided_amplitude(x: NDArray[np.float64]) -> NDArray[np.float64]:
-    """One-sided amplitude spectrum along the last axis (docs/model.md §7 convention)."""
-    n = x.shape[-1]
-    amp = np.abs(scipy.fft.rfft(x, axis=-1))
+def one_sided_scale(z: NDArray[np.complex128], n: int, out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """One-sided amplitudes from the ``rfft`` ``z`` of records of ``n`` samples (last axis; docs/model.md §7).
+
+    ``|z|·2/n`` between DC and Nyquist, ``|z|/n`` at DC and (even ``n``) Nyquist: a sine of amplitude ``A``
+    on a bin reads ``A``. ``out`` (same shape as ``z``) receives the result when given.
+    """
+    amp = np.abs(z, out=out)
     amp *= 2.0 / n
     amp[..., 0] *= 0.5
     if n % 2 == 0:
@@ -326,7 +334,7 @@ def amplitude_spectrum(x: ArrayLike, fs: float) -> tuple[NDArray[np.float64], ND
         raise InputError("x", "needs at least 2 samples along its last axis")
     n = a.shape[-1]
     freq = np.arange(n // 2 + 1, dtype=float) * (fs / n)
-    return freq, _one_sided_amplitude(a)
+    return freq, one_sided_scale(scipy.fft.rfft(a, axis=-1), n)
 
 
 def order_spectrum(x: ArrayLike, n_rev: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -350,29 +358,40 @@ def order_spectrum(x: ArrayLike, n_rev: int) -> tuple[NDArray[np.float64], NDArr
     if a.ndim < 1 or a.shape[-1] < 2:
         raise InputError("x", "needs at least 2 samples along its last axis")
     n = a.shape[-1]
-    return np.arange(n // 2 + 1, dtype=float) / n_rev, _one_sided_amplitude(a)
+    return np.arange(n // 2 + 1, dtype=float) / n_rev, one_sided_scale(scipy.fft.rfft(a, axis=-1), n)
+
+
+def envelope_from_rfft(b: NDArray[np.float64], z: NDArray[np.complex128], *, spec: NDArray | None = None,
+                       out: NDArray | None = None, square: NDArray | None = None) -> NDArray[np.float64]:
+    """Envelope ``|b + jH(b)|`` of the rows ``b`` from their ``rfft`` ``z`` (last axis; the one implementation).
+
+    The analytic signal's real part is ``b`` and its imaginary part the Hilbert transform
+    ``H(b) = irfft(−j·Z)`` with the DC (and, for even ``N``, the Nyquist) line zeroed: the FFT Hilbert
+    transform of ``scipy.signal.hilbert`` (Marple 1999; checked against it in the tests), the record treated as
+    periodic, as the order-domain records are. Reusing the forward transform and a real inverse transform
+    makes it faster than ``abs(scipy.signal.hilbert(b))`` (figure in ``benchmarks/bench_features.py`` and
+    docs/notes.md). ``spec``, ``out``, ``square``: optional scratch arrays (shapes of ``z``, ``b``, ``b``).
+    """
+    n = b.shape[-1]
+    y = np.multiply(z, -1j, out=spec)
+    y[..., 0] = 0.0
+    if n % 2 == 0:
+        y[..., -1] = 0.0
+    e = np.fft.irfft(y, n=n, axis=-1, out=out)
+    e *= e
+    e += np.multiply(b, b, out=square)
+    return np.sqrt(e, out=e)
 
 
 def envelope(x: ArrayLike) -> NDArray[np.float64]:
-    """Envelope ``|x + jH(x)|`` of the analytic signal, along the last axis.
+    """Envelope ``|x + jH(x)|`` of the analytic signal, along the last axis (:func:`envelope_from_rfft`).
 
-    Used on FSB for NB4 (docs/model.md §7, F35–F36). The analytic signal is the FFT one (Marple 1999, the algorithm of
-    ``scipy.signal.hilbert``, checked against it in the tests): the spectrum's positive frequencies doubled,
-    the negative ones zeroed, DC and Nyquist kept. The record is treated as periodic, which the order-domain
-    records are. (Written out here so that importing gearviz does not import ``scipy.signal``, ≈ 0.9 s.)
+    Used on FSB for NB4 (docs/model.md §7, F35–F36).
     """
     a = np.asarray(x, dtype=float)
     if a.ndim < 1 or a.shape[-1] < 2:
         raise InputError("x", "needs at least 2 samples along its last axis")
-    n = a.shape[-1]
-    h = np.zeros(n)
-    h[0] = 1.0
-    if n % 2 == 0:
-        h[n // 2] = 1.0
-        h[1:n // 2] = 2.0
-    else:
-        h[1:(n + 1) // 2] = 2.0
-    return np.abs(scipy.fft.ifft(scipy.fft.fft(a, axis=-1) * h, axis=-1))
+    return envelope_from_rfft(a, np.fft.rfft(a, axis=-1))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -464,25 +483,10 @@ class SignalSet(Mapping):
     __eq__ = object.__eq__
     __hash__ = object.__hash__
 
-    @property
-    def raw(self) -> NDArray[np.float64]:
-        """RAW on the angle grid."""
-        return self.decomposition.raw
-
-    @property
-    def res(self) -> NDArray[np.float64]:
-        """RES on the angle grid."""
-        return self.decomposition.res
-
-    @property
-    def diff(self) -> NDArray[np.float64]:
-        """DIFF on the angle grid."""
-        return self.decomposition.diff
-
-    @property
-    def fsb(self) -> NDArray[np.float64]:
-        """FSB on the angle grid."""
-        return self.decomposition.fsb
+    raw = property(lambda self: self.decomposition.raw, doc="RAW on the angle grid.")
+    res = property(lambda self: self.decomposition.res, doc="RES on the angle grid.")
+    diff = property(lambda self: self.decomposition.diff, doc="DIFF on the angle grid.")
+    fsb = property(lambda self: self.decomposition.fsb, doc="FSB on the angle grid.")
 
     @property
     def points_per_rev(self) -> int:

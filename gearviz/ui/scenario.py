@@ -26,7 +26,7 @@ from ..errors import InputError, check_range, range_text
 from ..geometry import GearPair, PairGeometry
 from ..pipeline import MAX_SEEDS, Condition, Scenario
 from ..pitting import LEVELS, PitLayout, preset_layout
-from ..signals import SNR_RANGE_DB
+from ..signals import SIGNAL_LABELS, SNR_RANGE_DB
 from .state import SessionState
 
 log = logging.getLogger("gearviz.ui")
@@ -44,7 +44,7 @@ ZETA_SLIDER: tuple[float, float] = (0.0, 0.3)
 """Range of the ζ slider (the paper's damping study and some margin); the box beside it takes the model's range."""
 
 SNR_LEVELS = {"none": None, "10 dB": 10.0, "0 dB": 0.0, "−10 dB": -10.0}
-SIGNAL_NAMES = {"y1": "y1", "RAW": "raw", "RES": "res", "DIFF": "diff", "FSB": "fsb"}
+SIGNAL_NAMES = {"y1": "y1", **{label: key for key, label in SIGNAL_LABELS.items()}}
 
 
 def parse_number(text: Any, *, allow_none: bool = False, integer: bool = False, field: str = "value") -> float | int | None:

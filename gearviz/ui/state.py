@@ -16,11 +16,12 @@ import param
 
 from ..errors import InputError
 from ..pipeline import Pipeline, Scenario, StudyResult, shared_pipeline
+from ..signals import SIGNAL_KEYS
 from ..studies import StudyTable, damping_study, noise_study
 
 log = logging.getLogger("gearviz.ui")
 
-SIGNALS = ("y1", "raw", "res", "diff", "fsb")
+SIGNALS = ("y1", *SIGNAL_KEYS)
 
 
 class SessionState(param.Parameterized):

@@ -32,6 +32,7 @@ from bokeh.models import BasicTicker, ColorBar, FactorRange, Legend, LegendItem,
 from bokeh.palettes import Reds256
 
 from ..pipeline import StudyResult
+from ..signals import SIGNAL_LABELS as _SIGNAL_LABELS
 from ..signals import amplitude_spectrum, order_spectrum
 from ..stiffness import MeshStiffness, ReductionTable, reduction_table, sample_revolution
 from .figures import FigureView, angle_figure, hover, padded, plain_figure, set_range, shared_range
@@ -43,7 +44,7 @@ __all__ = ["condition_color", "stiffness_curve", "reduction", "spectrum", "signa
 
 PALETTE = ("#4d4d4d", "#e6a100", "#e0601b", "#b2182b", "#762a83", "#2166ac", "#1b7837", "#8c510a")
 
-SIGNAL_LABELS = {"y1": "y1 − y1,static", "raw": "RAW", "res": "RES", "diff": "DIFF", "fsb": "FSB"}
+SIGNAL_LABELS = {"y1": "y1 − y1,static", **_SIGNAL_LABELS}
 
 POINTS_PER_PERIOD = 64
 
@@ -257,7 +258,7 @@ class StiffnessView(FigureView):
 # ---------------------------------------------------------------------------------------------------
 # Waveform
 # ---------------------------------------------------------------------------------------------------
-SIGNAL_BUTTONS = {"y1": "y1", "raw": "RAW", "res": "RES", "diff": "DIFF", "fsb": "FSB"}
+SIGNAL_BUTTONS = {"y1": "y1", **_SIGNAL_LABELS}
 
 
 class WaveformView(FigureView):
