@@ -4,7 +4,14 @@ Target: ``feature_matrix`` on four conditions of ~13 000-sample signals in ≤ 1
 
     python benchmarks/bench_features.py [--reps 200]
 
-It prints the median (and min / 90th percentile) over the repetitions; nothing is asserted.
+It prints the median (and min / 90th percentile) over the repetitions; nothing is asserted. Then, side by side on
+the same stacked signals (the hot path of ``feature_matrix``), the hand-written kernels against the library calls
+they stand for (issue 10, point 4: a hand-written kernel stays only where it is at least 2x faster):
+
+* order statistics F6 (trimmed mean), F10 (median absolute deviation), F11 (IQR): rank selection vs
+  ``np.sort`` + ``np.percentile`` + ``np.median`` (and vs ``scipy.stats.trim_mean``/``median_abs_deviation``/``iqr``);
+* the Hilbert envelope (NB4): reusing the forward ``rfft`` with a real inverse vs ``abs(scipy.signal.hilbert)``;
+* average ranks (Spearman): the hand-written loop vs ``scipy.stats.rankdata(axis=-1)`` on 114 × 4 values.
 """
 
 from __future__ import annotations
@@ -15,8 +22,9 @@ import time
 
 import numpy as np
 
+from gearviz import features as gf
 from gearviz.features import feature_matrix
-from gearviz.signals import make_signals
+from gearviz.signals import envelope_from_rfft, make_signals
 
 FS = 100e3          # Hz, docs/model.md §1.2
 F_SHAFT = 18.4 * 31 / 19  # pinion speed [Hz]
@@ -59,6 +67,111 @@ def main() -> None:
     ms = np.array(times) * 1e3
     print(f"feature_matrix {m.shape}: median {statistics.median(ms):.2f} ms, min {ms.min():.2f} ms, "
           f"p90 {np.percentile(ms, 90):.2f} ms over {args.reps} repetitions (target <= 10 ms)")
+    compare_kernels(sets, max(20, args.reps // 4))
+
+
+def _median_ms(fn, reps: int) -> float:
+    for _ in range(3):
+        fn()
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return 1e3 * statistics.median(times)
+
+
+def _order_stats_hand(x: np.ndarray, trim: float = gf.TRIM_PROPORTION) -> np.ndarray:
+    """F6, F10, F11 as ``features._block`` computes them (rank selection, numpy's percentile interpolation)."""
+    n = x.shape[1]
+    s = x.copy()
+    w = np.empty_like(x)
+    lc = int(trim * n)
+    q1, q3 = gf._percentile_ranks(n, 25.0), gf._percentile_ranks(n, 75.0)
+    h = n // 2
+    ranks = {h, h - 1 if n % 2 == 0 else h, q1[0], q1[1], q3[0], q3[1]} | ({lc, n - lc} if lc else set())
+    gf._select(s, sorted(ranks))
+    trimmed = s[:, lc:n - lc].mean(axis=1)
+    med = gf._median_of_selected(s)
+    iqr = gf._lerp(s[:, q3[0]], s[:, q3[1]], q3[2]) - gf._lerp(s[:, q1[0]], s[:, q1[1]], q1[2])
+    np.subtract(s, med[:, None], out=w)
+    np.abs(w, out=w)
+    gf._select(w, [h] if n % 2 else [h - 1, h])
+    return np.stack([trimmed, gf._median_of_selected(w), iqr])
+
+
+def _order_stats_numpy(x: np.ndarray, trim: float = gf.TRIM_PROPORTION) -> np.ndarray:
+    """The same from one ``np.sort`` and numpy's percentile/median."""
+    n = x.shape[1]
+    lc = int(trim * n)
+    s = np.sort(x, axis=1)
+    q1, med, q3 = np.percentile(s, [25.0, 50.0, 75.0], axis=1)
+    mad = np.median(np.abs(s - med[:, None]), axis=1)
+    return np.stack([s[:, lc:n - lc].mean(axis=1), mad, q3 - q1])
+
+
+def _order_stats_partition(x: np.ndarray, trim: float = gf.TRIM_PROPORTION) -> np.ndarray:
+    """The same from numpy's partition-based percentile/median (no full sort) and one multi-kth partition."""
+    n = x.shape[1]
+    lc = int(trim * n)
+    q1, med, q3 = np.percentile(x, [25.0, 50.0, 75.0], axis=1)
+    mad = np.median(np.abs(x - med[:, None]), axis=1)
+    trimmed = np.partition(x, [lc, n - lc - 1], axis=1)[:, lc:n - lc].mean(axis=1) if lc else x.mean(axis=1)
+    return np.stack([trimmed, mad, q3 - q1])
+
+
+def _order_stats_scipy(x: np.ndarray, trim: float = gf.TRIM_PROPORTION) -> np.ndarray:
+    from scipy import stats
+
+    return np.stack([stats.trim_mean(x, trim, axis=1), stats.median_abs_deviation(x, axis=1), stats.iqr(x, axis=1)])
+
+
+def _average_ranks_loop(a: np.ndarray) -> np.ndarray:
+    """The hand-written average ranks gearviz had before issue 10 (a loop over rows)."""
+    order = np.argsort(a, axis=-1, kind="stable")
+    srt = np.take_along_axis(a, order, axis=-1)
+    n = a.shape[-1]
+    out = np.empty(a.shape, dtype=float)
+    for o, v, r in zip(order.reshape(-1, n), srt.reshape(-1, n), out.reshape(-1, n), strict=True):
+        new = np.r_[True, v[1:] != v[:-1]]
+        starts = np.flatnonzero(new)
+        ends = np.r_[starts[1:], n]
+        r[o] = ((starts + ends + 1) / 2.0)[np.cumsum(new) - 1]
+    return out
+
+
+def compare_kernels(sets: list, reps: int) -> None:
+    """Hand-written kernels against the library, on the stacked 16 signals of four conditions."""
+    import scipy.signal
+    from scipy import stats
+
+    x = np.stack([s[k] for s in sets for k in ("raw", "res", "diff", "fsb")])
+    b = np.stack([s["fsb"] for s in sets])
+    z = np.fft.rfft(b, axis=1)
+    hand = _order_stats_hand(x)
+    scale = np.abs(x).max()
+    for other in (_order_stats_numpy, _order_stats_partition, _order_stats_scipy):
+        assert np.allclose(hand, other(x), rtol=0, atol=1e-12 * scale), other.__name__
+    assert np.allclose(envelope_from_rfft(b, z), np.abs(scipy.signal.hilbert(b, axis=1)), rtol=0, atol=1e-12 * b.max())
+    v = np.random.default_rng(0).normal(size=(114, 4))
+    assert np.array_equal(_average_ranks_loop(v), stats.rankdata(v, axis=-1))
+    rows = [
+        (f"F6/F10/F11 order statistics, 16 x {x.shape[1]}", _median_ms(lambda: _order_stats_hand(x), reps),
+         _median_ms(lambda: _order_stats_numpy(x), reps), "np.sort + np.percentile + np.median"),
+        ("", None, _median_ms(lambda: _order_stats_partition(x), reps), "np.percentile + np.median + np.partition"),
+        ("", None, _median_ms(lambda: _order_stats_scipy(x), reps), "scipy.stats trim_mean + median_abs_deviation + iqr"),
+        (f"Hilbert envelope, 4 x {b.shape[1]} (rfft given)", _median_ms(lambda: envelope_from_rfft(b, z), reps),
+         _median_ms(lambda: np.abs(scipy.signal.hilbert(b, axis=1)), reps), "abs(scipy.signal.hilbert)"),
+        ("", _median_ms(lambda: envelope_from_rfft(b, np.fft.rfft(b, axis=1)), reps), None, "(hand-written incl. its rfft)"),
+        ("average ranks, 114 x 4", _median_ms(lambda: _average_ranks_loop(v), reps),
+         _median_ms(lambda: stats.rankdata(v, axis=-1), reps), "scipy.stats.rankdata(axis=-1)"),
+    ]
+    print("\nkernel                                        hand-written   library   ratio  library call")
+    for name, h, lib_ms, what in rows:
+        hs = f"{h:9.3f} ms" if h is not None else " " * 12
+        ls = f"{lib_ms:7.3f} ms" if lib_ms is not None else " " * 10
+        ratio = f"{lib_ms / h:6.1f}x" if h and lib_ms else " " * 7
+        print(f"{name:<44}{hs}  {ls} {ratio}  {what}")
 
 
 if __name__ == "__main__":

@@ -634,7 +634,12 @@ class _System:
 
 
 def _cheb_nodes(n: int) -> NDArray[np.float64]:
-    """Chebyshev points of the first kind on [−1, 1]."""
+    """Chebyshev points of the first kind on [−1, 1], from 1 down: ``chebpts1(n)[::-1]`` to round-off (tested).
+
+    Kept as the defining cosine rather than ``numpy.polynomial.chebyshev.chebpts1`` (a sine, 1 ulp apart): the
+    node round-off reaches the records at ~1e-16 and flips the sign of features that are zero by symmetry
+    (e.g. FSB skewness), reordering the tail of the ranking; the cost is nil either way (docs/notes.md).
+    """
     return np.cos(np.pi * (np.arange(n) + 0.5) / n)
 
 

@@ -126,21 +126,12 @@ def rank_features(names: Sequence[str], values: np.ndarray, labels: Sequence[flo
 
 
 def average_ranks(a: ArrayLike) -> np.ndarray:
-    """1-based ranks along the last axis, ties given the mean of their ranks (``scipy.stats.rankdata``'s
-    "average" method, the ranks Spearman's ρ correlates; written out so that gearviz does not import
-    ``scipy.stats``, ≈ 0.5 s)."""
-    a = np.asarray(a, dtype=float)
-    order = np.argsort(a, axis=-1, kind="stable")
-    srt = np.take_along_axis(a, order, axis=-1)
-    n = a.shape[-1]
-    out = np.empty(a.shape, dtype=float)
-    flat_o, flat_s, flat_r = order.reshape(-1, n), srt.reshape(-1, n), out.reshape(-1, n)
-    for o, v, r in zip(flat_o, flat_s, flat_r, strict=True):
-        new = np.r_[True, v[1:] != v[:-1]]
-        starts = np.flatnonzero(new)
-        ends = np.r_[starts[1:], n]
-        r[o] = ((starts + ends + 1) / 2.0)[np.cumsum(new) - 1]
-    return out
+    """1-based ranks along the last axis, ties given the mean of their ranks: ``scipy.stats.rankdata`` (method
+    "average"), the ranks Spearman's ρ correlates. ``scipy.stats`` (≈ 0.5 s to import) is imported on first use,
+    not with gearviz."""
+    from scipy.stats import rankdata
+
+    return np.asarray(rankdata(np.asarray(a, dtype=float), axis=-1), dtype=float)
 
 
 def _unit_scale(a: np.ndarray) -> np.ndarray:

@@ -456,3 +456,10 @@ def test_snapshot_fields_come_from_the_schema():
             assert getattr(defaults, n) == DynamicsConfig.param[n].default, n
         assert getattr(defaults, n) == pytest.approx(getattr(snap, n), rel=1e-12), n
     assert defaults.replace(zeta=0.1).zeta == 0.1 and hash(defaults) == hash(DynamicsParams())
+
+
+def test_chebyshev_nodes_are_numpys():
+    from gearviz.dynamics import _cheb_nodes
+
+    for n in (2, 8, 12, 48):
+        np.testing.assert_allclose(_cheb_nodes(n), np.polynomial.chebyshev.chebpts1(n)[::-1], rtol=0, atol=4e-16)
