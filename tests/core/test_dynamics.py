@@ -459,7 +459,7 @@ def test_snapshot_fields_come_from_the_schema():
 
 
 def test_chebyshev_nodes_are_numpys():
-    from gearviz.dynamics import _cheb_nodes
+    from gearviz.dynamics.kernels import _cheb_nodes
 
     for n in (2, 8, 12, 48):
         np.testing.assert_allclose(_cheb_nodes(n), np.polynomial.chebyshev.chebpts1(n)[::-1], rtol=0, atol=4e-16)
