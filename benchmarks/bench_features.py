@@ -22,7 +22,8 @@ import time
 
 import numpy as np
 
-from gearviz import features as gf
+from gearviz import feature_kernels as gf
+from gearviz import features
 from gearviz.features import feature_matrix
 from gearviz.signals import envelope_from_rfft, make_signals
 
@@ -81,8 +82,8 @@ def _median_ms(fn, reps: int) -> float:
     return 1e3 * statistics.median(times)
 
 
-def _order_stats_hand(x: np.ndarray, trim: float = gf.TRIM_PROPORTION) -> np.ndarray:
-    """F6, F10, F11 as ``features._block`` computes them (rank selection, numpy's percentile interpolation)."""
+def _order_stats_hand(x: np.ndarray, trim: float = features.TRIM_PROPORTION) -> np.ndarray:
+    """F6, F10, F11 as ``feature_kernels._block`` computes them (rank selection, numpy's percentile interpolation)."""
     n = x.shape[1]
     s = x.copy()
     w = np.empty_like(x)
@@ -100,7 +101,7 @@ def _order_stats_hand(x: np.ndarray, trim: float = gf.TRIM_PROPORTION) -> np.nda
     return np.stack([trimmed, gf._median_of_selected(w), iqr])
 
 
-def _order_stats_numpy(x: np.ndarray, trim: float = gf.TRIM_PROPORTION) -> np.ndarray:
+def _order_stats_numpy(x: np.ndarray, trim: float = features.TRIM_PROPORTION) -> np.ndarray:
     """The same from one ``np.sort`` and numpy's percentile/median."""
     n = x.shape[1]
     lc = int(trim * n)
@@ -110,7 +111,7 @@ def _order_stats_numpy(x: np.ndarray, trim: float = gf.TRIM_PROPORTION) -> np.nd
     return np.stack([s[:, lc:n - lc].mean(axis=1), mad, q3 - q1])
 
 
-def _order_stats_partition(x: np.ndarray, trim: float = gf.TRIM_PROPORTION) -> np.ndarray:
+def _order_stats_partition(x: np.ndarray, trim: float = features.TRIM_PROPORTION) -> np.ndarray:
     """The same from numpy's partition-based percentile/median (no full sort) and one multi-kth partition."""
     n = x.shape[1]
     lc = int(trim * n)
@@ -120,7 +121,7 @@ def _order_stats_partition(x: np.ndarray, trim: float = gf.TRIM_PROPORTION) -> n
     return np.stack([trimmed, mad, q3 - q1])
 
 
-def _order_stats_scipy(x: np.ndarray, trim: float = gf.TRIM_PROPORTION) -> np.ndarray:
+def _order_stats_scipy(x: np.ndarray, trim: float = features.TRIM_PROPORTION) -> np.ndarray:
     from scipy import stats
 
     return np.stack([stats.trim_mean(x, trim, axis=1), stats.median_abs_deviation(x, axis=1), stats.iqr(x, axis=1)])

@@ -64,9 +64,7 @@ F29–F34 on DIFF, F35–F36 on FSB; order in :data:`FEATURE_NAMES`.
 
 from __future__ import annotations
 
-import math
 import numbers
-import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -74,7 +72,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError, check_range
-from .signals import SIGNAL_KEYS, SIGNAL_LABELS, envelope, envelope_from_rfft, one_sided_scale
+from .feature_kernels import _WS, _block, _central_moments_rows, _indicators_rows
+from .signals import SIGNAL_KEYS, SIGNAL_LABELS
+from .spectra import envelope
 
 __all__ = [
     "Indicator",
@@ -175,6 +175,9 @@ FEATURE_NAMES: tuple[str, ...] = (
 )
 
 _NAME_INDEX = {name: i for i, name in enumerate(FEATURE_NAMES)}
+#: Rows of F1–F26 of each signal (index of :data:`gearviz.signals.SIGNAL_KEYS`) in :func:`feature_matrix`.
+_SIGNAL_ROWS = tuple(slice(_NAME_INDEX[f"{lab}-F1"], _NAME_INDEX[f"{lab}-F26"] + 1) for lab in _ALL4)
+_RES, _DIFF, _FSB = (SIGNAL_KEYS.index(k) for k in ("res", "diff", "fsb"))
 
 
 def feature_index(name: str) -> int:
@@ -210,226 +213,6 @@ def _as_batch(field: str, x: ArrayLike) -> NDArray[np.float64]:
     if not np.all(np.isfinite(a)):
         raise InputError(field, "must contain finite numbers only (no NaN or inf)")
     return np.atleast_2d(a)
-
-
-# --------------------------------------------------------------------------------------------------
-# kernels (rows are signals; all internal, inputs already validated)
-# --------------------------------------------------------------------------------------------------
-class _Workspace(threading.local):
-    """Per-thread scratch arrays reused between calls.
-
-    Several simultaneously live temporaries of a few MB are otherwise served by fresh ``mmap`` pages on
-    every call, and the page faults cost more than the arithmetic (measured: ×4 on the sqrt pass). Each
-    name keeps only its latest shape: about 10 MB per thread for 4 conditions of 13 500 samples.
-    """
-
-    def __init__(self) -> None:
-        self.bufs: dict[str, NDArray] = {}
-
-    def get(self, name: str, shape: tuple[int, ...], dtype: type = float) -> NDArray:
-        a = self.bufs.get(name)
-        if a is None or a.shape != shape or a.dtype != np.dtype(dtype):
-            a = np.empty(shape, dtype=dtype)
-            self.bufs[name] = a
-        return a
-
-
-_WS = _Workspace()
-
-
-# Order statistics (F6, F10, F11) by rank selection rather than np.sort + np.percentile + np.median: 2.5 ms
-# against 5.2 ms (2.1x; scipy.stats trim_mean + median_abs_deviation + iqr 13.4 ms) on the 16 stacked signals of
-# four conditions (benchmarks/bench_features.py, docs/notes.md). Tested against scipy.stats and np.percentile
-# (tests/core/test_features.py).
-def _lerp(a: NDArray, b: NDArray, t: float) -> NDArray:
-    """numpy's percentile interpolation ``_lerp`` (same rounding as ``np.percentile``)."""
-    d = b - a
-    return a + d * t if t < 0.5 else b - d * (1.0 - t)
-
-
-def _select(p: NDArray, ranks: Sequence[int], lo: int = 0, hi: int | None = None) -> None:
-    """Partition every row of ``p`` in place so that each of the sorted ``ranks`` holds its order statistic.
-
-    Afterwards ``p[:, r]`` is the ``r``-th smallest value of the row for every ``r`` in ``ranks`` and the
-    values before (after) it are not larger (smaller). Successive single-``kth`` partitions on shrinking
-    blocks, because numpy's SIMD selection serves one ``kth`` at a time (a multi-``kth`` partition or a full
-    sort costs about twice as much here).
-    """
-    hi = p.shape[1] if hi is None else hi
-    if not ranks:
-        return
-    m = len(ranks) // 2
-    r = ranks[m]
-    blk = p[:, lo:hi]
-    if r in (lo, hi - 1):  # an end of the block: a min/max and a swap is enough
-        end = 0 if r == lo else -1
-        j = blk.argmin(axis=1) if r == lo else blk.argmax(axis=1)
-        rows = np.arange(blk.shape[0])
-        vals = blk[rows, j]
-        tmp = blk[:, end].copy()
-        blk[rows, j] = tmp
-        blk[:, end] = vals
-    else:
-        blk.partition(r - lo, axis=1)
-    _select(p, ranks[:m], lo, r)
-    _select(p, ranks[m + 1:], r + 1, hi)
-
-
-def _percentile_ranks(n: int, q: float) -> tuple[int, int, float]:
-    """Ranks and weight of numpy's linear percentile ``q`` (0–100) of ``n`` values."""
-    pos = q / 100.0 * (n - 1)
-    lo = int(math.floor(pos))
-    return lo, min(lo + 1, n - 1), pos - lo
-
-
-def _median_of_selected(p: NDArray) -> NDArray:
-    """Median per row once ranks ``n//2`` (and ``n//2 − 1`` for even ``n``) are selected (as ``np.median``)."""
-    n = p.shape[1]
-    h = n // 2
-    return p[:, h].copy() if n % 2 else (p[:, h - 1] + p[:, h]) / 2.0
-
-
-@dataclass(frozen=True)
-class _Block:
-    """Results of one vectorised pass over stacked signals of equal length."""
-
-    ind: NDArray        # (S, 26) F1–F26
-    m2: NDArray         # (S,) central moments (1/N)
-    m4: NDArray
-    m6: NDArray
-    m8: NDArray
-    env_m2: NDArray     # (E,) envelope central moments for the rows asked
-    env_m4: NDArray
-
-
-def _envelope_from_rfft(b: NDArray, z: NDArray) -> NDArray:
-    """|b + jH(b)| per row (:func:`gearviz.signals.envelope_from_rfft`) into workspace arrays."""
-    return envelope_from_rfft(b, z, spec=_WS.get("hilbert_spec", z.shape, complex), out=_WS.get("envelope", b.shape),
-                              square=_WS.get("envelope_b2", b.shape))
-
-
-def _central_moments(x: NDArray, mean: NDArray, w: NDArray, w2: NDArray, high_rows: slice
-                     ) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray, NDArray]:
-    """m2, m3, mean |x − x̄|, m4 of every row and m6, m8 of ``high_rows`` (1/N moments; the one kernel).
-
-    ``w`` and ``w2`` are scratch arrays of ``x``'s shape; afterwards ``w2`` holds (x − x̄)² and ``w`` (x − x̄)⁴.
-    """
-    n = x.shape[1]
-    np.subtract(x, mean[:, None], out=w)
-    np.multiply(w, w, out=w2)
-    m2 = w2.mean(axis=1)
-    m3 = np.einsum("ij,ij->i", w2, w) / n
-    np.abs(w, out=w)
-    mad = w.mean(axis=1)
-    np.multiply(w2, w2, out=w)
-    m4 = w.mean(axis=1)
-    m6 = np.einsum("ij,ij->i", w[high_rows], w2[high_rows]) / n
-    m8 = np.einsum("ij,ij->i", w[high_rows], w[high_rows]) / n
-    return m2, m3, mad, m4, m6, m8
-
-
-def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
-           env_rows: slice = slice(0, 0)) -> _Block:
-    """F1–F26 of each row of ``x`` and the moments the gear metrics need, in one pass over the rows.
-
-    ``m2``, ``m4`` are returned for every row, ``m6``, ``m8`` for ``high_rows`` (DIFF), and the envelope's
-    ``m2``, ``m4`` for ``env_rows`` (FSB). Scratch arrays come from the per-thread workspace.
-    """
-    n_rows, n = x.shape
-    shape = x.shape
-    out = np.empty((n_rows, 26))
-    w = _WS.get("w", shape)
-    w2 = _WS.get("w2", shape)
-    s = _WS.get("sorted", shape)
-
-    mx = x.max(axis=1)
-    mn = x.min(axis=1)
-    mean = x.mean(axis=1)
-    out[:, 0] = mx
-    out[:, 1] = mn
-    out[:, 2] = mean
-    out[:, 3] = mx - mn
-    np.divide(1.0, x, out=w)
-    out[:, 4] = n / w.sum(axis=1)
-    # order statistics: selection of the ranks F6, F10, F11 need (no full sort)
-    lc = int(trim * n)
-    q1 = _percentile_ranks(n, 25.0)
-    q3 = _percentile_ranks(n, 75.0)
-    h = n // 2
-    ranks = {h, h - 1 if n % 2 == 0 else h, q1[0], q1[1], q3[0], q3[1]}
-    if lc:
-        ranks |= {lc, n - lc}
-    s[...] = x
-    _select(s, sorted(ranks))
-    out[:, 5] = s[:, lc:n - lc].mean(axis=1)
-    med = _median_of_selected(s)
-    out[:, 10] = _lerp(s[:, q3[0]], s[:, q3[1]], q3[2]) - _lerp(s[:, q1[0]], s[:, q1[1]], q1[2])
-    np.subtract(s, med[:, None], out=w)
-    np.abs(w, out=w)
-    _select(w, [h] if n % 2 else [h - 1, h])
-    out[:, 9] = _median_of_selected(w)
-    # central moments
-    m2, m3, out[:, 8], m4, m6, m8 = _central_moments(x, mean, w, w2, high_rows)
-    out[:, 6] = m2
-    out[:, 7] = np.sqrt(m2)
-    out[:, 12] = m3 / m2 ** 1.5
-    out[:, 13] = m4 / (m2 * m2)
-    out[:, 18] = m3
-    out[:, 19] = m4
-    # RMS-based factors
-    rms = np.sqrt(m2 + mean * mean)  # (1/N)Σx² = m2 + x̄², a sum of non-negative terms: no cancellation
-    absmax = np.maximum(np.abs(mx), np.abs(mn))
-    np.abs(x, out=w)
-    mabs = w.mean(axis=1)
-    np.sqrt(w, out=w)
-    msqrt = w.mean(axis=1)
-    out[:, 11] = absmax / rms
-    out[:, 14] = rms / mabs
-    out[:, 15] = mx / rms
-    out[:, 16] = absmax / (msqrt * msqrt)
-    out[:, 17] = absmax / mabs
-    out[:, 20] = rms
-    # F22: energy operator x(n)² − x(n−1)x(n+1), circular, then its kurtosis
-    np.multiply(x, x, out=w)
-    np.multiply(x[:, :-2], x[:, 2:], out=w2[:, 1:-1])
-    w[:, 1:-1] -= w2[:, 1:-1]
-    w[:, 0] -= x[:, -1] * x[:, 1]
-    w[:, -1] -= x[:, -2] * x[:, 0]
-    w -= w.mean(axis=1, keepdims=True)
-    np.multiply(w, w, out=w)
-    t2 = w.mean(axis=1)
-    out[:, 21] = (np.einsum("ij,ij->i", w, w) / n) / (t2 * t2)
-    # F23–F26: one-sided amplitude spectrum, f in Hz
-    k = n // 2 + 1
-    z = _WS.get("rfft", (n_rows, k), complex)
-    np.fft.rfft(x, axis=1, out=z)
-    amp = one_sided_scale(z, n, _WS.get("amp", (n_rows, k)))
-    f = np.arange(k, dtype=float) * (fs / n)
-    sa = amp.sum(axis=1)
-    fc = (amp @ f) / sa
-    f2 = (amp @ (f * f)) / sa
-    out[:, 22] = sa / k
-    out[:, 23] = fc
-    out[:, 24] = np.sqrt(f2)
-    # Σ(f − F24)²X / ΣX expanded as F25² − F24²; rounding leaves |error| ≲ 4ε·F25², clipped at 0
-    out[:, 25] = np.sqrt(np.maximum(f2 - fc * fc, 0.0))
-    # envelope moments (NB4) for the rows asked, reusing the forward transform
-    e = _envelope_from_rfft(x[env_rows], z[env_rows])
-    n_env = e.shape[0]
-    env_m2, _, _, env_m4, _, _ = _central_moments(e, e.mean(axis=1), w[:n_env], w2[:n_env], slice(0, 0))
-    return _Block(ind=out, m2=m2, m4=m4, m6=m6, m8=m8, env_m2=env_m2, env_m4=env_m4)
-
-
-def _indicators_rows(x: NDArray, fs: float, trim: float) -> NDArray:
-    """F1–F26 of each row of ``x``: array (n_rows, 26)."""
-    return _block(x, fs, trim).ind
-
-
-def _central_moments_rows(a: NDArray, orders: tuple[int, ...]) -> dict[int, NDArray]:
-    """Central moments (1/N) of each row for the even ``orders`` (subset of 2, 4, 6, 8), by :func:`_central_moments`."""
-    w, w2 = np.empty_like(a), np.empty_like(a)
-    m2, _, _, m4, m6, m8 = _central_moments(a, a.mean(axis=1), w, w2, slice(None) if max(orders) > 4 else slice(0, 0))
-    return {2: m2, 4: m4, 6: m6, 8: m8}
 
 
 # --------------------------------------------------------------------------------------------------
@@ -603,25 +386,26 @@ def feature_matrix(signal_sets: Sequence[Mapping[str, ArrayLike]], fs: float, he
             for r, (_, _, a) in enumerate(items):
                 x[r] = a
             js = [j for _, j, _ in items]
-            high = slice(js.index(2), len(js) - js[::-1].index(2)) if 2 in js else slice(0, 0)
-            env = slice(js.index(3), len(js)) if 3 in js else slice(0, 0)
+            high = slice(js.index(_DIFF), len(js) - js[::-1].index(_DIFF)) if _DIFF in js else slice(0, 0)
+            env = slice(js.index(_FSB), len(js)) if _FSB in js else slice(0, 0)
             blk = _block(x, fs, trim, high, env)
             for r, (c, j, _) in enumerate(items):
-                out[26 * j:26 * (j + 1), c] = blk.ind[r]
+                out[_SIGNAL_ROWS[j], c] = blk.ind[r]
                 m2[j, c], m4[j, c] = blk.m2[r], blk.m4[r]
-                if j == 2:
+                if j == _DIFF:
                     m6[j, c], m8[j, c] = blk.m6[r - high.start], blk.m8[r - high.start]
-                elif j == 3:
+                elif j == _FSB:
                     e2[c], e4[c] = blk.env_m2[r - env.start], blk.env_m4[r - env.start]
-        r2, d2 = m2[1], m2[2]
-        out[104] = m4[1] / r2 ** 2           # F27 NA4 (RES)
-        out[105] = m4[1] / r2[hi] ** 2       # F28 NA4*
-        out[106] = m4[2] / d2 ** 2           # F29 FM4 (DIFF)
-        out[107] = m4[2] / d2[hi] ** 2       # F30 FM4*
-        out[108] = m6[2] / d2 ** 3           # F31 M6A
-        out[109] = m6[2] / d2[hi] ** 3       # F32 M6A*
-        out[110] = m8[2] / d2 ** 4           # F33 M8A
-        out[111] = m8[2] / d2[hi] ** 4       # F34 M8A*
-        out[112] = e4 / e2 ** 2              # F35 NB4 (FSB envelope)
-        out[113] = e4 / e2[hi] ** 2          # F36 NB4*
+        r2, r4, d2, d4, d6, d8 = m2[_RES], m4[_RES], m2[_DIFF], m4[_DIFF], m6[_DIFF], m8[_DIFF]
+        row = _NAME_INDEX
+        out[row["RES-F27"]] = r4 / r2 ** 2           # NA4
+        out[row["RES-F28"]] = r4 / r2[hi] ** 2       # NA4*
+        out[row["DIFF-F29"]] = d4 / d2 ** 2          # FM4
+        out[row["DIFF-F30"]] = d4 / d2[hi] ** 2      # FM4*
+        out[row["DIFF-F31"]] = d6 / d2 ** 3          # M6A
+        out[row["DIFF-F32"]] = d6 / d2[hi] ** 3      # M6A*
+        out[row["DIFF-F33"]] = d8 / d2 ** 4          # M8A
+        out[row["DIFF-F34"]] = d8 / d2[hi] ** 4      # M8A*
+        out[row["FSB-F35"]] = e4 / e2 ** 2           # NB4 (FSB envelope)
+        out[row["FSB-F36"]] = e4 / e2[hi] ** 2       # NB4*
     return out
