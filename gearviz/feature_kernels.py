@@ -42,7 +42,7 @@ class Column(enum.IntEnum):
     M4 = 19  # F20
     RMS = 20  # F21
     ENERGY_KURTOSIS = 21  # F22
-    SPECTRAL_MEAN = 22  # F23
+    MEAN_AMPLITUDE = 22  # F23
     FREQ_CENTRE = 23  # F24
     RMS_FREQ = 24  # F25
     STD_FREQ = 25  # F26
@@ -241,7 +241,7 @@ def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
     sa = amp.sum(axis=1)
     fc = (amp @ f) / sa
     f2 = (amp @ (f * f)) / sa
-    out[:, Column.SPECTRAL_MEAN] = sa / k
+    out[:, Column.MEAN_AMPLITUDE] = sa / k
     out[:, Column.FREQ_CENTRE] = fc
     out[:, Column.RMS_FREQ] = np.sqrt(f2)
     # Σ(f − F24)²X / ΣX expanded as F25² − F24²; rounding leaves |error| ≲ 4ε·F25², clipped at 0
