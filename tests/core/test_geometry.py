@@ -72,3 +72,13 @@ def test_param_class_bounds_and_geometry():
     assert p.geometry() == derive()
     with pytest.raises(ValueError, match="Z1"):
         p.Z1 = 3
+
+
+def test_derive_defaults_are_the_schemas():
+    """One schema (issue 10, point 2): derive()'s keyword defaults are GearPair's parameter defaults."""
+    import inspect
+
+    sig = inspect.signature(derive).parameters
+    names = [n for n in GearPair.param if n != "name"]
+    assert list(sig) == names
+    assert {n: sig[n].default for n in names} == {n: GearPair.param[n].default for n in names}
