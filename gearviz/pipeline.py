@@ -42,8 +42,8 @@ from .features import FEATURE_NAMES, feature_matrix
 from .geometry import GearPair, PairGeometry, derive
 from .params import check_param
 from .pitting import LEVELS, PAPER_FLANK_AREA_MM2, PitLayout, pitted_area_fraction, preset_layout, validate_layout
-from .ranking import Score, check_labels, rank_features
-from .signals import SNR_RANGE_DB, SignalSet, make_signals
+from .ranking import FeatureScore, check_labels, rank_features
+from .signals import SIGNAL_KEYS, SIGNAL_LABELS, SNR_RANGE_DB, SignalSet, make_signals
 from .stiffness import MeshStiffness, mean_healthy_stiffness, mesh_stiffness
 
 __all__ = ["Condition", "Scenario", "Pipeline", "StudyResult", "FeatureScore", "shared_pipeline",
@@ -279,24 +279,6 @@ class Scenario:
         return cls.from_dict(parse_json(text, "scenario"))
 
 
-@dataclass(frozen=True)
-class FeatureScore:
-    """Ranking row of one feature: scores of the (seed-)mean feature values and the spread over seeds."""
-
-    feature: str
-    pcc: float | None
-    spearman: float | None
-    monotonicity: float | None
-    pcc_mean: float | None
-    pcc_std: float | None
-    reason: str = ""
-
-    def to_dict(self) -> dict:
-        return {"feature": self.feature, "pcc": self.pcc, "spearman": self.spearman,
-                "monotonicity": self.monotonicity, "pcc_mean": self.pcc_mean, "pcc_std": self.pcc_std,
-                **({"reason": self.reason} if self.reason else {})}
-
-
 @dataclass(frozen=True, eq=False)
 class StudyResult:
     """Everything the views show for one scenario."""
@@ -317,8 +299,13 @@ class StudyResult:
     def mean_features(self) -> np.ndarray:
         return self.features.mean(axis=0)
 
+    @property
+    def negligible(self) -> frozenset[str]:
+        """Features zero by construction, their values round-off (:func:`negligible_features`; unscored)."""
+        return frozenset(f for f, z in zip(FEATURE_NAMES, negligible_features(self.features), strict=True) if z)
 
-def _combine(per_seed: list[list[Score]], mean_scores: list[Score]) -> tuple[FeatureScore, ...]:
+
+def _combine(per_seed: list[list[FeatureScore]], mean_scores: list[FeatureScore]) -> tuple[FeatureScore, ...]:
     pcc = {}
     for scores in per_seed:
         for s in scores:
@@ -328,17 +315,16 @@ def _combine(per_seed: list[list[Score]], mean_scores: list[Score]) -> tuple[Fea
         vals = pcc.get(s.feature, [])
         ok = [v for v in vals if v is not None]
         if s.pcc is None or len(ok) < len(vals):
-            rows.append(FeatureScore(s.feature, None, None, None, None, None,
-                                     s.reason or "no score for some noise seeds (not finite or constant)"))
+            rows.append(FeatureScore(s.feature, None, None, None,
+                                     reason=s.reason or "no score for some noise seeds (not finite or constant)"))
         else:
-            rows.append(FeatureScore(s.feature, s.pcc, s.spearman, s.monotonicity, float(np.mean(ok)),
-                                     float(np.std(ok)) if len(ok) > 1 else 0.0))
+            rows.append(replace(s, pcc_mean=float(np.mean(ok)), pcc_std=float(np.std(ok)) if len(ok) > 1 else 0.0))
     scored = sorted((r for r in rows if r.pcc is not None), key=lambda r: -abs(r.pcc_mean))
     return tuple(scored + [r for r in rows if r.pcc is None])
 
 
-_MEAN_ROWS = np.array([FEATURE_NAMES.index(f"{s}-F3") for s in ("RAW", "RES", "DIFF", "FSB")])
-_RMS_ROWS = np.array([FEATURE_NAMES.index(f"{s}-F21") for s in ("RAW", "RES", "DIFF", "FSB")])
+_MEAN_ROWS = np.array([FEATURE_NAMES.index(f"{SIGNAL_LABELS[k]}-F3") for k in SIGNAL_KEYS])
+_RMS_ROWS = np.array([FEATURE_NAMES.index(f"{SIGNAL_LABELS[k]}-F21") for k in SIGNAL_KEYS])
 
 
 def negligible_features(feats: np.ndarray, rel: float = 1e-9) -> np.ndarray:
@@ -358,28 +344,52 @@ class Pipeline:
         self.sigs = BoundedCache(max_entries=512, max_bytes=max_bytes // 2, name="signals")
         self.feats = BoundedCache(max_entries=512, max_bytes=64 * 2**20, name="features")
 
-    # --- stages ---------------------------------------------------------------------------------------
-    def stiffness(self, sc: Scenario, i: int) -> MeshStiffness:
-        return _stiffness(sc.geometry(), sc.conditions[i].layout)
+    # --- stages, keyed by their inputs (the API calls these directly; a Scenario delegates to them) -----
+    def pair_stiffness(self, geo: PairGeometry, layout: PitLayout) -> MeshStiffness:
+        """k_t(θ) of the pair with ``layout`` (cached per tooth inside :mod:`.stiffness`)."""
+        return _stiffness(geo, layout)
 
-    def _sim_key(self, sc: Scenario, i: int) -> tuple:
-        return (sc.geometry(), self.stiffness(sc, i).keys, sc.dynamics_params())
+    def _record_key(self, geo: PairGeometry, layout: PitLayout, dyn: DynamicsParams) -> tuple:
+        return (geo, self.pair_stiffness(geo, layout).keys, dyn)
+
+    def _signal_key(self, geo: PairGeometry, layout: PitLayout, dyn: DynamicsParams, snr_db: float | None,
+                    seed: int | None, n_harmonics: int | None, sideband_orders: int) -> tuple:
+        return (self._record_key(geo, layout, dyn), snr_db, seed, n_harmonics, sideband_orders)
+
+    def record(self, geo: PairGeometry, layout: PitLayout, dyn: DynamicsParams) -> DynamicsResult:
+        """The steady-state record of one condition, cached by (geometry, per-tooth pit keys, ``dyn``)."""
+        return self.sims.get_or_compute(self._record_key(geo, layout, dyn),
+                                        lambda: simulate_dynamics(self.pair_stiffness(geo, layout), _kbar(geo), dyn))
+
+    def signals(self, geo: PairGeometry, layout: PitLayout, dyn: DynamicsParams, snr_db: float | None = None,
+                seed: int | None = None, n_harmonics: int | None = None, sideband_orders: int = 1) -> SignalSet:
+        """RAW/RES/DIFF/FSB of one condition (docs/model.md §6), cached by the record key and the options.
+
+        ``seed=None`` stands for seed 0 (the seed only matters with noise).
+        """
+        key = self._signal_key(geo, layout, dyn, snr_db, seed, n_harmonics, sideband_orders)
+
+        def compute() -> SignalSet:
+            r = self.record(geo, layout, dyn)
+            return make_signals(r.t, r.theta, r.y1, n_rev=r.n_rev, Z1=geo.pinion.Z, snr_db=snr_db,
+                                seed=0 if seed is None else seed, n_harmonics=n_harmonics,
+                                sideband_orders=sideband_orders)
+        return self.sigs.get_or_compute(key, compute)
+
+    # --- the same stages for condition ``i`` of a scenario --------------------------------------------
+    def stiffness(self, sc: Scenario, i: int) -> MeshStiffness:
+        return self.pair_stiffness(sc.geometry(), sc.conditions[i].layout)
 
     def simulation(self, sc: Scenario, i: int) -> DynamicsResult:
-        key = self._sim_key(sc, i)
-        geo, _, dyn = key
-        return self.sims.get_or_compute(key, lambda: simulate_dynamics(self.stiffness(sc, i), _kbar(geo), dyn))
+        return self.record(sc.geometry(), sc.conditions[i].layout, sc.dynamics_params())
 
     def _sig_key(self, sc: Scenario, i: int, seed: int | None) -> tuple:
-        return (self._sim_key(sc, i), sc.snr_db, seed, sc.n_harmonics, sc.sideband_orders)
+        return self._signal_key(sc.geometry(), sc.conditions[i].layout, sc.dynamics_params(), sc.snr_db, seed,
+                                sc.n_harmonics, sc.sideband_orders)
 
     def signal_set(self, sc: Scenario, i: int, seed: int | None = None) -> SignalSet:
-        def compute() -> SignalSet:
-            r = self.simulation(sc, i)
-            return make_signals(r.t, r.theta, r.y1, n_rev=r.n_rev, Z1=sc.geometry().pinion.Z, snr_db=sc.snr_db,
-                                seed=0 if seed is None else seed, n_harmonics=sc.n_harmonics,
-                                sideband_orders=sc.sideband_orders)
-        return self.sigs.get_or_compute(self._sig_key(sc, i, seed), compute)
+        return self.signals(sc.geometry(), sc.conditions[i].layout, sc.dynamics_params(), sc.snr_db, seed,
+                            sc.n_harmonics, sc.sideband_orders)
 
     def feature_values(self, sc: Scenario, seed: int | None = None) -> np.ndarray:
         """The (114, n_conditions) feature matrix of one noise realisation."""

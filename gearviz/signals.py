@@ -1,4 +1,5 @@
-"""Order-domain signals RAW, RES, DIFF and FSB, spectra, envelope and noise (docs/model.md §6, paper Section 4).
+"""Order-domain signals RAW, RES, DIFF and FSB and noise (docs/model.md §6, paper Section 4); spectra and envelope from
+:mod:`gearviz.spectra`, re-exported here.
 
 The chain applied to a simulated steady-state record ``(t, θ1(t), y1(t))`` is:
 
@@ -48,23 +49,29 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
 from .errors import InputError, check_int, check_range
+from .spectra import amplitude_spectrum, envelope, envelope_from_rfft, one_sided_scale, order_spectrum
 
 __all__ = [
     "Decomposition",
     "SignalSet",
     "SIGNAL_KEYS",
+    "SIGNAL_LABELS",
     "SNR_RANGE_DB",
     "order_resample",
     "decompose",
     "amplitude_spectrum",
     "order_spectrum",
     "envelope",
+    "envelope_from_rfft",
+    "one_sided_scale",
     "add_noise",
     "make_signals",
 ]
 
 #: Keys of the four analysed signals, in the order of the feature list of docs/model.md §7.
 SIGNAL_KEYS: tuple[str, ...] = ("raw", "res", "diff", "fsb")
+#: Their labels, as in the feature names (``RAW-F1`` …) and on screen.
+SIGNAL_LABELS: dict[str, str] = {k: k.upper() for k in SIGNAL_KEYS}
 
 _TWO_PI = 2.0 * math.pi
 
@@ -72,11 +79,6 @@ _TWO_PI = 2.0 * math.pi
 # --------------------------------------------------------------------------------------------------
 # validation helpers
 # --------------------------------------------------------------------------------------------------
-def _check_int(field: str, value: object, lo: int, hi: int | None = None) -> int:
-    """Return ``value`` as int if it is an integer in ``[lo, hi]`` (:func:`gearviz.errors.check_int`)."""
-    return check_int(field, value, lo, hi)
-
-
 def _as_signal(field: str, x: ArrayLike, min_len: int = 2) -> NDArray[np.float64]:
     """A finite 1-D float array of at least ``min_len`` samples, or :class:`InputError`."""
     try:
@@ -141,7 +143,7 @@ def order_resample(theta: ArrayLike, y: ArrayLike, n_rev: int, points_per_rev: i
         point excluded: the grid is periodic), and the interpolated signal. Shaft order ``q`` falls on
         bin ``n_rev·q`` of ``numpy.fft.rfft(y_angle)``.
     """
-    n_rev = _check_int("n_rev", n_rev, 1)
+    n_rev = check_int("n_rev", n_rev, 1)
     th = _as_signal("theta", theta, min_len=4)
     yy = _as_signal("y", y, min_len=4)
     if th.size != yy.size:
@@ -165,7 +167,7 @@ def order_resample(theta: ArrayLike, y: ArrayLike, n_rev: int, points_per_rev: i
                                   f"n_rev = {n_rev} (at most two sample steps less)")
     if points_per_rev is None:
         points_per_rev = _fast_points_per_rev(th_k.size, n_rev)
-    ppr = _check_int("points_per_rev", points_per_rev, 4)
+    ppr = check_int("points_per_rev", points_per_rev, 4)
     m = n_rev * ppr
     grid = th[0] + full * (np.arange(m, dtype=float) / m)
     if method == "linear":
@@ -219,9 +221,9 @@ class Decomposition:
 def _resolve_orders(m: int, n_rev: int, Z1: int, n_harmonics: int | None, sideband_orders: int
                     ) -> tuple[int, int, int]:
     """Validate the decomposition options against a grid of ``m`` points; return (Z1, n_h, n_sb)."""
-    Z1 = _check_int("Z1", Z1, 3)
+    Z1 = check_int("Z1", Z1, 3)
     k_max = (Z1 - 1) // 2  # largest integer strictly below Z1/2
-    sideband_orders = _check_int("sideband_orders", sideband_orders, 1, k_max)
+    sideband_orders = check_int("sideband_orders", sideband_orders, 1, k_max)
     nyq = (m // 2) / n_rev
     if Z1 + sideband_orders >= nyq:
         raise InputError("points_per_rev", f"the grid's Nyquist order {nyq:g} must exceed Z1 + sideband_orders "
@@ -232,7 +234,7 @@ def _resolve_orders(m: int, n_rev: int, Z1: int, n_harmonics: int | None, sideba
     if n_harmonics is None:
         n_h = int(math.floor(nyq / Z1))  # every mesh harmonic up to the Nyquist order
     else:
-        n_h = _check_int("n_harmonics", n_harmonics, 1, h_max_explicit)
+        n_h = check_int("n_harmonics", n_harmonics, 1, h_max_explicit)
     return Z1, n_h, sideband_orders
 
 
@@ -263,7 +265,7 @@ def decompose(y_angle: ArrayLike, n_rev: int, Z1: int = 19, n_harmonics: int | N
         With ``raw = y − mean(y)`` (bin 0 zeroed), ``res = raw − mesh``, ``diff = res − fsb``, all computed
         as ``irfft`` of disjoint bin sets so the identities hold to round-off.
     """
-    n_rev = _check_int("n_rev", n_rev, 1)
+    n_rev = check_int("n_rev", n_rev, 1)
     y = _as_signal("y_angle", y_angle, min_len=8)
     m = y.size
     Z1, n_h, n_sb = _resolve_orders(m, n_rev, Z1, n_harmonics, sideband_orders)
@@ -292,92 +294,6 @@ def decompose(y_angle: ArrayLike, n_rev: int, Z1: int = 19, n_harmonics: int | N
         mesh_orders=_readonly(mesh_orders[n_rev * mesh_orders < n_bins]), sideband_orders=_readonly(sb_orders),
         n_rev=n_rev, Z1=Z1, n_harmonics=n_h, n_sidebands=n_sb,
     )
-
-
-# --------------------------------------------------------------------------------------------------
-# spectra and envelope
-# --------------------------------------------------------------------------------------------------
-def _one_sided_amplitude(x: NDArray[np.float64]) -> NDArray[np.float64]:
-    """One-sided amplitude spectrum along the last axis (docs/model.md §7 convention)."""
-    n = x.shape[-1]
-    amp = np.abs(scipy.fft.rfft(x, axis=-1))
-    amp *= 2.0 / n
-    amp[..., 0] *= 0.5
-    if n % 2 == 0:
-        amp[..., -1] *= 0.5
-    return amp
-
-
-def amplitude_spectrum(x: ArrayLike, fs: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """One-sided amplitude spectrum in Hz (docs/model.md §7 convention).
-
-    Parameters
-    ----------
-    x
-        Signal, sampled uniformly; arrays of several signals are transformed along the last axis.
-    fs
-        Sampling rate [Hz], > 0.
-
-    Returns
-    -------
-    freq, amp
-        ``freq[k] = k·fs/N`` for the lines ``k = 0 … ⌊N/2⌋``; ``amp[0] = |FFT₀|/N``,
-        ``amp[k] = 2|FFT_k|/N`` between DC and Nyquist, ``|FFT_{N/2}|/N`` at Nyquist for even ``N``:
-        a sine of amplitude ``A`` on a bin reads ``A``.
-    """
-    fs = check_range("fs", fs, 0.0, lo_open=True, unit=" Hz")
-    a = np.asarray(x, dtype=float)
-    if a.ndim < 1 or a.shape[-1] < 2:
-        raise InputError("x", "needs at least 2 samples along its last axis")
-    n = a.shape[-1]
-    freq = np.arange(n // 2 + 1, dtype=float) * (fs / n)
-    return freq, _one_sided_amplitude(a)
-
-
-def order_spectrum(x: ArrayLike, n_rev: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """One-sided amplitude spectrum against shaft order for an angle-domain record (docs/model.md §6–§7).
-
-    Parameters
-    ----------
-    x
-        Record on a uniform angle grid over exactly ``n_rev`` revolutions (last axis).
-    n_rev
-        Number of revolutions, integer ≥ 1.
-
-    Returns
-    -------
-    orders, amp
-        ``orders[k] = k/n_rev`` (so order ``q`` is line ``n_rev·q``) and the amplitudes with the same
-        convention as :func:`amplitude_spectrum`.
-    """
-    n_rev = _check_int("n_rev", n_rev, 1)
-    a = np.asarray(x, dtype=float)
-    if a.ndim < 1 or a.shape[-1] < 2:
-        raise InputError("x", "needs at least 2 samples along its last axis")
-    n = a.shape[-1]
-    return np.arange(n // 2 + 1, dtype=float) / n_rev, _one_sided_amplitude(a)
-
-
-def envelope(x: ArrayLike) -> NDArray[np.float64]:
-    """Envelope ``|x + jH(x)|`` of the analytic signal, along the last axis.
-
-    Used on FSB for NB4 (docs/model.md §7, F35–F36). The analytic signal is the FFT one (Marple 1999, the algorithm of
-    ``scipy.signal.hilbert``, checked against it in the tests): the spectrum's positive frequencies doubled,
-    the negative ones zeroed, DC and Nyquist kept. The record is treated as periodic, which the order-domain
-    records are. (Written out here so that importing gearviz does not import ``scipy.signal``, ≈ 0.9 s.)
-    """
-    a = np.asarray(x, dtype=float)
-    if a.ndim < 1 or a.shape[-1] < 2:
-        raise InputError("x", "needs at least 2 samples along its last axis")
-    n = a.shape[-1]
-    h = np.zeros(n)
-    h[0] = 1.0
-    if n % 2 == 0:
-        h[n // 2] = 1.0
-        h[1:n // 2] = 2.0
-    else:
-        h[1:(n + 1) // 2] = 2.0
-    return np.abs(scipy.fft.ifft(scipy.fft.fft(a, axis=-1) * h, axis=-1))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -469,25 +385,10 @@ class SignalSet(Mapping):
     __eq__ = object.__eq__
     __hash__ = object.__hash__
 
-    @property
-    def raw(self) -> NDArray[np.float64]:
-        """RAW on the angle grid."""
-        return self.decomposition.raw
-
-    @property
-    def res(self) -> NDArray[np.float64]:
-        """RES on the angle grid."""
-        return self.decomposition.res
-
-    @property
-    def diff(self) -> NDArray[np.float64]:
-        """DIFF on the angle grid."""
-        return self.decomposition.diff
-
-    @property
-    def fsb(self) -> NDArray[np.float64]:
-        """FSB on the angle grid."""
-        return self.decomposition.fsb
+    raw = property(lambda self: self.decomposition.raw, doc="RAW on the angle grid.")
+    res = property(lambda self: self.decomposition.res, doc="RES on the angle grid.")
+    diff = property(lambda self: self.decomposition.diff, doc="DIFF on the angle grid.")
+    fsb = property(lambda self: self.decomposition.fsb, doc="FSB on the angle grid.")
 
     @property
     def points_per_rev(self) -> int:
@@ -551,7 +452,7 @@ def make_signals(t: ArrayLike, theta: ArrayLike, y1: ArrayLike, n_rev: int = 4, 
     dt_mean = (tt[-1] - tt[0]) / (tt.size - 1)
     if np.max(np.abs(dt - dt_mean)) > 1e-6 * dt_mean:
         raise InputError("t", "must be uniformly sampled (steps equal within 1e-6 relative)")
-    n_rev = _check_int("n_rev", n_rev, 1)
+    n_rev = check_int("n_rev", n_rev, 1)
     snr = _check_snr(snr_db)
     seed = _check_seed(seed)
 

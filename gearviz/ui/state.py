@@ -31,11 +31,12 @@ import param
 from ..cluster import env_scheduler
 from ..errors import InputError
 from ..pipeline import Pipeline, Scenario, StudyResult, shared_pipeline
+from ..signals import SIGNAL_KEYS
 from ..studies import StudyTable, damping_study, noise_study
 
 log = logging.getLogger("gearviz.ui")
 
-SIGNALS = ("y1", "raw", "res", "diff", "fsb")
+SIGNALS = ("y1", *SIGNAL_KEYS)
 
 #: Threads evaluating edits for all sessions of a server process (the pipeline releases the GIL in numpy).
 EDIT_POOL = ThreadPoolExecutor(max_workers=2, thread_name_prefix="gearviz-edit")
