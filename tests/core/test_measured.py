@@ -186,7 +186,18 @@ def test_npz_of_gearviz_simulate_is_read_with_its_angle(tmp_path: Path) -> None:
     s = make_signals(r.t, r.theta, r.y1, n_rev=r.n_rev)
     model = feature_matrix([s], s.fs)[:, 0]
     got = record_features(a.signals)
-    np.testing.assert_allclose(got, model, rtol=1e-9)
+    # the npz holds the order-domain grid (y1 resampled once); analysing it resamples again onto the same grid:
+    # round-off apart, the same features. Features zero by construction or by symmetry (the means of the zero-mean
+    # signals, FSB's odd moments) hold round-off only: each is compared with the same indicator of the other signals
+    from gearviz.features import FEATURE_NAMES
+
+    family = [n.split("-", 1)[1] for n in FEATURE_NAMES]
+    scale = np.array([max(abs(model[j]) for j, g in enumerate(family) if g == f) for f in family])
+    from gearviz.pipeline import negligible_features
+
+    roundoff = ((np.abs(model) < 1e-6 * scale) & (np.abs(got) < 1e-6 * scale)) | negligible_features(model[:, None])
+    np.testing.assert_allclose(got[~roundoff], model[~roundoff], rtol=1e-8)
+    assert roundoff.sum() <= 12
 
 
 # --------------------------------------------------------------------------------------------------
