@@ -54,7 +54,7 @@ pull and parse / deserialise), and the lag of a 20 ms sleep in a probe thread (h
 thread may wait for the GIL).
 
 **Server** (started here unless ``--url``): ``python3 -m panel serve app.py`` with ``--serve-args``
-(default the README's: ``--address 127.0.0.1 --port <free> --warm``) plus ``--allow-websocket-origin`` and
+(default the flags of the README's first command, read from README.md, its ``--port`` and ``--show`` left out) plus ``--allow-websocket-origin`` and
 ``--liveness``; killed by its PID at the end (``try/finally`` and ``atexit``: the process group, so the
 ``--num-procs`` children too). Its RSS and CPU are those of the process *and its children* (psutil, recursive;
 with ``--num-procs N`` the parent and its N forked workers; the process count is printed; summed RSS counts
@@ -743,6 +743,25 @@ def mb(x: int | None) -> str:
     return "?" if x is None else f"{x / 2**20:.0f} MB"
 
 
+
+def readme_serve_args() -> str:
+    """The ``panel serve app.py`` flags of the README's first command, without ``--port N`` and ``--show``."""
+    import shlex
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    line = next(ln for ln in text.splitlines() if "panel serve app.py" in ln)
+    words = shlex.split(line.split("panel serve app.py", 1)[1].split("#", 1)[0])
+    out, skip = [], False
+    for w in words:
+        if skip:
+            skip = False
+        elif w == "--port":
+            skip = True
+        elif w != "--show":
+            out.append(w)
+    return " ".join(out)
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sessions", type=int, default=30)
@@ -751,7 +770,8 @@ def main() -> int:
     ap.add_argument("--think", type=float, nargs=2, default=(3.0, 10.0), metavar=("MIN", "MAX"))
     ap.add_argument("--settle", type=float, default=0.5, help="quiet window ending an edit's answer [s]")
     ap.add_argument("--timeout", type=float, default=120.0, help="per page open / per edit answer [s]")
-    ap.add_argument("--serve-args", default="--address 127.0.0.1 --warm", help="panel serve flags (a free --port is added)")
+    ap.add_argument("--serve-args", default=readme_serve_args(),
+                    help="panel serve flags (a free --port is added); default: the README's first command's")
     ap.add_argument("--url", help="an existing server's app URL (no server started)")
     ap.add_argument("--server-pid", type=int, help="with --url: the server's PID, for its RSS")
     ap.add_argument("--after-wait", type=float, default=35.0, help="wait after the class left before 'after' RSS [s]")

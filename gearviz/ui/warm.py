@@ -5,6 +5,8 @@ cannot run the app on Python < 3.12). Importing the dashboard and computing the 
 page of each process costs what every later page costs.
 """
 
+import os
+
 from gearviz.pipeline import Scenario, shared_pipeline
 from gearviz.ui import layout  # noqa: F401 - imports Panel, Bokeh and every dashboard module once
 
@@ -16,3 +18,7 @@ shared_pipeline().run(Scenario())
 import tornado.netutil  # noqa: E402
 
 tornado.netutil._DEFAULT_BACKLOG = 1
+
+# Bokeh re-validates every document it sends (a development check of model references): ≈ 10 % of a page's cost on
+# the server (docs/notes.md). gearviz's documents are built by Panel; a user can still set BOKEH_VALIDATE_DOC=true.
+os.environ.setdefault("BOKEH_VALIDATE_DOC", "false")
