@@ -55,7 +55,8 @@ thread may wait for the GIL).
 
 **Server** (started here unless ``--url``): ``python3 -m panel serve app.py`` with ``--serve-args``
 (default the flags of the README's first command, read from README.md, its ``--port`` and ``--show`` left
-out) plus ``--allow-websocket-origin`` and ``--liveness``; killed by its PID at the end (``try/finally`` and ``atexit``: the process group, so the
+out) plus ``--allow-websocket-origin`` and ``--liveness``; killed by its PID at the end (``try/finally`` and
+``atexit``: the process group, so the
 ``--num-procs`` children too). Its RSS and CPU are those of the process *and its children* (psutil, recursive;
 with ``--num-procs N`` the parent and its N forked workers; the process count is printed; summed RSS counts
 the pages the forks share copy-on-write once per process, so it overstates their memory). RSS is
