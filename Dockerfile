@@ -32,4 +32,4 @@ HEALTHCHECK --interval=30s --timeout=5s --start-period=30s --retries=3 \
     CMD python -c "import urllib.request, sys; sys.exit(urllib.request.urlopen('http://127.0.0.1:5006/liveness', timeout=4).status != 200)"
 
 # sh expands the allow-list into one --allow-websocket-origin per entry; exec hands PID 1 to panel (signals)
-CMD ["sh", "-c", "set -- ; for o in $(echo \"$GEARVIZ_ALLOW_ORIGIN\" | tr ',' ' '); do set -- \"$@\" --allow-websocket-origin \"$o\"; done; exec panel serve app.py --address 0.0.0.0 --port 5006 --liveness --warm --num-procs 1 \"$@\""]
+CMD ["sh", "-c", "set -- ; for o in $(echo \"$GEARVIZ_ALLOW_ORIGIN\" | tr ',' ' '); do set -- \"$@\" --allow-websocket-origin \"$o\"; done; exec panel serve app.py --address 0.0.0.0 --port 5006 --liveness --num-procs ${GEARVIZ_PROCS:-2} --setup gearviz/ui/warm.py \"$@\""]

@@ -26,6 +26,7 @@ import panel.io.resources as _pn_resources
 
 from ..errors import InputError, excerpt
 from ..pipeline import Scenario, StudyResult
+from ._panel_compat import serve_own_stylesheets
 from .pit_editor import PitEditor
 from .scenario import ScenarioPanel
 from .state import SessionState
@@ -388,6 +389,8 @@ def serve(page: pn.viewable.Viewable) -> None:
         return
     with doc.models.freeze():
         page.servable()
+        if doc.session_context is not None:
+            serve_own_stylesheets(doc)
     state = getattr(page, "gv", {}).get("state")
     if state is not None and doc.session_context is not None:
         state.attach(doc.add_next_tick_callback)     # edits evaluated off the loop from now on (state.py)

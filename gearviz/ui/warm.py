@@ -12,13 +12,12 @@ from gearviz.ui import layout  # noqa: F401 - imports Panel, Bokeh and every das
 
 shared_pipeline().run(Scenario())
 
-# Spread a burst of arrivals over the processes of --num-procs: they share one listening socket, and Tornado's
-# accept handler takes up to 128 waiting connections each time it wakes, so the first process awake took a whole
-# class (docs/notes.md). Taking one connection per wake-up leaves the rest to whichever process is idle next.
-import tornado.netutil  # noqa: E402
+# a burst of arrivals spread over the processes of --num-procs (gearviz/ui/_panel_compat.py)
+from gearviz.ui._panel_compat import accept_one_connection_per_wakeup  # noqa: E402
 
-tornado.netutil._DEFAULT_BACKLOG = 1
+accept_one_connection_per_wakeup()
 
 # Bokeh re-validates every document it sends (a development check of model references): ≈ 10 % of a page's cost on
 # the server (docs/notes.md). gearviz's documents are built by Panel; a user can still set BOKEH_VALIDATE_DOC=true.
 os.environ.setdefault("BOKEH_VALIDATE_DOC", "false")
+
