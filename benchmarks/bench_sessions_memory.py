@@ -4,7 +4,8 @@
 
 Starts the README's server (its flags, plus a short ``--unused-session-lifetime`` / ``--check-unused-sessions`` so
 closed sessions are freed within seconds, not the default 15–17 s), then opens ``--sessions`` sessions in batches of
-``--batch`` (each the light client of ``bench_classroom.py``: page pulled, one ζ edit, closed), waits until the
+``--batch`` (each the light client of ``bench_classroom.py``: page pulled, closed; ``--edits S``: S seconds of
+edits first), waits until the
 server has freed them and samples the server's RSS (all its processes). Prints the RSS after the first batch, after
 every later one, and the growth from the first batch to the last; target ≤ 300 MB. The per-process caches (bounded in
 bytes, docs/deploy.md) fill early; what must not grow is the memory held by closed sessions.
@@ -28,6 +29,9 @@ def main() -> int:
     ap.add_argument("--batch", type=int, default=10)
     ap.add_argument("--serve-args", default=f"{readme_serve_args()} {FREE_FLAGS}")
     ap.add_argument("--settle", type=float, default=4.0, help="wait after a batch closed, before sampling [s]")
+    ap.add_argument("--edits", type=float, default=0.0,
+                    help="seconds of edits per session (default 0: open the page, close it; edits make new scenarios, "
+                         "which fill the bounded caches and so measure the caches, not the sessions)")
     args = ap.parse_args()
     server = Server(args.serve_args, ROOT / "bench-memory-serve.log")
     rows = []
@@ -36,7 +40,7 @@ def main() -> int:
         idle = rss_bytes(server.proc.pid)
         print(f"server: {args.serve_args}; RSS idle {mb(idle)}", flush=True)
         opened = errors = 0
-        sargs = SimpleNamespace(duration=1.0, think=(0.2, 0.4), settle=0.3, timeout=120.0)
+        sargs = SimpleNamespace(duration=args.edits, think=(0.2, 0.4), settle=0.3, timeout=120.0)
         while opened < args.sessions:
             k = min(args.batch, args.sessions - opened)
             now = time.perf_counter()

@@ -113,11 +113,6 @@ def _kbar(geo: PairGeometry) -> float:
     return mean_healthy_stiffness(geo)
 
 
-@lru_cache(maxsize=512)
-def _stiffness(geo: PairGeometry, layout: PitLayout) -> MeshStiffness:
-    return mesh_stiffness(geo, validate_layout(layout, geo))
-
-
 @lru_cache(maxsize=256)
 def _dynamics(dynamics: tuple[tuple[str, Any], ...], zeta: float, geo: PairGeometry) -> DynamicsParams:
     return DynamicsConfig(**dict(dynamics), zeta=zeta).snapshot(geo)
@@ -343,11 +338,12 @@ class Pipeline:
         self.sims = BoundedCache(max_entries=128, max_bytes=max_bytes // 2, name="simulation")
         self.sigs = BoundedCache(max_entries=512, max_bytes=max_bytes // 2, name="signals")
         self.feats = BoundedCache(max_entries=512, max_bytes=64 * 2**20, name="features")
+        self.stiff = BoundedCache(max_entries=512, max_bytes=32 * 2**20, name="stiffness")
 
     # --- stages, keyed by their inputs (the API calls these directly; a Scenario delegates to them) -----
     def pair_stiffness(self, geo: PairGeometry, layout: PitLayout) -> MeshStiffness:
-        """k_t(θ) of the pair with ``layout`` (cached per tooth inside :mod:`.stiffness`)."""
-        return _stiffness(geo, layout)
+        """k_t(θ) of the pair with ``layout`` (cached here, and per tooth inside :mod:`.stiffness`)."""
+        return self.stiff.get_or_compute((geo, layout), lambda: mesh_stiffness(geo, validate_layout(layout, geo)))
 
     def _record_key(self, geo: PairGeometry, layout: PitLayout, dyn: DynamicsParams) -> tuple:
         return (geo, self.pair_stiffness(geo, layout).keys, dyn)
@@ -422,7 +418,7 @@ class Pipeline:
                            labels=labels, ranking=_combine(per_seed, mean_scores))
 
     def clear(self) -> None:
-        for c in (self.sims, self.sigs, self.feats):
+        for c in (self.sims, self.sigs, self.feats, self.stiff):
             c.clear()
 
 

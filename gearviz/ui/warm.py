@@ -12,6 +12,23 @@ from gearviz.ui import layout  # noqa: F401 - imports Panel, Bokeh and every das
 
 shared_pipeline().run(Scenario())
 
+
+def _build_one_page() -> None:
+    """Build and serialise one throw-away page: the first page of a process costs ≈ 0.4 s more than later ones
+    (Panel's and Bokeh's first uses: templates, style sheets, property defaults; docs/notes.md)."""
+    from bokeh.document import Document
+    from panel.io.state import set_curdoc
+
+    doc = Document()
+    with set_curdoc(doc):
+        page = layout.build_dashboard(layout.session_state())
+        with doc.models.freeze():
+            page.server_doc(doc)
+    doc.to_json()
+
+
+_build_one_page()
+
 # a burst of arrivals spread over the processes of --num-procs (gearviz/ui/_panel_compat.py)
 from gearviz.ui._panel_compat import accept_one_connection_per_wakeup  # noqa: E402
 
