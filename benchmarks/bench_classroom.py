@@ -747,21 +747,13 @@ def mb(x: int | None) -> str:
 
 def readme_serve_args() -> str:
     """The ``panel serve app.py`` flags of the README's first command, without ``--port N`` and ``--show``."""
-    import shlex
-    from pathlib import Path
+    sys.path.insert(0, str(ROOT / "tools"))
+    try:
+        from readme_flags import serve_flags
+    finally:
+        sys.path.pop(0)
+    return " ".join(serve_flags())
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    line = next(ln for ln in text.splitlines() if "panel serve app.py" in ln)
-    words = shlex.split(line.split("panel serve app.py", 1)[1].split("#", 1)[0])
-    out, skip = [], False
-    for w in words:
-        if skip:
-            skip = False
-        elif w == "--port":
-            skip = True
-        elif w != "--show":
-            out.append(w)
-    return " ".join(out)
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

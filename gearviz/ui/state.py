@@ -229,16 +229,11 @@ class SessionState(param.Parameterized):
             try:
                 if token is not self._study_token or self._closed:
                     return
-                d, n = f.result()
-                with param.parameterized.batch_call_watchers(self):
-                    self.damping, self.noise = d, n
-                    self.status = "studies updated"
-                ok = True
+                ok = self._store_studies(*f.result())
             except Cancelled:
                 pass
             except Exception as e:  # noqa: BLE001
-                log.exception("study failed")
-                self.error = f"study failed: {e}"
+                self._study_failed(e)
             finally:
                 if done and not self._closed:
                     done(ok)
@@ -258,15 +253,21 @@ class SessionState(param.Parameterized):
         try:
             self.busy = True
             d, n = self._studies(sc, self._study_token)
-            if self.scenario is not sc:
-                return
-            with param.parameterized.batch_call_watchers(self):
-                self.damping, self.noise = d, n
-                self.status = "studies updated"
+            if self.scenario is sc:
+                self._store_studies(d, n)
         except Cancelled:
             pass
         except Exception as e:  # noqa: BLE001
-            log.exception("study failed")
-            self.error = f"study failed: {e}"
+            self._study_failed(e)
         finally:
             self.busy = False
+
+    def _store_studies(self, d: StudyTable, n: StudyTable) -> bool:
+        with param.parameterized.batch_call_watchers(self):
+            self.damping, self.noise = d, n
+            self.status = "studies updated"
+        return True
+
+    def _study_failed(self, e: Exception) -> None:
+        log.exception("study failed")
+        self.error = f"study failed: {e}"

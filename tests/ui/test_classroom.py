@@ -5,7 +5,6 @@ middle of long work, a server restart. Servers on 127.0.0.1, killed by PID; no r
 from __future__ import annotations
 
 import os
-import shlex
 import signal
 import subprocess
 import sys
@@ -23,17 +22,12 @@ pytestmark = pytest.mark.ui
 
 def readme_flags() -> list[str]:
     """The ``panel serve app.py`` flags of the README's first command, without ``--port N`` and ``--show``."""
-    line = next(ln for ln in (ROOT / "README.md").read_text().splitlines() if "panel serve app.py" in ln)
-    words = shlex.split(line.split("panel serve app.py", 1)[1].split("#", 1)[0])
-    out, skip = [], False
-    for w in words:
-        if skip:
-            skip = False
-        elif w == "--port":
-            skip = True
-        elif w != "--show":
-            out.append(w)
-    return out
+    sys.path.insert(0, str(ROOT / "tools"))
+    try:
+        from readme_flags import serve_flags
+    finally:
+        sys.path.pop(0)
+    return serve_flags()
 
 
 class ReadmeServer:
