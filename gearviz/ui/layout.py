@@ -162,7 +162,7 @@ def _downloads(state: SessionState) -> pn.Column:
                 return io.BytesIO(f"download failed: {e}\n".encode())
         return cb
 
-    kw: dict[str, Any] = {"button_type": "default", "sizing_mode": "stretch_width", "embed": False}
+    kw: dict[str, Any] = {"color": "default", "sizing_mode": "stretch_width", "embed": False}
     return pn.Column(
         pn.pane.Markdown("### Share and download", margin=(0, 5)),
         pn.pane.Markdown("The page URL holds the scenario: copy it to share this what-if.",
@@ -179,11 +179,11 @@ def _downloads(state: SessionState) -> pn.Column:
 def _report_controls(state: SessionState) -> list[pn.viewable.Viewable]:
     """"build report" → the studies of the scenario on screen and the standalone report (≈ 6 s, with a spinner),
     then "save report" downloads it. A later change of scenario withdraws the report (it would be stale)."""
-    build = pn.widgets.Button(name="build report (HTML)", button_type="primary", sizing_mode="stretch_width",
+    build = pn.widgets.Button(label="build report (HTML)", color="primary", sizing_mode="stretch_width",
                               css_classes=["gv-report-build"],
                               description="The report of `gearviz reproduce` for the scenario on screen: every figure, "
                                           "Eq. 10 table, ranking, damping and noise studies; one offline HTML file")
-    save = pn.widgets.FileDownload(filename="gearviz_report.html", label="save report", button_type="success",
+    save = pn.widgets.FileDownload(filename="gearviz_report.html", label="save report", color="success",
                                    sizing_mode="stretch_width", embed=False, visible=False, css_classes=["gv-report-save"])
     note = pn.widgets.StaticText(value="", css_classes=["gv-report-note"], styles={"font-size": "12px"},
                                  sizing_mode="stretch_width")

@@ -78,16 +78,16 @@ class MeasuredPanel(pn.viewable.Viewer):
         self.state = state
         self._record: Record | None = None
         self._sources: dict[str, ColumnDataSource] = {}
-        self._file = pn.widgets.FileInput(accept=",".join(sorted(FORMATS)), multiple=False, name="record",
+        self._file = pn.widgets.FileInput(accept=",".join(sorted(FORMATS)), multiple=False, label="record",
                                           css_classes=["gv-measured-file"])
-        self._fs = pn.widgets.FloatInput(name="sampling rate [Hz] (files without a time column)", value=None,
+        self._fs = pn.widgets.FloatInput(label="sampling rate [Hz] (files without a time column)", value=None,
                                          start=1.0, width=300)
-        self._channel = pn.widgets.Select(name="vibration channel", options=[], width=220)
-        self._tach = pn.widgets.Select(name="tachometer channel", options=[NO_TACH], width=220)
-        self._ppr = pn.widgets.IntInput(name="pulses per revolution", value=1, start=1, end=10000, width=160)
-        self._shaft = pn.widgets.FloatInput(name="shaft speed [Hz] (without tachometer)", value=None, start=0.01, width=240)
-        self._tsa = pn.widgets.Checkbox(name="time-synchronous average over the revolutions", value=True)
-        self._go = pn.widgets.Button(name="analyse", button_type="primary", width=120, disabled=True,
+        self._channel = pn.widgets.Select(label="vibration channel", options=[], width=220)
+        self._tach = pn.widgets.Select(label="tachometer channel", options=[NO_TACH], width=220)
+        self._ppr = pn.widgets.IntInput(label="pulses per revolution", value=1, start=1, end=10000, width=160)
+        self._shaft = pn.widgets.FloatInput(label="shaft speed [Hz] (without tachometer)", value=None, start=0.01, width=240)
+        self._tsa = pn.widgets.Checkbox(label="time-synchronous average over the revolutions", value=True)
+        self._go = pn.widgets.Button(label="analyse", color="primary", width=120, disabled=True,
                                      css_classes=["gv-measured-go"])
         self._alert = pn.pane.Alert("", alert_type="warning", visible=False, css_classes=["gv-measured-error"],
                                     sizing_mode="stretch_width")
@@ -300,8 +300,8 @@ class MeasuredPanel(pn.viewable.Viewer):
             pn.Row(self._file, self._fs, sizing_mode="stretch_width"),
             pn.Row(self._channel, self._tach, self._ppr, self._shaft, sizing_mode="stretch_width"),
             pn.Row(self._tsa, self._go, pn.widgets.RadioButtonGroup.from_param(
-                self.param.unit, options={"shaft orders": "order", "Hz": "Hz"}, button_type="primary",
-                button_style="outline", width=200)),
+                self.param.unit, options={"shaft orders": "order", "Hz": "Hz"}, color="primary",
+                variant="outline", width=200)),
             sizing_mode="stretch_width")
         return pn.Column(pn.pane.Markdown(HELP, sizing_mode="stretch_width", css_classes=["gv-help"]), controls,
                          self._alert, self._info, *[pn.pane.Bokeh(f, sizing_mode="stretch_width") for f in self._figs],

@@ -95,19 +95,19 @@ class PitEditor(FigureView):
         names = [c.name for c in state.scenario.conditions]
         if self.condition not in names:
             self.condition = names[-1]
-        self._cond_select = pn.widgets.Select(name="condition", options=names, value=self.condition, width=170,
+        self._cond_select = pn.widgets.Select(label="condition", options=names, value=self.condition, width=170,
                                               css_classes=["gv-pit-condition"],
                                               description="Health condition whose pits you edit")
-        self._tooth_input = pn.widgets.IntInput(name="tooth", value=self.tooth, start=0, end=self._z() - 1, width=90,
+        self._tooth_input = pn.widgets.IntInput(label="tooth", value=self.tooth, start=0, end=self._z() - 1, width=90,
                                                 css_classes=["gv-pit-tooth"],
                                                 description="Pinion tooth (0-based); tooth j enters mesh at j·360°/Z1")
-        self._add = pn.widgets.Button(name="add pit", button_type="primary", width=90, css_classes=["gv-pit-add"],
+        self._add = pn.widgets.Button(label="add pit", color="primary", width=90, css_classes=["gv-pit-add"],
                                       description="Add a 1 mm pit (1 mm deep) at a free spot on the pitch line")
-        self._delete = pn.widgets.Button(name="delete selected", button_type="warning", width=120, css_classes=["gv-pit-delete"],
+        self._delete = pn.widgets.Button(label="delete selected", color="warning", width=120, css_classes=["gv-pit-delete"],
                                          description="Delete the pits selected in the table")
-        self._clear = pn.widgets.Button(name="clear tooth", button_type="light", width=100, css_classes=["gv-pit-clear"],
+        self._clear = pn.widgets.Button(label="clear tooth", color="light", width=100, css_classes=["gv-pit-clear"],
                                         description="Remove every pit of this tooth")
-        self._copy = pn.widgets.Select(name="copy these pits to", options=[COPY_PROMPT], value=COPY_PROMPT, width=150,
+        self._copy = pn.widgets.Select(label="copy these pits to", options=[COPY_PROMPT], value=COPY_PROMPT, width=150,
                                        css_classes=["gv-pit-copy"],
                                        description="Replace the pits of another tooth of this condition (or of every "
                                                    "other tooth) by a copy of this tooth's pits")

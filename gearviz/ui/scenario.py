@@ -122,41 +122,41 @@ class ScenarioPanel(pn.viewable.Viewer):
         zp = DynamicsConfig.param["zeta"]
         # a slider (submits on release, value_throttled) and a box for exact values (submits on Enter)
         zeta_tip = f"{zp.doc}. Allowed range {_range_text(zp, 'zeta')}; the paper's damping study uses 0–0.15."
-        self._zeta_slider = pn.widgets.FloatSlider(name="", start=ZETA_SLIDER[0], end=ZETA_SLIDER[1], step=0.01,
+        self._zeta_slider = pn.widgets.FloatSlider(label="", start=ZETA_SLIDER[0], end=ZETA_SLIDER[1], step=0.01,
                                                    value=state.scenario.zeta,
                                                    show_value=False, sizing_mode="stretch_width",
                                                    css_classes=["gv-zeta-slider"])
-        self._zeta = pn.widgets.FloatInput(name="mesh damping ratio ζ", value=state.scenario.zeta, step=0.01, width=150,
+        self._zeta = pn.widgets.FloatInput(label="mesh damping ratio ζ", value=state.scenario.zeta, step=0.01, width=150,
                                            css_classes=["gv-zeta"], description=zeta_tip)
-        self._snr = pn.widgets.RadioButtonGroup(name="noise", options=[*SNR_LEVELS, "custom"], value="none",
-                                                button_type="primary", button_style="outline", sizing_mode="stretch_width",
+        self._snr = pn.widgets.RadioButtonGroup(label="noise", options=[*SNR_LEVELS, "custom"], value="none",
+                                                color="primary", variant="outline", sizing_mode="stretch_width",
                                                 css_classes=["gv-snr"])
-        self._snr_db = pn.widgets.TextInput(name="SNR [dB] (custom)", value="", width=120, css_classes=["gv-snr-db"],
+        self._snr_db = pn.widgets.TextInput(label="SNR [dB] (custom)", value="", width=120, css_classes=["gv-snr-db"],
                                             description="Signal-to-noise ratio of the added white noise [dB], range "
                                                         f"{range_text(*SNR_RANGE_DB).replace('-', '−')}; empty: no "
                                                         "noise (docs/model.md §6)")
-        self._seeds = pn.widgets.IntInput(name="noise seeds", value=state.scenario.seeds, width=100, css_classes=["gv-seeds"],
+        self._seeds = pn.widgets.IntInput(label="noise seeds", value=state.scenario.seeds, width=100, css_classes=["gv-seeds"],
                                           description=f"Number of noise realisations (1–{MAX_SEEDS}); the ranking shows their "
                                                       "mean ± spread. Ignored without noise.")
-        self._seed = pn.widgets.IntInput(name="first seed", value=state.scenario.seed, width=90,
+        self._seed = pn.widgets.IntInput(label="first seed", value=state.scenario.seed, width=90,
                                          description="Seeds used: first … first + n − 1 (reproducible noise)")
-        self._signal = pn.widgets.RadioButtonGroup.from_param(state.param.signal, options=SIGNAL_NAMES, name="signal shown",
-                                                              button_type="primary", button_style="outline",
+        self._signal = pn.widgets.RadioButtonGroup.from_param(state.param.signal, options=SIGNAL_NAMES, label="signal shown",
+                                                              color="primary", variant="outline",
                                                               sizing_mode="stretch_width")
-        self._n_harm = pn.widgets.TextInput(name="mesh harmonics removed (empty: all)", value="", width=140,
+        self._n_harm = pn.widgets.TextInput(label="mesh harmonics removed (empty: all)", value="", width=140,
                                             description="RES = RAW without the mesh harmonics 1…n (empty: all up to Nyquist)")
-        self._sb = pn.widgets.IntInput(name="sideband orders", value=state.scenario.sideband_orders, width=110,
+        self._sb = pn.widgets.IntInput(label="sideband orders", value=state.scenario.sideband_orders, width=110,
                                        description="DIFF = RES without the sidebands ±1…k around each mesh harmonic")
-        self._flank = pn.widgets.TextInput(name="flank area for labels [mm²]", value="", width=140,
+        self._flank = pn.widgets.TextInput(label="flank area for labels [mm²]", value="", width=140,
                                            description="Pitted-area labels are pit area / this flank area (paper: 194 mm²)")
         self._labels = pn.widgets.TextInput(
-            name="damage labels (empty: pitted area)", value="", sizing_mode="stretch_width", css_classes=["gv-labels"],
+            label="damage labels (empty: pitted area)", value="", sizing_mode="stretch_width", css_classes=["gv-labels"],
             description="One number per condition, in order, e.g. 0, 1, 2, 3 for the propagation stages; empty: each "
                         "condition's largest pitted-area fraction (docs/model.md §8). The ranking correlates the features with "
                         "these labels.")
-        self._preset_n = pn.widgets.IntInput(name="most damaged tooth n (presets)", value=3, width=130,
+        self._preset_n = pn.widgets.IntInput(label="most damaged tooth n (presets)", value=3, width=130,
                                              description="Tooth n of the presets (docs/model.md §3) used by 'reset to preset'")
-        self._add_cond = pn.widgets.Button(name="add condition", button_type="primary", width=130,
+        self._add_cond = pn.widgets.Button(label="add condition", color="primary", width=130,
                                            description="Append a healthy condition (then give it pits in the pit editor)")
         self._conditions = pn.Column(sizing_mode="stretch_width", css_classes=["gv-conditions"])
         self._cond_names: tuple[str, ...] = ()
@@ -205,8 +205,8 @@ class ScenarioPanel(pn.viewable.Viewer):
             label = f"{label} [{unit}]"
         css = [f"gv-field-{name}"]
         if isinstance(p, param.Integer):
-            return pn.widgets.IntInput(name=label, value=default, description=tip, sizing_mode="stretch_width", css_classes=css)
-        return pn.widgets.TextInput(name=label, value=_fmt(default), description=tip, sizing_mode="stretch_width",
+            return pn.widgets.IntInput(label=label, value=default, description=tip, sizing_mode="stretch_width", css_classes=css)
+        return pn.widgets.TextInput(label=label, value=_fmt(default), description=tip, sizing_mode="stretch_width",
                                     css_classes=css)
 
     # ---- callbacks --------------------------------------------------------------------------------------------
@@ -381,7 +381,7 @@ class ScenarioPanel(pn.viewable.Viewer):
             preset = pn.widgets.Select(options=["reset to…", *LEVELS], value="reset to…", width=105, margin=(2, 4),
                                        css_classes=[f"gv-cond-preset-{i}"],
                                        description="Replace this condition's pits by a preset level (docs/model.md §3)")
-            remove = pn.widgets.Button(name="✕", width=36, margin=(2, 4), button_type="light",
+            remove = pn.widgets.Button(label="✕", width=36, margin=(2, 4), color="light",
                                        css_classes=[f"gv-cond-remove-{i}"],
                                        description="Remove this condition (at least 3 are needed to rank features)")
             name.param.watch(self._callback(lambda v, i=i: self._rename(i, v)), "value")

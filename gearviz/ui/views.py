@@ -281,10 +281,10 @@ class WaveformView(FigureView):
         self.param.watch(self._on_change, ["arrangement"])
         self._controls = [pn.Row(
             pn.widgets.RadioButtonGroup.from_param(
-                state.param.signal, name="signal", options={v: k for k, v in SIGNAL_BUTTONS.items()},
-                button_type="primary", button_style="outline", width=360),
-            pn.widgets.RadioButtonGroup.from_param(self.param.arrangement, button_type="default",
-                                                   button_style="outline", width=280, css_classes=["gv-wave-arrangement"]),
+                state.param.signal, label="signal", options={v: k for k, v in SIGNAL_BUTTONS.items()},
+                color="primary", variant="outline", width=360),
+            pn.widgets.RadioButtonGroup.from_param(self.param.arrangement, color="default",
+                                                   variant="outline", width=280, css_classes=["gv-wave-arrangement"]),
             sizing_mode="stretch_width")]
 
     def _structure(self, res: StudyResult) -> Hashable:
@@ -367,10 +367,10 @@ class SpectrumView(FigureView):
         self.param.watch(self._on_change, ["unit", "harmonic", "sidebands"])
         self._controls = [pn.Row(
             pn.widgets.RadioButtonGroup.from_param(self.param.unit, options={"Hz": "Hz", "shaft orders": "order"},
-                                                   button_type="primary", button_style="outline", width=200),
-            pn.widgets.IntInput.from_param(self.param.harmonic, name="mesh harmonic h", width=140,
+                                                   color="primary", variant="outline", width=200),
+            pn.widgets.IntInput.from_param(self.param.harmonic, label="mesh harmonic h", width=140,
                                            description="Zoom around f_m·h"),
-            pn.widgets.IntInput.from_param(self.param.sidebands, name="sideband markers K", width=140,
+            pn.widgets.IntInput.from_param(self.param.sidebands, label="sideband markers K", width=140,
                                            description="Markers at f_m·h ± k·f_s, k = 1 … K"),
             sizing_mode="stretch_width")]
 
