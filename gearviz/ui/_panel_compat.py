@@ -1,13 +1,69 @@
 """Every use of a Panel or Bokeh internal, with the reason, in one place (tests/ui/test_panel_compat.py fails
-loudly when Panel changes them)."""
+loudly when Panel changes them).
+
+* :class:`OfflineVanilla` — the Vanilla template without its web font (a class attribute);
+* :func:`leave_out_mathjax` — no MathJax bundle with pages that hold Markdown (a module function replaced);
+* :func:`one_model_walk` — one model-graph walk for all of a page's roots (``Document.models.freeze``);
+* :func:`serve_own_stylesheets` — Panel's style sheets from this server, not its CDN (``patch_model_css``);
+* :func:`accept_one_connection_per_wakeup` — Tornado's accept batch (a module global).
+
+gearviz keeps its own objects beside Panel's, never as attributes set on them: a session's page and its
+components are a :class:`gearviz.ui.layout.Dashboard`.
+"""
 
 from __future__ import annotations
 
+from contextlib import AbstractContextManager
 from typing import Any
 
+import panel as pn
+import panel.io.resources as _pn_resources
 from panel.io.resources import CDN_DIST, LOCAL_DIST, patch_model_css
 
-__all__ = ["serve_own_stylesheets", "accept_one_connection_per_wakeup"]
+__all__ = ["OfflineVanilla", "leave_out_mathjax", "PANEL_USE_MATHJAX", "one_model_walk", "serve_own_stylesheets",
+           "accept_one_connection_per_wakeup"]
+
+
+class OfflineVanilla(pn.template.VanillaTemplate):
+    """Panel's Vanilla template without its web font (Lato from Google's font server).
+
+    The page must render offline, and a style sheet on an unreachable host holds the page's first paint; the
+    system font is used. The Panel internal: a template's external files are its class attribute ``_resources``
+    (emptied here). Its bundled files (``bundled/vanillatemplate/…``) are found through the class's bases, so the
+    subclass needs no other trick (it used to take Vanilla's ``__name__``; Panel 1.9 resolves the same files
+    without it, which the test checks).
+    """
+
+    _resources = {"css": {}}
+
+
+def _no_mathjax(roots: Any) -> bool:
+    return False
+
+
+#: Panel's own decision, kept for the test that it still asks for MathJax (tests/ui/test_panel_compat.py).
+PANEL_USE_MATHJAX = _pn_resources._panel_use_mathjax
+
+
+def leave_out_mathjax() -> None:
+    """Stop Panel from shipping MathJax with every page that holds a Markdown (HTML) pane.
+
+    Panel adds MathJax (1.8 MB of JavaScript, a part of the first render: docs/notes.md) whenever a page holds one
+    of its HTML models, in case it contains LaTeX (``panel.io.resources._panel_use_mathjax``, consulted by
+    ``bundle_resources``). The dashboard's texts hold none. A page that loads the ``mathjax`` extension
+    explicitly still gets it.
+    """
+    _pn_resources._panel_use_mathjax = _no_mathjax
+
+
+def one_model_walk(doc: Any) -> AbstractContextManager[None]:
+    """A context in which Bokeh recomputes ``doc``'s model graph once, at its end (``doc.models.freeze()``).
+
+    Without it Bokeh walks the whole document again for each root the template adds (its cost per session:
+    docs/notes.md). ``Document.models.freeze`` is public in Bokeh, but Panel's ``servable`` adding several roots
+    is what makes it pay here.
+    """
+    return doc.models.freeze()
 
 
 def serve_own_stylesheets(doc: Any) -> None:

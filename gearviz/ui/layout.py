@@ -19,14 +19,14 @@ import logging
 import time
 import zlib
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import panel as pn
-import panel.io.resources as _pn_resources
 
 from ..errors import InputError, excerpt
 from ..pipeline import Scenario, StudyResult
-from ._panel_compat import serve_own_stylesheets
+from ._panel_compat import OfflineVanilla, leave_out_mathjax, one_model_walk, serve_own_stylesheets
 from .pit_editor import PitEditor
 from .scenario import ScenarioPanel
 from .state import SessionState
@@ -34,21 +34,10 @@ from .views import SpectrumView, StiffnessView, WaveformView
 
 log = logging.getLogger("gearviz.ui")
 
+# The dashboard's Markdown holds no LaTeX: no MathJax bundle with its pages (gearviz/ui/_panel_compat.py).
+leave_out_mathjax()
 
-class OfflineVanilla(pn.template.VanillaTemplate):
-    """Panel's Vanilla template without its web font (Lato from Google): the page must render offline, and a
-    style sheet on an unreachable host holds the page's first paint; the system font is used."""
-
-    _resources = {"css": {}}
-
-
-OfflineVanilla.__name__ = "VanillaTemplate"   # Panel finds the template's bundled files by the class name
-
-# Panel ships MathJax (1.8 MB of JavaScript, a part of the first render: docs/notes.md) with every page that holds a
-# Markdown pane, in case it contains LaTeX. The dashboard's texts hold none, so the bundle is left out.
-_pn_resources._panel_use_mathjax = lambda roots: False
-
-__all__ = ["encode_scenario", "decode_scenario", "session_state", "build_dashboard", "serve", "features_csv",
+__all__ = ["encode_scenario", "decode_scenario", "session_state", "Dashboard", "build_dashboard", "serve", "features_csv",
            "ranking_csv", "HELP", "MAX_LINK_BYTES"]
 
 MAX_LINK_BYTES = 2_000_000
@@ -304,9 +293,32 @@ def measured_view(state: SessionState) -> Any:
     return MeasuredPanel(state)
 
 
+@dataclass(frozen=True)
+class Dashboard:
+    """One session's page and what it is built from (:func:`build_dashboard`; :func:`serve` adds it to the session).
+
+    Attributes
+    ----------
+    template
+        The page (Panel's Vanilla template without its web font).
+    state
+        The session state every component reads.
+    scenario, pits, stiffness, waveform, spectrum
+        The components of the sidebar and of the first two tabs.
+    """
+
+    template: OfflineVanilla
+    state: SessionState
+    scenario: ScenarioPanel
+    pits: PitEditor
+    stiffness: StiffnessView
+    waveform: WaveformView
+    spectrum: SpectrumView
+
+
 def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] | None = ranking_view,
-                    studies: Callable[[SessionState], Any] | None = studies_view) -> OfflineVanilla:
-    """The template of one session.
+                    studies: Callable[[SessionState], Any] | None = studies_view) -> Dashboard:
+    """The page of one session (``.template``) with its state and components.
 
     Parameters
     ----------
@@ -372,26 +384,22 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
         # no busy indicator: Panel's follows the process-wide busy state, so every student's edit would send a
         # patch to every open page; the status line shows this session's own progress
         header_background="#0072B5", busy_indicator=None)
-    template.gv = {"state": state, "scenario": scenario, "pits": pits, "stiffness": stiff, "waveform": wave,
-                   "spectrum": spec}
-    return template
+    return Dashboard(template=template, state=state, scenario=scenario, pits=pits, stiffness=stiff, waveform=wave,
+                     spectrum=spec)
 
 
-def serve(page: pn.viewable.Viewable) -> None:
-    """Add ``page`` to the session's document (``.servable()``) with one model-graph walk for the whole page.
-
-    Without the freeze Bokeh walks the whole document again for each of the template's roots (its cost per
-    session: docs/notes.md).
-    """
+def serve(page: Dashboard) -> None:
+    """Add ``page.template`` to the session's document (``.servable()``) with one model-graph walk for the whole page
+    (:func:`~gearviz.ui._panel_compat.one_model_walk`), and tie the session state to the session."""
     doc = pn.state.curdoc
     if doc is None:
-        page.servable()
+        page.template.servable()
         return
-    with doc.models.freeze():
-        page.servable()
+    with one_model_walk(doc):
+        page.template.servable()
         if doc.session_context is not None:
             serve_own_stylesheets(doc)
-    state = getattr(page, "gv", {}).get("state")
-    if state is not None and doc.session_context is not None:
+    if doc.session_context is not None:
+        state = page.state
         state.attach(doc.add_next_tick_callback)     # edits evaluated off the loop from now on (state.py)
         doc.on_session_destroyed(lambda ctx: state.close())

@@ -6,7 +6,15 @@ import panel as pn
 from bokeh.document import Document
 from bokeh.models import ImportedStyleSheet
 
-from gearviz.ui._panel_compat import accept_one_connection_per_wakeup, cdn_prefix, serve_own_stylesheets
+from gearviz.ui._panel_compat import (
+    PANEL_USE_MATHJAX,
+    OfflineVanilla,
+    accept_one_connection_per_wakeup,
+    cdn_prefix,
+    leave_out_mathjax,
+    one_model_walk,
+    serve_own_stylesheets,
+)
 
 
 def test_style_sheets_are_rewritten_from_the_cdn_to_this_server():
@@ -34,3 +42,55 @@ def test_tornado_reads_its_accept_batch_size_from_the_module_global():
         assert tornado.netutil._DEFAULT_BACKLOG == 1
     finally:
         tornado.netutil._DEFAULT_BACKLOG = old
+
+
+def _markdown_doc() -> Document:
+    """A document with a Markdown pane as a root (Panel looks at the roots only: a template's items are roots)."""
+    doc = Document()
+    doc.add_root(pn.pane.Markdown("no LaTeX here").get_root(doc))
+    return doc
+
+
+def test_mathjax_is_left_out_of_a_page_with_markdown():
+    import inspect
+
+    import panel.io.resources as res
+
+    assert "_panel_use_mathjax(roots)" in inspect.getsource(res.bundle_resources), \
+        "Panel no longer decides on MathJax by panel.io.resources._panel_use_mathjax"
+    doc = _markdown_doc()
+    assert PANEL_USE_MATHJAX(doc.roots), "Panel no longer adds MathJax for a Markdown pane: leave_out_mathjax can go"
+    old = res._panel_use_mathjax
+    try:
+        res._panel_use_mathjax = PANEL_USE_MATHJAX
+        with_it = res.bundle_resources(doc.roots, res.Resources(mode="server"))
+        leave_out_mathjax()
+        without = res.bundle_resources(doc.roots, res.Resources(mode="server"))
+    finally:
+        res._panel_use_mathjax = old
+    assert any("mathjax" in str(f).lower() for f in with_it.js_files), "the bundle no longer names MathJax"
+    assert not any("mathjax" in str(f).lower() for f in without.js_files), without.js_files
+
+
+def test_offline_template_has_vanillas_files_without_the_web_font():
+    vanilla = pn.template.VanillaTemplate
+    assert any("fonts.googleapis.com" in u for u in vanilla._resources["css"].values()), \
+        "Vanilla no longer loads a web font: OfflineVanilla can go"
+    theirs = vanilla().resolve_resources(cdn=False)
+    ours = OfflineVanilla().resolve_resources(cdn=False)
+    assert not any("googleapis" in u for u in ours["css"].values()), ours["css"]
+    assert ours["css"] == {k: u for k, u in theirs["css"].items() if "googleapis" not in u}
+    assert ours["js"] == theirs["js"] and ours["js_modules"] == theirs["js_modules"]
+    assert any("bundled/vanillatemplate/" in u for u in ours["css"].values()), ours["css"]
+    page = OfflineVanilla(title="t", main=[pn.pane.Markdown("x")])
+    assert page._template == vanilla._template, "the subclass must render Vanilla's page"
+
+
+def test_one_model_walk_defers_the_model_graph_to_its_end():
+    doc = Document()
+    with one_model_walk(doc):
+        doc.add_root(pn.Column(pn.pane.Markdown("a"), pn.widgets.Button(label="b")).get_root(doc))
+        doc.add_root(pn.Row(pn.pane.Markdown("c")).get_root(doc))
+        inside = len(doc.models)
+    assert inside == 0, "Bokeh recomputed the model graph inside Document.models.freeze()"
+    assert len(doc.models) > 2
