@@ -283,7 +283,7 @@ def ranking_view(state: SessionState) -> Any:
 
 def studies_view(state: SessionState) -> Any:
     """The damping and noise studies view (imported when its tab is first opened)."""
-    from .ranking_view import StudiesView
+    from .studies_view import StudiesView
     return StudiesView(state)
 
 

@@ -12,8 +12,9 @@ import panel as pn
 import pytest
 from playwright.sync_api import expect
 
-from gearviz.ui.ranking_view import RankingView, StudiesView
+from gearviz.ui.ranking_view import RankingView
 from gearviz.ui.state import SessionState
+from gearviz.ui.studies_view import StudiesView
 
 pytestmark = pytest.mark.ui
 

@@ -13,16 +13,13 @@ from gearviz.features import FEATURE_NAMES, feature_index
 from gearviz.pipeline import FeatureScore, Scenario, shared_pipeline
 from gearviz.ranking import normalised_trend
 from gearviz.studies import damping_insensitive, damping_study, noise_study, recommended_features, stable_features
-from gearviz.ui.ranking_view import (
+from gearviz.ui.ranking_table import (
     ROUNDOFF_NOTE,
-    RankingView,
-    StudiesView,
     condition_ticks,
     heatmap_features,
     indicator_of,
     is_unstable,
     ranking_frame,
-    roundoff_features,
     signal_type,
     sparkline_svg,
     study_frame,
@@ -30,7 +27,9 @@ from gearviz.ui.ranking_view import (
     study_lists,
     trend_frame,
 )
+from gearviz.ui.ranking_view import RankingView
 from gearviz.ui.state import SessionState
+from gearviz.ui.studies_view import StudiesView
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +76,7 @@ def test_ranking_frame_follows_the_ranking(result):
 
 
 def test_roundoff_features_are_flagged(result):
-    tiny = roundoff_features(result)
+    tiny = result.negligible  # the pipeline's round-off decision (negligible_features), unscored
     assert tiny == {"RAW-F3", "RES-F3", "DIFF-F3", "FSB-F3"}  # the means of the four zero-mean signals
     for f in tiny:
         assert np.abs(result.mean_features[feature_index(f)]).max() < 1e-9 * result.mean_features[
