@@ -23,7 +23,7 @@ def _build_one_page() -> None:
     with set_curdoc(doc):
         page = layout.build_dashboard(layout.session_state())
         with doc.models.freeze():
-            page.server_doc(doc)
+            page.template.server_doc(doc)
     doc.to_json()
 
 
