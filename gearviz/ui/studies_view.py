@@ -75,7 +75,7 @@ class StudiesView(pn.viewable.Viewer):
         self.state = state
         self._requested = False
         self._lock = threading.Lock()
-        self.button = pn.widgets.Button(label="Run studies", color="primary", icon="player-play", width=160)
+        self.button = pn.widgets.Button(label="Run studies", color="primary", width=160)
         self.button.on_click(self._on_click)
         self._spinner = pn.indicators.LoadingSpinner(value=False, size=28, margin=(8, 10), visible=False)
         self._status = pn.pane.Markdown("", margin=(8, 10))
