@@ -109,13 +109,11 @@ def test_a_label_that_is_not_a_number_names_the_condition():
     assert _field(Scenario.from_dict, d).field == "moderate.label"
 
 
-@pytest.mark.parametrize("link", ["", "%%%", "AAAA", _link("[1,2]"), _link("[" * 5000), _link('{"seeds": 1e400}'),
+@pytest.mark.parametrize("link", ["%%%", "AAAA", _link("[1,2]"), _link("[" * 5000), _link('{"seeds": 1e400}'),
                                   "A" * 10_000_000])
 def test_a_broken_link_opens_the_default_scenario_with_a_message(link):
     from gearviz.ui.layout import session_state
 
-    if not link:
-        pytest.skip("an empty link is no link")
     state = session_state(link)
     assert state.scenario == Scenario() and "link" in state.error and len(state.error) < 400
 
