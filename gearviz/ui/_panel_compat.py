@@ -73,10 +73,14 @@ def serve_own_stylesheets(doc: Any) -> None:
     (``panel.io.server.server_html_page_for_session``). With ``--num-procs`` the websocket of a page may reach another
     process than its HTML request did; that process builds the session from the websocket alone, and its style
     sheets would stay on cdn.holoviz.org, which an offline classroom cannot reach. Rewriting them here, when the
-    page is built, is what the HTML render would do (and it still may, harmlessly, afterwards).
+    page is built, is what the HTML render would do (and it still may, harmlessly, afterwards); the same prefix is
+    left where Panel looks for it when it makes a model later in the session.
     """
     for root in doc.roots:
         patch_model_css(root, dist_url=LOCAL_DIST)
+    # models made later in the session (a card opened, a loading spinner, a new figure) take their style sheets'
+    # prefix from here (panel.reactive: doc._template_variables['dist_url'], else the CDN)
+    doc._template_variables.setdefault("dist_url", LOCAL_DIST)
 
 
 def cdn_prefix() -> str:

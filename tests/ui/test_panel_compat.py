@@ -27,6 +27,10 @@ def test_style_sheets_are_rewritten_from_the_cdn_to_this_server():
     urls = [s.url for r in doc.roots for s in r.select({"type": ImportedStyleSheet})]
     assert urls and not any("cdn.holoviz.org" in u for u in urls), urls
     assert all(u.startswith("static/extensions/panel/") for u in urls if "panel" in u), urls
+    later = pn.pane.Markdown("made later in the session")     # Panel reads the prefix from the document
+    model = later.get_root(doc)
+    late = [s.url for s in model.select({"type": ImportedStyleSheet})]
+    assert late and not any("cdn.holoviz.org" in u for u in late), late
 
 
 def test_tornado_reads_its_accept_batch_size_from_the_module_global():
