@@ -26,9 +26,13 @@ from gearviz.pipeline import DYNAMICS_FIELDS, PAIR_FIELDS, Pipeline, Scenario
 from gearviz.pitting import PitLayout
 from gearviz.ranking import rank_features
 
-_N = int(os.environ.get("GEARVIZ_FUZZ_EXAMPLES", "150"))  # more for a longer campaign
-FAST = settings(max_examples=_N, deadline=None, suppress_health_check=list(HealthCheck), database=None)
-SLOW = settings(max_examples=max(12, _N // 10), deadline=None, suppress_health_check=list(HealthCheck), database=None)
+_N = int(os.environ.get("GEARVIZ_FUZZ_EXAMPLES", "150"))  # more (and random) for a longer campaign
+# CI runs the same bounded examples every time (a red CI must mean a changed program); a campaign explores anew
+_FIXED = "GEARVIZ_FUZZ_EXAMPLES" not in os.environ
+FAST = settings(max_examples=_N, deadline=None, suppress_health_check=list(HealthCheck), database=None,
+                derandomize=_FIXED)
+SLOW = settings(max_examples=max(12, _N // 10), deadline=None, suppress_health_check=list(HealthCheck), database=None,
+                derandomize=_FIXED)
 
 _SCALARS = {"zeta", "snr_db", "seeds", "seed", "n_harmonics", "sideband_orders", "flank_area_mm2"}
 _USER_FIELD = re.compile(
