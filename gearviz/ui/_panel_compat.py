@@ -21,7 +21,7 @@ import panel.io.resources as _pn_resources
 from panel.io.resources import CDN_DIST, LOCAL_DIST, patch_model_css
 
 __all__ = ["OfflineVanilla", "leave_out_mathjax", "PANEL_USE_MATHJAX", "one_model_walk", "serve_own_stylesheets",
-           "accept_one_connection_per_wakeup"]
+           "accept_one_connection_per_wakeup", "local_styles_for_detached_models"]
 
 
 class OfflineVanilla(pn.template.VanillaTemplate):
@@ -100,3 +100,17 @@ def accept_one_connection_per_wakeup() -> None:
     import tornado.netutil
 
     tornado.netutil._DEFAULT_BACKLOG = 1
+
+
+def local_styles_for_detached_models() -> None:
+    """Give a Panel model that has no document this server's style-sheet prefix instead of Panel's CDN.
+
+    ``panel.reactive`` takes the prefix from the model's document (``doc._template_variables['dist_url']``) and falls
+    back to the CDN when there is none. A pane on a tab that is not shown (``Tabs(dynamic=True)``) keeps a model
+    outside the document; updating it (a new result rewrites the ranking view's Markdown) gave it CDN style sheets,
+    which the browser fetched from cdn.holoviz.org when the tab came back (found by the browser test that refuses
+    every off-loopback request). In a served dashboard the fallback is this server's own files.
+    """
+    import panel.reactive
+
+    panel.reactive.CDN_DIST = LOCAL_DIST

@@ -26,7 +26,13 @@ import panel as pn
 
 from ..errors import InputError, excerpt
 from ..pipeline import Scenario, StudyResult
-from ._panel_compat import OfflineVanilla, leave_out_mathjax, one_model_walk, serve_own_stylesheets
+from ._panel_compat import (
+    OfflineVanilla,
+    leave_out_mathjax,
+    local_styles_for_detached_models,
+    one_model_walk,
+    serve_own_stylesheets,
+)
 from .pit_editor import PitEditor
 from .scenario import ScenarioPanel
 from .state import SessionState
@@ -399,6 +405,7 @@ def serve(page: Dashboard) -> None:
         page.template.servable()
         if doc.session_context is not None:
             serve_own_stylesheets(doc)
+            local_styles_for_detached_models()
     if doc.session_context is not None:
         state = page.state
         state.attach(doc.add_next_tick_callback)     # edits evaluated off the loop from now on (state.py)

@@ -93,8 +93,11 @@ def click_tab(pg, name: str) -> None:
 
 
 def no_traceback(pg) -> None:
+    """No traceback on the page, no script error, and no request off the loopback host so far (every tab and
+    button a test has used: an offline classroom must get everything from the server)."""
     assert "Traceback" not in deep_text(pg), "a server traceback reached the page"
     assert not pg.js_errors, pg.js_errors
+    assert not getattr(pg, "blocked", []), f"the page requested hosts other than the loopback: {pg.blocked}"
 
 
 def changed(a: list, b: list, tol: float = 1e-12) -> list[int]:

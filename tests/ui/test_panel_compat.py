@@ -98,3 +98,23 @@ def test_one_model_walk_defers_the_model_graph_to_its_end():
         inside = len(doc.models)
     assert inside == 0, "Bokeh recomputed the model graph inside Document.models.freeze()"
     assert len(doc.models) > 2
+
+
+def test_a_detached_model_is_updated_with_this_servers_style_sheets(monkeypatch):
+    import inspect
+
+    import panel.reactive
+
+    from gearviz.ui._panel_compat import local_styles_for_detached_models
+
+    src = inspect.getsource(panel.reactive.Reactive._get_properties)
+    assert "dist_url = CDN_DIST" in src, "Panel changed its style-sheet fallback"
+    monkeypatch.setattr(panel.reactive, "CDN_DIST", panel.reactive.CDN_DIST)   # restored after the test
+    md = pn.pane.Markdown("a")
+    model = md.get_root(None)                       # no document, as a pane on a hidden tab
+    before = [s.url for s in model.stylesheets if isinstance(s, ImportedStyleSheet)]
+    assert any("cdn.holoviz.org" in u for u in before), before
+    local_styles_for_detached_models()
+    md.object = "b"
+    after = [s.url for s in md.get_root(None).stylesheets if isinstance(s, ImportedStyleSheet)]
+    assert after and not any("cdn.holoviz.org" in u for u in after), after
