@@ -188,10 +188,13 @@ def _report_controls(state: SessionState) -> list[pn.viewable.Viewable]:
         note.value = "running the damping and noise studies and drawing the report (≈ 6 s) …"
         t0 = time.perf_counter()
 
-        def done_building(page: str | None, problem: str) -> None:
+        def done_building(page: str | None, error: Exception | str | None) -> None:
             build.loading, build.disabled = False, False
             if page is None:
-                note.value = f"the report could not be built ({problem})"
+                if isinstance(error, Exception):
+                    log.error("report failed", exc_info=error)
+                    error = f"{type(error).__name__}: {error}"
+                note.value = f"the report could not be built ({error})"
                 return
             save.file = io.BytesIO(page.encode("utf-8"))
             save.visible = True
@@ -206,7 +209,7 @@ def _report_controls(state: SessionState) -> list[pn.viewable.Viewable]:
             def draw() -> str:
                 from ..report import scenario_report
                 return scenario_report(res, damp, noise)
-            run_long(state, draw, done_building)
+            state.run_long(draw, done_building)
         state.start_studies(done=studies_done)
 
     def on_scenario(*_: Any) -> None:
@@ -216,24 +219,6 @@ def _report_controls(state: SessionState) -> list[pn.viewable.Viewable]:
     build.on_click(on_build)
     state.param.watch(on_scenario, ["scenario"])
     return [build, save, note]
-
-
-def run_long(state: SessionState, work: Callable[[], Any], done: Callable[[Any, str], None]) -> None:
-    """``work()`` in the study pool (off the session's loop when there is one), then ``done(value, problem)`` on it."""
-    from .state import STUDY_POOL
-
-    def outcome(fut: Any) -> tuple[Any, str]:
-        try:
-            return fut.result(), ""
-        except Exception as e:  # noqa: BLE001 - a message, never a traceback
-            log.exception("long work failed")
-            return None, f"{type(e).__name__}: {e}"
-    if state._schedule is None:
-        fut = STUDY_POOL.submit(work)
-        done(*outcome(fut))
-        return
-    fut = STUDY_POOL.submit(work)
-    fut.add_done_callback(lambda f: state._schedule(lambda: None if state._closed else done(*outcome(f))))
 
 
 def _sync_url(state: SessionState) -> None:

@@ -199,8 +199,7 @@ class SessionState(param.Parameterized):
         def check(what: str) -> Callable[[str, float], None]:
             def progress(stage: str, frac: float) -> None:
                 if token is not self._study_token:
-                    raise Cancelled()
-                self._progress = f"{what}: {stage}"
+                    raise Cancelled(f"{what}: {stage}")
             return progress
         scheduler = env_scheduler()
         d = damping_study(sc, pipeline=self.pipeline, scheduler=scheduler, progress=check("damping study"))
@@ -220,30 +219,37 @@ class SessionState(param.Parameterized):
                 done(self.damping is not None)
             return None
         sc, token = self.scenario, self._study_token
-        self._progress = "studies waiting for a free worker"
         self.status = "studies queued"
-        fut = STUDY_POOL.submit(self._studies, sc, token)
+
+        def finished(tables: tuple[StudyTable, StudyTable] | None, error: Exception | None) -> None:
+            ok = False
+            if token is self._study_token:
+                if error is None and tables is not None:
+                    ok = self._store_studies(*tables)
+                elif error is not None and not isinstance(error, Cancelled):
+                    self._study_failed(error)
+            if done:
+                done(ok)
+        return self.run_long(lambda: self._studies(sc, token), finished)
+
+    def run_long(self, work: Callable[[], Any], done: Callable[[Any, Exception | None], None]) -> Future:
+        """``work()`` in :data:`STUDY_POOL`, then ``done(value, error)`` on the session's loop (at once, waiting for
+        the work, without a loop); nothing is called back once the session has closed."""
+        fut = STUDY_POOL.submit(work)
 
         def finish(f: Future) -> None:
-            ok = False
+            if self._closed:
+                return
             try:
-                if token is not self._study_token or self._closed:
-                    return
-                ok = self._store_studies(*f.result())
-            except Cancelled:
-                pass
-            except Exception as e:  # noqa: BLE001
-                self._study_failed(e)
-            finally:
-                if done and not self._closed:
-                    done(ok)
-        fut.add_done_callback(lambda f: self._schedule(lambda: finish(f)))
+                value, error = f.result(), None
+            except Exception as e:  # noqa: BLE001 - handed to done, never raised into the page
+                value, error = None, e
+            done(value, error)
+        if self._schedule is None:
+            finish(fut)
+        else:
+            fut.add_done_callback(lambda f: self._schedule(lambda: finish(f)))
         return fut
-
-    @property
-    def progress_text(self) -> str:
-        """What the long work is doing now (read by a periodic callback; never pushed from the worker)."""
-        return getattr(self, "_progress", "")
 
     def run_studies(self) -> None:
         """Compute the damping and noise studies of the current scenario here and now (cached by the pipeline)."""
@@ -269,5 +275,5 @@ class SessionState(param.Parameterized):
         return True
 
     def _study_failed(self, e: Exception) -> None:
-        log.exception("study failed")
+        log.error("study failed", exc_info=e)
         self.error = f"study failed: {e}"

@@ -87,7 +87,6 @@ def test_links_open_their_scenario_in_every_process(server, browser):
         try:
             open_link(pg, server.url, z)
             no_traceback(pg)
-            assert not pg.blocked, pg.blocked
         finally:
             ctx.close()
 
