@@ -63,6 +63,13 @@ class SessionState(param.Parameterized):
     noise = param.ClassSelector(class_=StudyTable, allow_None=True, doc="Noise study of the scenario")
     compute_time = param.Number(0.0, doc="Wall time of the last evaluation [s]")
     computations = param.Integer(0, doc="Evaluations started by this session (coalesced edits are not counted)")
+    # shared by the teaching components (each view reads them; one writer each)
+    focus = param.String("", doc="Name of the condition the views emphasise ('' = all alike); set by the "
+                                 "propagation player")
+    baseline = param.ClassSelector(class_=StudyResult, allow_None=True,
+                                   doc="A pinned result the views draw dashed beside the live one (compare)")
+    measured = param.Parameter(None, doc="The analysed measured record shown beside the model's conditions "
+                                         "(None: no record); set by the measured-record panel")
 
     def __init__(self, pipeline: Pipeline | None = None, scenario: Scenario | None = None,
                  schedule: Callable[[Callable[[], None]], None] | None = None, **params: Any) -> None:
