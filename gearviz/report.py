@@ -22,6 +22,7 @@ from bokeh.layouts import column
 from bokeh.models import Div
 from bokeh.resources import INLINE
 
+from .palette import condition_color
 from .pipeline import StudyResult
 from .ranking import normalised_trend
 from .signals import SIGNAL_KEYS, SIGNAL_LABELS, amplitude_spectrum
@@ -36,8 +37,9 @@ _W = 1100
 def _stiffness_fig(res: StudyResult) -> hv.Overlay:
     geo = res.scenario.geometry()
     th = sample_revolution(64, geo)
-    curves = [hv.Curve((np.degrees(th), ms(th) / 1e9), "pinion angle (deg)", "k_t (GN/m)", label=c.name)
-              for c, ms in zip(res.scenario.conditions, res.stiffness, strict=True)]
+    curves = [hv.Curve((np.degrees(th), ms(th) / 1e9), "pinion angle (deg)", "k_t (GN/m)", label=c.name).opts(
+                  color=condition_color(i))
+              for i, (c, ms) in enumerate(zip(res.scenario.conditions, res.stiffness, strict=True))]
     return hv.Overlay(curves).opts(title="Mesh stiffness over one pinion revolution (Eq. 9)")
 
 
@@ -45,30 +47,38 @@ def _waveform_fig(res: StudyResult) -> hv.Layout:
     plots = []
     for key in SIGNAL_KEYS:
         curves = []
-        for c, s in zip(res.scenario.conditions, res.signals[0], strict=True):
+        for i, (c, s) in enumerate(zip(res.scenario.conditions, res.signals[0], strict=True)):
             n = s.points_per_rev
             curves.append(hv.Curve((np.degrees(s.angle[:n] - s.angle[0]), s[key][:n] * 1e9), "pinion angle (deg)",
-                                   "displacement (nm)", label=c.name))
+                                   "displacement (nm)", label=c.name).opts(color=condition_color(i)))
         plots.append(hv.Overlay(curves).opts(title=f"{SIGNAL_LABELS[key]} over one revolution"))
     return hv.Layout(plots).cols(1).opts(shared_axes=False)
 
 
 def _spectrum_fig(res: StudyResult) -> hv.Layout:
+    """The RAW spectrum and its zoom around f_m, the conditions' lines dodged side by side (as the dashboard's)."""
     full, zoom = [], []
-    palette = hv.Cycle.default_cycles["default_colors"]
-    for i, (c, s) in enumerate(zip(res.scenario.conditions, res.signals[0], strict=True)):
+    conds = res.scenario.conditions
+    n = len(conds)
+    for i, (c, s) in enumerate(zip(conds, res.signals[0], strict=True)):
         f, a = amplitude_spectrum(s.raw, s.fs)
         keep = f <= 6 * s.mesh_freq
-        full.append(hv.Curve((f[keep], a[keep] * 1e9), "frequency (Hz)", "amplitude (nm)", label=c.name))
+        full.append(hv.Curve((f[keep], a[keep] * 1e9), "frequency (Hz)", "amplitude (nm)", label=c.name).opts(
+            color=condition_color(i)))
         near = np.abs(f - s.mesh_freq) <= 6 * s.shaft_freq
-        zoom.append(hv.Spikes((f[near], a[near] * 1e9), "frequency (Hz)", "amplitude (nm)", label=c.name).opts(
-            color=palette[i % len(palette)], line_width=3))
+        step = float(f[1] - f[0])
+        x = f[near] + (i - (n - 1) / 2) * 0.8 * step / n   # each condition's line beside the others, not on top
+        zoom.append(hv.Segments((x, np.zeros(x.size), x, a[near] * 1e9, f[near]),
+                                ["frequency (Hz)", "amplitude (nm)", "x1", "y1"], ["line (Hz)"], label=c.name).opts(
+            color=condition_color(i), line_width=max(2, 12 // n)))
     s0 = res.signals[0][0]
-    marks = hv.Overlay([hv.VLine(s0.mesh_freq + k * s0.shaft_freq).opts(color="grey", line_dash="dotted", line_width=1)
-                        for k in range(-5, 6)])
+    marks = hv.Overlay([hv.VLine(s0.mesh_freq + k * s0.shaft_freq).opts(
+        color="#d62728" if k == 0 else "#2ca02c", line_dash="dashed" if k == 0 else "dotted", line_width=1)
+        for k in range(-5, 6)])
     return hv.Layout([
         hv.Overlay(full).opts(title="RAW amplitude spectrum", logy=False),
-        (hv.Overlay(zoom) * marks).opts(title="Sidebands around the mesh frequency (markers at f_m ± k·f_s)"),
+        (hv.Overlay(zoom) * marks).opts(title="Sidebands around the mesh frequency: red f_m, green f_m ± k·f_s "
+                                              "(conditions side by side at each line)"),
     ]).cols(1).opts(shared_axes=False)
 
 
@@ -83,11 +93,23 @@ def _trend_fig(res: StudyResult, top: int = 6) -> hv.Overlay:
     return hv.Overlay(curves).opts(title=f"Normalised trends of the best {top} features")
 
 
-def _study_fig(study: StudyTable, features: Sequence[str], xlabel: str, title: str) -> hv.HeatMap:
+def _study_fig(study: StudyTable, features: Sequence[str], xlabel: str, title: str) -> hv.Overlay:
+    """|PCC| heat map of ``features`` over the study's settings, each cell carrying its signed PCC."""
     rows = [(k, f, abs(v) if v is not None else np.nan, v if v is not None else np.nan)
             for f in features for k, v in zip(study.keys, study.pcc(f), strict=True)]
-    return hv.HeatMap(rows, [xlabel, "feature"], ["|PCC|", "PCC"]).opts(
-        title=title, colorbar=True, cmap="viridis", tools=["hover"], xrotation=0)
+    mags = np.array([r[2] for r in rows], float)
+    ok = mags[np.isfinite(mags)]
+    lo, hi = (float(ok.min()), float(ok.max())) if ok.size else (0.0, 1.0)
+    span = hi - lo if hi > lo else 1.0
+    # viridis is dark at the low end: white ink there, near-black on the light (green-yellow) upper part
+    labels = [(k, f, "–" if not np.isfinite(m) else f"{p:.3f}",
+               "#222222" if not np.isfinite(m) or (m - lo) / span > 0.55 else "#ffffff")
+              for (k, f, m, p) in rows]
+    heat = hv.HeatMap(rows, [xlabel, "feature"], ["|PCC|", "PCC"]).opts(
+        title=title, colorbar=True, cmap="viridis", tools=["hover"], xrotation=0, clim=(lo, hi))
+    text = hv.Labels(labels, [xlabel, "feature"], ["PCC value", "ink"]).opts(
+        text_color="ink", text_font_size="9pt")
+    return (heat * text).opts(title=title)
 
 
 def figures(res: StudyResult, damping: StudyTable, noise: StudyTable, top: int = 15) -> list[tuple[str, object]]:
@@ -129,6 +151,7 @@ def report_html(res: StudyResult, table2: Mapping[str, Mapping[str, Sequence[flo
     hv.extension("bokeh", logo=False)
     opts = [hv.opts.Curve(width=_W, height=320, tools=["hover"], show_grid=True),
             hv.opts.Spikes(width=_W, height=320, tools=["hover"]),
+            hv.opts.Segments(width=_W, height=320, tools=["hover"]),
             hv.opts.HeatMap(width=_W, height=420),
             hv.opts.Overlay(legend_position="right", width=_W, height=320)]
     sc = res.scenario
@@ -151,10 +174,13 @@ def report_html(res: StudyResult, table2: Mapping[str, Mapping[str, Sequence[flo
     blocks: list = [intro]
     for heading, fig in figures(res, damping, noise):
         blocks.append(Div(text=f"<h2>{html.escape(heading)}</h2>", width=_W))
-        blocks.append(hv.render(fig.opts(*opts), backend="bokeh"))
+        fig = fig.opts(*opts)
+        if heading in ("Damping effect", "Noise effect"):
+            fig = fig.opts(hv.opts.Overlay(height=460, legend_position="right"))
+        blocks.append(hv.render(fig, backend="bokeh"))
     ranked = [r for r in res.ranking if r.pcc is not None]
-    blocks.append(Div(width=_W, text=(
-        f"<h2>Ranking ({html.escape(noise_text)}, top 30 by |PCC|)</h2>" + _table(
+    blocks.append(Div(width=_W, text=(   # each Div renders in its own shadow root: it needs its own style sheet
+        _CSS + f"<h2>Ranking ({html.escape(noise_text)}, top 30 by |PCC|)</h2>" + _table(
             ["rank", "feature", "PCC", "Spearman", "monotonicity"],
             [[i + 1, r.feature, r.pcc, r.spearman, r.monotonicity] for i, r in enumerate(ranked[:30])])
         + "<h2>Stable features (worst |PCC| over the SNR levels)</h2>" + _table(

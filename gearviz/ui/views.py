@@ -31,6 +31,7 @@ import param
 from bokeh.models import BasicTicker, ColorBar, FactorRange, Legend, LegendItem, LinearColorMapper
 from bokeh.palettes import Reds256
 
+from ..palette import PALETTE, condition_color  # noqa: F401  (re-exported: the views' colours live in the core)
 from ..pipeline import StudyResult
 from ..signals import SIGNAL_LABELS as _SIGNAL_LABELS
 from ..signals import amplitude_spectrum, order_spectrum
@@ -42,16 +43,9 @@ log = logging.getLogger("gearviz.ui")
 __all__ = ["condition_color", "stiffness_curve", "reduction", "spectrum", "signal_curve",
            "StiffnessView", "WaveformView", "SpectrumView"]
 
-PALETTE = ("#4d4d4d", "#e6a100", "#e0601b", "#b2182b", "#762a83", "#2166ac", "#1b7837", "#8c510a")
-
 SIGNAL_LABELS = {"y1": "y1 − y1,static", **_SIGNAL_LABELS}
 
 POINTS_PER_PERIOD = 64
-
-
-def condition_color(i: int) -> str:
-    """Colour of condition ``i`` in every view (healthy reference grey, then warm colours)."""
-    return PALETTE[i % len(PALETTE)]
 
 
 # ---------------------------------------------------------------------------------------------------

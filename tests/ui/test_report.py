@@ -1,7 +1,14 @@
 """report.html of `gearviz reproduce` opens offline in Chromium and shows every figure."""
 
+import base64
+import gzip
+import json
+import re
 from pathlib import Path
 
+import numpy as np
+
+from gearviz.palette import PALETTE
 from gearviz.reproduce import reproduce
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
@@ -9,8 +16,69 @@ COUNT_CANVASES = ("(() => { let n = 0; const walk = r => r.querySelectorAll('*')
                   " if (e.tagName === 'CANVAS') n++; if (e.shadowRoot) walk(e.shadowRoot); }); walk(document); return n; })()")
 
 
+def _models(html_text):
+    """Every Bokeh model of the report's embedded document (the JSON Bokeh renders from)."""
+    m = re.search(r'<script type="application/json" id="[^"]*">\s*(.*?)\s*</script>', html_text, re.S)
+    out = []
+
+    def walk(o):
+        if isinstance(o, dict):
+            if o.get("type") == "object":
+                out.append(o)
+            for v in o.values():
+                walk(v)
+        elif isinstance(o, list):
+            for v in o:
+                walk(v)
+    walk(json.loads(m.group(1)))
+    return out
+
+
+def _column(source, name):
+    entries = dict(source["attributes"]["data"]["entries"])
+    v = entries[name]
+    if isinstance(v, dict) and v.get("type") == "ndarray":
+        raw = base64.b64decode(v["array"]["data"])
+        return np.frombuffer(gzip.decompress(raw) if raw[:2] == b"\x1f\x8b" else raw, dtype=v["dtype"])
+    return v
+
+
+def _check_report_content(text):
+    """The report's figures use the dashboard's colours, dodge the sideband bars and label the heat-map cells."""
+    models = _models(text)
+    glyph_color = {}
+    for r in (m for m in models if m["name"] == "GlyphRenderer"):
+        g = r["attributes"]["glyph"]
+        color = g["attributes"].get("line_color", {})
+        glyph_color.setdefault(r["attributes"].get("name"), set()).add(
+            color.get("value") if isinstance(color, dict) else color)
+    for i, cond in enumerate(("perfect", "slight", "moderate", "severe")):
+        assert glyph_color[cond] == {PALETTE[i]}, (cond, glyph_color[cond])   # one colour per condition, everywhere
+    # sideband zoom: one Segment glyph per condition, the bars of one spectral line side by side, not on top
+    segs = [r for r in models if r["name"] == "GlyphRenderer" and r["attributes"]["glyph"]["name"] == "Segment"]
+    assert len(segs) == 4
+    # (HoloViews writes "frequency (Hz)" as frequency_left_parenthesis_Hz_right_parenthesis)
+    x0 = [_column(r["attributes"]["data_source"], "frequency_left_parenthesis_Hz_right_parenthesis") for r in segs]
+    line = [_column(r["attributes"]["data_source"], "line_left_parenthesis_Hz_right_parenthesis") for r in segs]
+    assert all(np.array_equal(line[0], li) for li in line)
+    gaps = np.diff(np.stack(x0), axis=0)
+    assert np.all(gaps > 0) and np.all(gaps < np.diff(line[0]).min() / 4)
+    # heat maps: every cell carries its signed PCC as text, ink light on the dark cells and dark on the light ones
+    texts = [r for r in models if r["name"] == "GlyphRenderer" and r["attributes"]["glyph"]["name"] == "Text"]
+    assert len(texts) == 2
+    for r in texts:
+        src = r["attributes"]["data_source"]
+        values = list(_column(src, "PCC_value"))
+        ink = list(_column(src, "text_color"))
+        assert len(values) == 15 * 4 and all(re.fullmatch(r"-?\d\.\d{3}|–", v) for v in values)
+        assert set(ink) <= {"#222222", "#ffffff"}
+        mags = [abs(float(v)) if v != "–" else np.nan for v in values]
+        assert ink[int(np.nanargmin(mags))] == "#ffffff" and ink[int(np.nanargmax(mags))] == "#222222"
+
+
 def test_report_opens_offline_with_every_figure(browser, tmp_path):
     reproduce(tmp_path, seeds=1, quiet=True)
+    _check_report_content((tmp_path / "report.html").read_text())
     ctx = browser.new_context(viewport={"width": 1200, "height": 900})
     requested = []
 
