@@ -11,7 +11,7 @@ stage          key                                                              
 =============  ====================================================================  ==========================
 stiffness      (geometry, per-tooth pit keys) – per tooth inside :mod:`.stiffness`    a tooth's pits change
 simulation     (geometry, pit keys of that condition, :class:`DynamicsParams`)         pair, dynamics, its pits
-signals        (simulation key, SNR, seed, harmonics, sideband orders)                 + noise or signal options
+signals        (simulation key, SNR, seed, harmonics, sideband orders, noise ref.)     + noise or signal options
 features       (signal keys of all conditions, healthy index)                         any of the above
 ranking        (features, labels) – cheap, not cached                                 labels or features
 =============  ====================================================================  ==========================
@@ -43,11 +43,11 @@ from .geometry import GearPair, PairGeometry, derive
 from .params import check_param
 from .pitting import LEVELS, PAPER_FLANK_AREA_MM2, PitLayout, pitted_area_fraction, preset_layout, validate_layout
 from .ranking import FeatureScore, check_labels, rank_features
-from .signals import SIGNAL_KEYS, SIGNAL_LABELS, SNR_RANGE_DB, SignalSet, make_signals
+from .signals import SIGNAL_KEYS, SIGNAL_LABELS, SNR_RANGE_DB, SignalSet, make_signals, noise_reference_var
 from .stiffness import MeshStiffness, mean_healthy_stiffness, mesh_stiffness
 
 __all__ = ["Condition", "Scenario", "Pipeline", "StudyResult", "FeatureScore", "shared_pipeline",
-           "default_conditions", "PAIR_FIELDS", "DYNAMICS_FIELDS", "negligible_features"]
+           "default_conditions", "PAIR_FIELDS", "DYNAMICS_FIELDS", "NOISE_REFERENCES", "negligible_features"]
 
 PAIR_FIELDS: tuple[str, ...] = tuple(n for n in GearPair.param if n != "name")
 DYNAMICS_FIELDS: tuple[str, ...] = tuple(n for n in DynamicsConfig.param if n not in ("name", "zeta"))
@@ -57,6 +57,10 @@ Progress = Callable[[str, float], None]
 #: Per-scenario limits (also the per-session limits of a shared server, docs/deploy.md).
 MAX_CONDITIONS = 12
 MAX_SEEDS = 64
+
+#: What the SNR of the added noise refers to (docs/model.md §6): ``"each"`` condition's own RAW variance (the
+#: paper's reading, the default) or the first (healthy) condition's, the same absolute noise for every condition.
+NOISE_REFERENCES: tuple[str, ...] = ("each", "reference")
 MAX_NAME_CHARS = 40
 #: Largest total analysed: samples per record × conditions × noise seeds.
 MAX_WORK_SAMPLES = 40_000_000
@@ -159,6 +163,10 @@ class Scenario:
     seeds, seed
         Number of noise realisations and the first seed (seeds ``seed … seed + seeds − 1``); ignored
         without noise.
+    noise_reference
+        What the SNR refers to (:data:`NOISE_REFERENCES`): ``"each"`` (default, the paper's) scales the noise to
+        each condition's own RAW variance; ``"reference"`` to the first (healthy) condition's, so every
+        condition gets the same absolute noise (docs/model.md §6).
     n_harmonics, sideband_orders
         Signal options of :func:`gearviz.signals.make_signals`.
     flank_area_mm2
@@ -173,6 +181,7 @@ class Scenario:
     seeds: int = 1
     seed: int = 0
     n_harmonics: int | None = None
+    noise_reference: str = "each"
     sideband_orders: int = 1
     flank_area_mm2: float = PAPER_FLANK_AREA_MM2
 
@@ -185,6 +194,10 @@ class Scenario:
             set_(self, "snr_db", check_range("snr_db", self.snr_db, *SNR_RANGE_DB, unit=" dB"))
         set_(self, "seeds", check_int("seeds", self.seeds, 1, MAX_SEEDS))
         set_(self, "seed", check_int("seed", self.seed, 0, 2**31))
+        if not isinstance(self.noise_reference, str) or self.noise_reference not in NOISE_REFERENCES:
+            raise InputError("noise_reference", "must be 'each' (the noise scaled to each condition's own variance, "
+                                                "the paper's) or 'reference' (to the first, healthy condition's), got "
+                                                f"{excerpt(self.noise_reference)}")
         if self.n_harmonics is not None:
             set_(self, "n_harmonics", check_int("n_harmonics", self.n_harmonics, 1, 1000))
         set_(self, "sideband_orders", check_int("sideband_orders", self.sideband_orders, 1, 100))
@@ -243,7 +256,7 @@ class Scenario:
         return {"pair": dict(self.pair), "conditions": [c.to_dict() for c in self.conditions], "zeta": self.zeta,
                 "dynamics": dict(self.dynamics), "snr_db": self.snr_db, "seeds": self.seeds, "seed": self.seed,
                 "n_harmonics": self.n_harmonics, "sideband_orders": self.sideband_orders,
-                "flank_area_mm2": self.flank_area_mm2}
+                "flank_area_mm2": self.flank_area_mm2, "noise_reference": self.noise_reference}
 
     def to_json(self, **kw: Any) -> str:
         return json.dumps(self.to_dict(), **kw)
@@ -349,8 +362,10 @@ class Pipeline:
         return (geo, self.pair_stiffness(geo, layout).keys, dyn)
 
     def _signal_key(self, geo: PairGeometry, layout: PitLayout, dyn: DynamicsParams, snr_db: float | None,
-                    seed: int | None, n_harmonics: int | None, sideband_orders: int) -> tuple:
-        return (self._record_key(geo, layout, dyn), snr_db, seed, n_harmonics, sideband_orders)
+                    seed: int | None, n_harmonics: int | None, sideband_orders: int,
+                    noise_ref_var: float | None = None) -> tuple:
+        return (self._record_key(geo, layout, dyn), snr_db, seed, n_harmonics, sideband_orders,
+                None if snr_db is None else noise_ref_var)
 
     def record(self, geo: PairGeometry, layout: PitLayout, dyn: DynamicsParams) -> DynamicsResult:
         """The steady-state record of one condition, cached by (geometry, per-tooth pit keys, ``dyn``)."""
@@ -358,18 +373,20 @@ class Pipeline:
                                         lambda: simulate_dynamics(self.pair_stiffness(geo, layout), _kbar(geo), dyn))
 
     def signals(self, geo: PairGeometry, layout: PitLayout, dyn: DynamicsParams, snr_db: float | None = None,
-                seed: int | None = None, n_harmonics: int | None = None, sideband_orders: int = 1) -> SignalSet:
+                seed: int | None = None, n_harmonics: int | None = None, sideband_orders: int = 1,
+                noise_ref_var: float | None = None) -> SignalSet:
         """RAW/RES/DIFF/FSB of one condition (docs/model.md §6), cached by the record key and the options.
 
-        ``seed=None`` stands for seed 0 (the seed only matters with noise).
+        ``seed=None`` stands for seed 0 (the seed only matters with noise). ``noise_ref_var`` [m²] is the
+        variance the SNR refers to (``None``: this condition's own RAW; see :data:`NOISE_REFERENCES`).
         """
-        key = self._signal_key(geo, layout, dyn, snr_db, seed, n_harmonics, sideband_orders)
+        key = self._signal_key(geo, layout, dyn, snr_db, seed, n_harmonics, sideband_orders, noise_ref_var)
 
         def compute() -> SignalSet:
             r = self.record(geo, layout, dyn)
             return make_signals(r.t, r.theta, r.y1, n_rev=r.n_rev, Z1=geo.pinion.Z, snr_db=snr_db,
                                 seed=0 if seed is None else seed, n_harmonics=n_harmonics,
-                                sideband_orders=sideband_orders)
+                                sideband_orders=sideband_orders, noise_ref_var=noise_ref_var)
         return self.sigs.get_or_compute(key, compute)
 
     # --- the same stages for condition ``i`` of a scenario --------------------------------------------
@@ -379,13 +396,20 @@ class Pipeline:
     def simulation(self, sc: Scenario, i: int) -> DynamicsResult:
         return self.record(sc.geometry(), sc.conditions[i].layout, sc.dynamics_params())
 
+    def noise_ref_var(self, sc: Scenario) -> float | None:
+        """The variance the scenario's SNR refers to [m²]: the first (healthy) condition's RAW variance with
+        ``noise_reference="reference"`` and noise; ``None`` (each condition's own) otherwise."""
+        if sc.snr_db is None or sc.noise_reference == "each":
+            return None
+        return noise_reference_var(self.simulation(sc, 0).y1)
+
     def _sig_key(self, sc: Scenario, i: int, seed: int | None) -> tuple:
         return self._signal_key(sc.geometry(), sc.conditions[i].layout, sc.dynamics_params(), sc.snr_db, seed,
-                                sc.n_harmonics, sc.sideband_orders)
+                                sc.n_harmonics, sc.sideband_orders, self.noise_ref_var(sc))
 
     def signal_set(self, sc: Scenario, i: int, seed: int | None = None) -> SignalSet:
         return self.signals(sc.geometry(), sc.conditions[i].layout, sc.dynamics_params(), sc.snr_db, seed,
-                            sc.n_harmonics, sc.sideband_orders)
+                            sc.n_harmonics, sc.sideband_orders, self.noise_ref_var(sc))
 
     def feature_values(self, sc: Scenario, seed: int | None = None) -> np.ndarray:
         """The (114, n_conditions) feature matrix of one noise realisation."""

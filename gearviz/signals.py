@@ -65,6 +65,7 @@ __all__ = [
     "envelope_from_rfft",
     "one_sided_scale",
     "add_noise",
+    "noise_reference_var",
     "make_signals",
 ]
 
@@ -311,7 +312,7 @@ def _check_seed(seed: object) -> int:
     return check_int("seed", seed, 0, 2**32 - 1)
 
 
-def add_noise(y: ArrayLike, snr_db: float | None, seed: int = 0) -> NDArray[np.float64]:
+def add_noise(y: ArrayLike, snr_db: float | None, seed: int = 0, reference_var: float | None = None) -> NDArray[np.float64]:
     """Add seeded white Gaussian noise at a given SNR (docs/model.md §6).
 
     Parameters
@@ -319,10 +320,14 @@ def add_noise(y: ArrayLike, snr_db: float | None, seed: int = 0) -> NDArray[np.f
     y
         Signal (1-D, finite).
     snr_db
-        Signal-to-noise ratio [dB] in ``[-60, 200]``; the noise power is ``var(y)/10^(snr_db/10)``.
-        ``None`` means no noise (a copy of ``y`` is returned).
+        Signal-to-noise ratio [dB] in ``[-60, 200]``; the noise power is ``var(y)/10^(snr_db/10)``
+        (or ``reference_var/10^(snr_db/10)``). ``None`` means no noise (a copy of ``y`` is returned).
     seed
         Integer ≥ 0 for :func:`numpy.random.default_rng`: the same seed gives the identical output.
+    reference_var
+        The variance the SNR refers to [unit of ``y`` squared], finite and ≥ 0; ``None`` (the paper's reading):
+        ``var(y)``, the signal's own. A given value (e.g. the healthy record's variance) puts the same absolute
+        noise on every signal (docs/model.md §6, noise reference).
 
     Returns
     -------
@@ -332,11 +337,24 @@ def add_noise(y: ArrayLike, snr_db: float | None, seed: int = 0) -> NDArray[np.f
     snr = _check_snr(snr_db)
     seed = _check_seed(seed)
     a = _as_signal("y", y, min_len=1)
+    if reference_var is not None:
+        reference_var = check_range("reference_var", reference_var, 0.0, None)
     if snr is None:
         return a.copy()
-    sigma = math.sqrt(float(np.var(a)) / 10.0 ** (snr / 10.0))
+    power = float(np.var(a)) if reference_var is None else reference_var
+    sigma = math.sqrt(power / 10.0 ** (snr / 10.0))
     rng = np.random.default_rng(seed)
     return a + sigma * rng.standard_normal(a.size)
+
+
+def noise_reference_var(y1: ArrayLike) -> float:
+    """The variance a record's RAW has, ``var(y1 − mean y1)`` [m²]: the noise reference of the healthy record.
+
+    Computed exactly as :func:`make_signals` computes the power of its own RAW, so the healthy condition's
+    noise is the same whether the noise refers to each condition or to the healthy one.
+    """
+    yy = _as_signal("y1", y1, min_len=1)
+    return float(np.var(yy - float(np.mean(yy))))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -410,7 +428,7 @@ class SignalSet(Mapping):
 def make_signals(t: ArrayLike, theta: ArrayLike, y1: ArrayLike, n_rev: int = 4, Z1: int = 19,
                  snr_db: float | None = None, seed: int = 0, n_harmonics: int | None = None,
                  sideband_orders: int = 1, *, points_per_rev: int | None = None,
-                 method: str = "cubic") -> SignalSet:
+                 method: str = "cubic", noise_ref_var: float | None = None) -> SignalSet:
     """RAW, RES, DIFF and FSB of a simulated steady-state record (docs/model.md §6).
 
     Steps: remove the mean of ``y1``; add noise (:func:`add_noise`, power ``var(RAW)/10^(SNR/10)``);
@@ -434,6 +452,8 @@ def make_signals(t: ArrayLike, theta: ArrayLike, y1: ArrayLike, n_rev: int = 4, 
         Decomposition options, see :func:`decompose`.
     points_per_rev, method
         Resampling options, see :func:`order_resample`.
+    noise_ref_var
+        Variance the SNR refers to [m²] (:func:`add_noise`'s ``reference_var``); ``None``: this record's RAW.
 
     Returns
     -------
@@ -457,7 +477,7 @@ def make_signals(t: ArrayLike, theta: ArrayLike, y1: ArrayLike, n_rev: int = 4, 
     seed = _check_seed(seed)
 
     offset = float(np.mean(yy))
-    y_time = add_noise(yy - offset, snr, seed)
+    y_time = add_noise(yy - offset, snr, seed, reference_var=noise_ref_var)
     angle, y_ang = order_resample(th, y_time, n_rev, points_per_rev, method=method)
     dec = decompose(y_ang, n_rev, Z1, n_harmonics, sideband_orders)
 
