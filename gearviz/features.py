@@ -83,6 +83,7 @@ __all__ = [
     "SIGNAL_LABELS",
     "TRIM_PROPORTION",
     "feature_index",
+    "feature_info",
     "signal_indicators",
     "normalized_moment",
     "envelope_batch",
@@ -112,6 +113,10 @@ class Indicator:
         Definition as implemented (plain text).
     signals
         Signal labels (``"RAW"``, ``"RES"``, ``"DIFF"``, ``"FSB"``) it is computed on.
+    unit
+        Unit of the value for the model's signals, displacements in m (docs/model.md §6–§7): ``"m"``, ``"m²"``,
+        ``"m³"``, ``"m⁴"``, ``"Hz"`` or ``"-"`` (dimensionless). A measured record's features are in powers of
+        its own unit instead.
     """
 
     number: int
@@ -119,6 +124,7 @@ class Indicator:
     name: str
     formula: str
     signals: tuple[str, ...]
+    unit: str = "-"
 
 
 _META: tuple[tuple[str, str, tuple[str, ...]], ...] = (
@@ -160,10 +166,14 @@ _META: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("NB4*", "m4(e) / m2(healthy e)²", ("FSB",)),
 )
 
+# unit of F1 … F36 for a signal in m (docs/model.md §7: F7 = m_2, F19 = m_3, F20 = m_4, F24–F26 in Hz; ratios "-")
+_UNITS: tuple[str, ...] = (("m",) * 6 + ("m²",) + ("m",) * 4 + ("-",) * 7 + ("m³", "m⁴", "m", "-", "m")
+                           + ("Hz",) * 3 + ("-",) * 10)
+
 #: The 36 indicators of docs/model.md §7 (index i is F(i+1)).
 INDICATORS: tuple[Indicator, ...] = tuple(
-    Indicator(number=i + 1, key=f"F{i + 1}", name=name, formula=formula, signals=sigs)
-    for i, (name, formula, sigs) in enumerate(_META)
+    Indicator(number=i + 1, key=f"F{i + 1}", name=name, formula=formula, signals=sigs, unit=unit)
+    for i, ((name, formula, sigs), unit) in enumerate(zip(_META, _UNITS, strict=True))
 )
 
 #: The 114 feature names in the fixed row order of :func:`feature_matrix`.
@@ -178,6 +188,14 @@ _NAME_INDEX = {name: i for i, name in enumerate(FEATURE_NAMES)}
 #: Rows of F1–F26 of each signal (index of :data:`gearviz.signals.SIGNAL_KEYS`) in :func:`feature_matrix`.
 _SIGNAL_ROWS = tuple(slice(_NAME_INDEX[f"{lab}-F1"], _NAME_INDEX[f"{lab}-F26"] + 1) for lab in _ALL4)
 _RES, _DIFF, _FSB = (SIGNAL_KEYS.index(k) for k in ("res", "diff", "fsb"))
+
+
+def feature_info(name: str) -> tuple[str, Indicator]:
+    """The signal label (``"RAW"`` … ``"FSB"``) and the :class:`Indicator` of feature ``name`` (``"DIFF-F29"``
+    → ``("DIFF", FM4)``, its name, formula and unit; docs/model.md §7); :class:`InputError` if unknown."""
+    feature_index(name)
+    signal, key = name.split("-")
+    return signal, INDICATORS[int(key[1:]) - 1]
 
 
 def feature_index(name: str) -> int:

@@ -156,7 +156,8 @@ def report_html(res: StudyResult, table2: Mapping[str, Mapping[str, Sequence[flo
             hv.opts.Overlay(legend_position="right", width=_W, height=320)]
     sc = res.scenario
     geo = sc.geometry()
-    noise_text = "no noise" if sc.snr_db is None else f"SNR {sc.snr_db:g} dB, {sc.seeds} seed(s)"
+    noise_text = "no noise" if sc.snr_db is None else f"SNR {sc.snr_db:g} dB, {sc.seeds} seed(s)" + (
+        ", noise scaled to the first (healthy) condition's variance" if sc.noise_reference == "reference" else "")
     label_text = ("given per condition" if any(c.label is not None for c in sc.conditions)
                   else "largest pitted-area fraction")
     periods = max((len(v) for parts in table2.values() for v in parts.values()), default=0)

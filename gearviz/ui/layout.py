@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import base64
 import binascii
-import csv
 import io
 import logging
 import time
@@ -25,7 +24,7 @@ from typing import Any
 import panel as pn
 
 from ..errors import InputError, excerpt
-from ..pipeline import Scenario, StudyResult
+from ..pipeline import Scenario
 from ._panel_compat import (
     OfflineVanilla,
     leave_out_mathjax,
@@ -33,6 +32,7 @@ from ._panel_compat import (
     one_model_walk,
     serve_own_stylesheets,
 )
+from .downloads import features_csv, ranking_csv  # re-exported: the CSV downloads live in downloads.py
 from .pit_editor import PitEditor
 from .scenario import ScenarioPanel
 from .state import SessionState
@@ -122,29 +122,6 @@ def session_state(link: str | None = None) -> SessionState:
     if problem:
         state.error = f"the link's scenario could not be used ({problem}); showing the default scenario"
     return state
-
-
-def features_csv(res: StudyResult) -> str:
-    """The 114 features (mean over noise seeds) per condition, with the labels as the first row."""
-    out = io.StringIO()
-    w = csv.writer(out)
-    names = [c.name for c in res.scenario.conditions]
-    w.writerow(["feature", *names])
-    w.writerow(["label", *[f"{v:.6g}" for v in res.labels]])
-    for f, row in zip(res.feature_names, res.mean_features, strict=True):
-        w.writerow([f, *[repr(float(v)) for v in row]])
-    return out.getvalue()
-
-
-def ranking_csv(res: StudyResult) -> str:
-    """The ranking rows (sorted by |PCC|; unscored features last with the reason)."""
-    out = io.StringIO()
-    cols = ["rank", "feature", "pcc", "spearman", "monotonicity", "pcc_mean", "pcc_std", "reason"]
-    w = csv.DictWriter(out, fieldnames=cols)
-    w.writeheader()
-    for k, r in enumerate(res.ranking, 1):
-        w.writerow({"rank": k, "reason": "", **r.to_dict()})
-    return out.getvalue()
 
 
 def _downloads(state: SessionState) -> pn.Column:

@@ -393,10 +393,11 @@ def test_09_downloads_hold_the_scenario_on_screen(page_factory, app_url):
     # scenario JSON, features and ranking CSV
     assert Scenario.from_json(_download(pg, ".gv-dl-scenario")) == sc
     feats = _download(pg, ".gv-dl-features").splitlines()
-    assert feats[0] == "feature,perfect,slight,moderate,severe" and feats[1].startswith("label,0,")
-    assert len(feats) == 2 + 114
+    assert feats[0] == "feature,signal,indicator,unit,perfect,slight,moderate,severe"
+    assert feats[1].startswith("label,,damage label: largest pitted-area fraction") and ",dimensionless,0," in feats[1]
+    assert len(feats) == 2 + 114 and feats[2 + 7].startswith("RAW-F8,RAW,standard deviation,m,")
     rank = _download(pg, ".gv-dl-ranking").splitlines()
-    assert rank[0].startswith("rank,feature,pcc,spearman,monotonicity") and len(rank) == 1 + 114
+    assert rank[0].startswith("rank,feature,signal,indicator,unit,pcc,spearman,monotonicity") and len(rank) == 1 + 114
     # the report: built on demand (studies + figures), then saved; it describes this scenario
     pg.locator(".gv-report-build button").first.click()
     wait_until(lambda: "report ready" in deep_text(pg, ".gv-report-note"), 120, "the report to be built")

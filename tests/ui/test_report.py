@@ -103,3 +103,42 @@ def test_report_opens_offline_with_every_figure(browser, tmp_path):
     assert not errors
     assert requested == [(tmp_path / "report.html").as_uri()]  # self-contained: nothing else is fetched
     ctx.close()
+
+
+def test_csv_downloads_name_every_feature_with_its_unit():
+    """The dashboard's features and ranking CSV: signal, indicator name and unit per row, first column ``feature``,
+    the label row saying what the labels are; values as the result holds them."""
+    import csv
+    import io
+
+    from gearviz.features import FEATURE_NAMES
+    from gearviz.pipeline import Pipeline, Scenario
+    from gearviz.ui.downloads import features_csv, ranking_csv
+    from gearviz.ui.layout import features_csv as re_exported
+
+    assert re_exported is features_csv
+    res = Pipeline().run(Scenario())
+    rows = list(csv.reader(io.StringIO(features_csv(res))))
+    assert rows[0] == ["feature", "signal", "indicator", "unit", "perfect", "slight", "moderate", "severe"]
+    assert rows[1][:4] == ["label", "", rows[1][2], "dimensionless"] and "largest pitted-area fraction" in rows[1][2]
+    np.testing.assert_allclose([float(v) for v in rows[1][4:]], res.labels, rtol=1e-5)
+    body = {r[0]: r for r in rows[2:]}
+    assert [r[0] for r in rows[2:]] == list(FEATURE_NAMES)
+    expect = {"RAW-F8": ("RAW", "standard deviation", "m"), "RES-F7": ("RES", "variance", "m²"),
+              "DIFF-F20": ("DIFF", "fourth central moment", "m⁴"), "FSB-F24": ("FSB", "frequency centre", "Hz"),
+              "DIFF-F29": ("DIFF", "FM4", "dimensionless"), "FSB-F36": ("FSB", "NB4*", "dimensionless"),
+              "RAW-F14": ("RAW", "kurtosis", "dimensionless"), "RES-F11": ("RES", "interquartile range", "m")}
+    for f, cols in expect.items():
+        assert tuple(body[f][1:4]) == cols, f
+    i8 = FEATURE_NAMES.index("RAW-F8")
+    np.testing.assert_array_equal([float(v) for v in body["RAW-F8"][4:]], res.mean_features[i8])
+    # a standard deviation in m is the square root of the variance in m²
+    np.testing.assert_allclose(np.square([float(v) for v in body["RAW-F8"][4:]]),
+                               [float(v) for v in body["RAW-F7"][4:]], rtol=1e-12)
+    rank = list(csv.DictReader(io.StringIO(ranking_csv(res))))
+    assert list(rank[0])[:5] == ["rank", "feature", "signal", "indicator", "unit"] and len(rank) == 114
+    assert all((r["signal"], r["indicator"], r["unit"]) == tuple(body[r["feature"]][1:4]) for r in rank)
+    # labels typed by the user are said to be given
+    given = Pipeline().run(Scenario(conditions=tuple(c.__class__(c.name, c.layout, float(k))
+                                                     for k, c in enumerate(Scenario().conditions))))
+    assert "given per condition" in list(csv.reader(io.StringIO(features_csv(given))))[1][2]
