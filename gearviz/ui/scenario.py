@@ -138,6 +138,13 @@ class ScenarioPanel(pn.viewable.Viewer):
         self._seeds = pn.widgets.IntInput(label="noise seeds", value=state.scenario.seeds, width=100, css_classes=["gv-seeds"],
                                           description=f"Number of noise realisations (1–{MAX_SEEDS}); the ranking shows their "
                                                       "mean ± spread. Ignored without noise.")
+        self._noise_ref = pn.widgets.RadioButtonGroup(   # what the SNR refers to (docs/model.md §6, noise reference)
+            options={"each condition": "each", "the healthy condition": "reference"},
+            value=state.scenario.noise_reference, color="primary", variant="outline", sizing_mode="stretch_width",
+            css_classes=["gv-noise-ref"], description="Each condition (the paper's): the noise power is each record's "
+            "own variance / 10^(SNR/10). The healthy condition: the first condition's variance for all, the same "
+            "absolute noise as a real sensor adds (docs/model.md §6)")
+        self._noise_ref_tip = pn.widgets.TooltipIcon(value=self._noise_ref.description, margin=(8, 0))
         self._seed = pn.widgets.IntInput(label="first seed", value=state.scenario.seed, width=90,
                                          description="Seeds used: first … first + n − 1 (reproducible noise)")
         self._signal = pn.widgets.RadioButtonGroup.from_param(state.param.signal, options=SIGNAL_NAMES, label="signal shown",
@@ -172,6 +179,7 @@ class ScenarioPanel(pn.viewable.Viewer):
         self._snr.param.watch(self._callback(self._set_snr_choice), "value")
         self._snr_db.param.watch(self._callback(self._set_snr_text), "value")
         self._seeds.param.watch(self._callback(lambda v: self._submit(seeds=v)), "value")
+        self._noise_ref.param.watch(self._callback(lambda v: self._submit(noise_reference=v)), "value")
         self._seed.param.watch(self._callback(lambda v: self._submit(seed=v)), "value")
         self._n_harm.param.watch(self._callback(
             lambda v: self._submit(n_harmonics=parse_number(v, allow_none=True, integer=True, field="n_harmonics"))), "value")
@@ -419,6 +427,7 @@ class ScenarioPanel(pn.viewable.Viewer):
             set_value(self._snr, next((k for k, v in SNR_LEVELS.items() if v == sc.snr_db), "custom"))
             set_value(self._snr_db, _fmt(sc.snr_db))
             set_value(self._seeds, sc.seeds)
+            set_value(self._noise_ref, sc.noise_reference)
             set_value(self._seed, sc.seed)
             set_value(self._n_harm, _fmt(sc.n_harmonics))
             set_value(self._sb, sc.sideband_orders)
@@ -459,6 +468,7 @@ class ScenarioPanel(pn.viewable.Viewer):
             pn.pane.Markdown("### Gear pair", margin=(0, 5)), *(self._pair_w[n] for n in COMMON_PAIR),
             pn.pane.Markdown("### Operating point and noise", margin=(0, 5)), self._zeta, self._zeta_slider,
             pn.pane.Markdown("noise (SNR)", margin=(0, 10)), self._snr, pn.Row(self._snr_db, self._seeds),
+            pn.Row(pn.pane.Markdown("noise scaled to", margin=(0, 10)), self._noise_ref_tip), self._noise_ref,
             pn.pane.Markdown("signal shown", margin=(0, 10)), self._signal,
             pn.pane.Markdown("### Health conditions", margin=(0, 5)), self._conditions,
             pn.Row(self._add_cond, self._preset_n), advanced, sizing_mode="stretch_width")
@@ -467,7 +477,7 @@ class ScenarioPanel(pn.viewable.Viewer):
     def widgets(self) -> dict[str, pn.widgets.Widget]:
         """Pair and dynamics widgets by field name (for tests)."""
         return {**self._pair_w, **self._dyn_w, "zeta": self._zeta, "snr": self._snr, "snr_db": self._snr_db,
-                "seeds": self._seeds}
+                "seeds": self._seeds, "noise_reference": self._noise_ref}
 
 
 def _resize(layout: PitLayout, z1: int) -> PitLayout:

@@ -142,3 +142,46 @@ def test_csv_downloads_name_every_feature_with_its_unit():
     given = Pipeline().run(Scenario(conditions=tuple(c.__class__(c.name, c.layout, float(k))
                                                      for k, c in enumerate(Scenario().conditions))))
     assert "given per condition" in list(csv.reader(io.StringIO(features_csv(given))))[1][2]
+
+
+def test_noise_reference_widget_rescales_the_noise_and_rides_the_link(page_factory, app_url):
+    """Beside the SNR controls: "noise scaled to: each condition / the healthy condition". Switching to the healthy
+    condition's variance changes the damaged conditions' noisy waveforms (their noise is now the healthy one's),
+    leaves the healthy one's as it was, and the link carries the choice (decoded and restored on a new page)."""
+    import urllib.parse
+
+    from test_dashboard import cds, changed, deep_text, no_traceback, open_dashboard, wait_sources, wait_until
+
+    from gearviz.pipeline import Scenario
+    from gearviz.ui.layout import decode_scenario, encode_scenario
+
+    sc = Scenario(snr_db=-10.0)
+    pg = page_factory()
+    open_dashboard(pg, f"{app_url}?s={encode_scenario(sc)}")
+    wait_sources(pg, ["wave:perfect:source", "wave:severe:source"])
+    wait_until(lambda: "SNR -10 dB" in deep_text(pg, ".gv-status") or "SNR −10 dB" in deep_text(pg, ".gv-status"),
+               30, "the noisy scenario")
+    before = {n: cds(pg, f"wave:{n}:source")["w"] for n in ("perfect", "severe")}
+    buttons = pg.locator(".gv-noise-ref button")
+    assert buttons.count() == 2 and "each condition" in buttons.nth(0).inner_text()
+    assert "active" in (buttons.nth(0).get_attribute("class") or "")
+    buttons.nth(1).click()
+
+    def link():
+        q = urllib.parse.parse_qs(pg.evaluate("() => window.location.search").lstrip("?")).get("s")
+        return q and decode_scenario(q[0])
+    got = wait_until(lambda: (s := link()) and s.noise_reference == "reference" and s, 30, "the link to follow")
+    assert got == sc.replace(noise_reference="reference")
+    wait_until(lambda: changed(cds(pg, "wave:severe:source")["w"], before["severe"]), 30, "severe's noise rescaled")
+    assert cds(pg, "wave:perfect:source")["w"] == before["perfect"]     # the healthy condition's noise is the same
+    # severe's noisy RAW is less spread now: its noise is the healthy condition's (~3× less power), not its own
+    spread = {k: float(np.std(v)) for k, v in (("before", before["severe"]),
+                                                ("after", cds(pg, "wave:severe:source")["w"]))}
+    assert spread["after"] < 0.8 * spread["before"], spread
+    no_traceback(pg)
+    # a link with the choice opens with it selected
+    other = page_factory()
+    open_dashboard(other, f"{app_url}?s={encode_scenario(got)}")
+    wait_sources(other, ["wave:severe:source"])
+    assert "active" in (other.locator(".gv-noise-ref button").nth(1).get_attribute("class") or "")
+    no_traceback(other)
