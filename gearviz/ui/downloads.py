@@ -38,7 +38,7 @@ def features_csv(res: StudyResult) -> str:
     w.writerow(["feature", *FEATURE_COLUMNS, *(c.name for c in conds)])
     given = any(c.label is not None for c in conds)
     what = ("damage label given per condition (what the ranking correlates with)" if given else
-            "damage label: largest pitted-area fraction of a tooth (pit area / flank area, docs/model.md §8)")
+            "damage label: largest pitted-area fraction of a tooth (pit area / flank area; docs/model.md §8)")
     w.writerow(["label", "", what, "dimensionless", *[f"{v:.6g}" for v in res.labels]])
     for f, row in zip(res.feature_names, res.mean_features, strict=True):
         w.writerow([f, *feature_columns(f), *[repr(float(v)) for v in row]])
