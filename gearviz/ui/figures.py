@@ -22,7 +22,7 @@ from collections.abc import Callable, Hashable, Sequence
 from typing import Any
 
 import panel as pn
-from bokeh.models import ColumnDataSource, HoverTool, Model, PrintfTickFormatter, Range1d
+from bokeh.models import ColumnDataSource, DataRange1d, HoverTool, Model, PrintfTickFormatter, Range1d
 from bokeh.plotting import figure
 from panel.io.document import unlocked
 
@@ -31,7 +31,7 @@ from .state import SessionState
 
 log = logging.getLogger("gearviz.ui")
 
-__all__ = ["FigureView", "angle_range", "shared_range", "angle_figure", "plain_figure", "hover", "padded",
+__all__ = ["FigureView", "angle_range", "shared_range", "shared_data_range", "angle_figure", "plain_figure", "hover", "padded",
            "set_range", "ANGLE_LABEL", "ANGLE_BORDERS"]
 
 ANGLE_LABEL = "pinion angle (deg)"
@@ -52,6 +52,21 @@ def shared_range(state: SessionState, key: str) -> Range1d:
         per[key] = (Range1d(start=0.0, end=360.0, bounds=(0.0, 360.0), reset_start=0.0, reset_end=360.0)
                     if key == "angle" else Range1d(start=0.0, end=1.0))
     return per[key]
+
+
+def shared_data_range(state: SessionState, key: str) -> DataRange1d:
+    """A y range shared by the figures of one session that show the same quantity, fitted by the browser to the
+    data of its ``renderers`` inside the visible x window.
+
+    Give the figures ``window_axis="x"`` (Bokeh's windowed auto-ranging): a zoom or pan of the shared angle axis
+    then rescales y to what is on screen, in the browser without a server round trip; reset returns to the whole
+    revolution. ``only_visible``: a condition hidden from the legend no longer counts. Named ``<key>:y``.
+    """
+    per = _SHARED_RANGES.setdefault(state, {})
+    name = f"{key}:y"
+    if name not in per:
+        per[name] = DataRange1d(range_padding=0.06, only_visible=True, name=name)
+    return per[name]
 
 
 def angle_range(state: SessionState) -> Range1d:
@@ -129,6 +144,7 @@ class FigureView(pn.viewable.Viewer):
         self._holder = pn.Column(sizing_mode="stretch_width")
         self._controls: list[pn.viewable.Viewable] = []
         state.param.watch(self._on_change, list(self._watch))
+        state.param.watch(self._on_focus, ["focus"])
 
     # subclasses -------------------------------------------------------------------------------------
     def _structure(self, res: StudyResult) -> Hashable:
@@ -139,6 +155,9 @@ class FigureView(pn.viewable.Viewer):
 
     def _refresh(self, res: StudyResult) -> None:
         raise NotImplementedError
+
+    def _emphasise(self, res: StudyResult) -> None:
+        """Follow ``state.focus`` (glyph alphas and the like; no rebuild). Called after every refresh too."""
 
     # machinery --------------------------------------------------------------------------------------
     def source(self, name: str, columns: Sequence[str]) -> ColumnDataSource:
@@ -175,6 +194,16 @@ class FigureView(pn.viewable.Viewer):
         if self._shown:   # a view on a tab never opened does no work; it draws when first shown
             self.update()
 
+    def _on_focus(self, *_: Any) -> None:
+        res = self.state.result
+        if not self._shown or self._key is None or res is None:
+            return
+        try:
+            with unlocked():
+                self._emphasise(res)
+        except Exception:  # noqa: BLE001 - a view must never put a traceback on the page
+            log.exception("%s: focus failed", type(self).__name__)
+
     def _first_show(self) -> None:
         """Called by ``__panel__``: from now on the view follows the state."""
         self._shown = True
@@ -193,10 +222,12 @@ class FigureView(pn.viewable.Viewer):
                     self._sources, self._last = {}, {}
                     figs = self._build(res)
                     self._refresh(res)
+                    self._emphasise(res)
                     self._show(figs)
                     self._key = key
                 else:
                     self._refresh(res)
+                    self._emphasise(res)
             self._message.visible = False
         except Exception as e:  # noqa: BLE001 - a view must never put a traceback on the page
             log.exception("%s failed", type(self).__name__)

@@ -1,0 +1,180 @@
+"""The mesh stiffness view: k_t of every condition over one revolution (or ΔK against the reference), and the Eq. 10
+table below it."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Hashable
+from typing import Any
+
+import numpy as np
+import panel as pn
+from bokeh.models import BasicTicker, ColorBar, FactorRange, Legend, LegendItem, LinearColorMapper
+from bokeh.palettes import Reds256
+
+from ..pipeline import StudyResult
+from .curves import condition_color, reduction, stiffness_curve, stiffness_difference, teeth_text
+from .figures import FigureView, angle_figure, hover, plain_figure, shared_data_range
+from .lesson import (
+    BAND_COLUMNS,
+    PINNED_ALPHA,
+    PINNED_DASH,
+    Emphasis,
+    band_columns,
+    compare_controls,
+    contact_bands,
+    lesson_options,
+    pinned_pairs,
+)
+
+__all__ = ["StiffnessView", "KT_LABEL", "DKT_LABEL", "PERIOD_LABEL", "legend"]
+
+KT_LABEL = "mesh stiffness k_t (GN/m)"
+DKT_LABEL = "ΔK = k_t − k_t,ref (MN/m)"
+PERIOD_LABEL = "mesh period (period p starts when tooth p − 1 enters mesh)"
+KT_HEIGHT = 330
+
+
+def legend(fig: Any, items: list[LegendItem]) -> None:
+    """A legend between title and frame (never over the data), on two rows when long; click an entry to hide it."""
+    fig.add_layout(Legend(items=items, orientation="horizontal", click_policy="hide", label_text_font_size="11px",
+                          margin=0, padding=2, spacing=12, border_line_alpha=0,
+                          nrows=2 if len(items) > 6 else "auto"), "above")
+
+
+def difference_toggle(state: Any) -> pn.widgets.Toggle:
+    """The "difference from the reference" toggle (every copy is linked to the session's one option)."""
+    return pn.widgets.Toggle.from_param(lesson_options(state).param.difference, label="difference from reference",
+                                        width=230, css_classes=["gv-difference"])
+
+
+class StiffnessView(FigureView):
+    """k_t over one revolution for every condition with the single/double-pair zones, and the Eq. 10 table.
+
+    With *difference* on, the upper figure shows ΔK of every condition against the reference (the first one),
+    in MN/m. The y axis follows the visible angle window; the pitted teeth of the emphasised condition are
+    banded; a pinned baseline is drawn dashed.
+    """
+
+    _watch = ("result", "baseline")
+
+    def __init__(self, state: Any, **params: Any) -> None:
+        super().__init__(state, **params)
+        self._opts = lesson_options(state)
+        self._opts.param.watch(self._on_change, ["difference"])
+        self._emph = Emphasis()
+        self._toggle = difference_toggle(state)
+        self._controls = [pn.Row(self._toggle, compare_controls(state), sizing_mode="stretch_width")]
+
+    def _structure(self, res: StudyResult) -> Hashable:
+        pairs = tuple(n for _, _, n in pinned_pairs(res, self.state.baseline)[0])
+        return (tuple(c.name for c in res.scenario.conditions), res.stiffness[0].geo, self._opts.difference, pairs)
+
+    def _build(self, res: StudyResult) -> list[Any]:
+        geo = res.stiffness[0].geo
+        z = geo.pinion.Z
+        names = [c.name for c in res.scenario.conditions]
+        diff = self._opts.difference
+        self._emph.clear()
+        key = "dkt" if diff else "kt"
+        y_range = shared_data_range(self.state, key)
+        title = (f"Stiffness difference ΔK from '{names[0]}' over one pinion revolution" if diff
+                 else "Mesh stiffness k_t over one pinion revolution")
+        fig = angle_figure(self.state, title, KT_HEIGHT, DKT_LABEL if diff else KT_LABEL, z=z, y_range=y_range,
+                           window_axis="x")
+        d, dbl = math.degrees(geo.mesh_angle), math.degrees(geo.double_pair_angle)
+        x0 = np.arange(z) * d
+        zones = fig.vstrip(x0=x0, x1=x0 + dbl, fill_color="#9ecae1", fill_alpha=0.3, line_alpha=0, level="underlay")
+        bands = contact_bands(fig, self.source("contact", BAND_COLUMNS))
+        value = ("ΔK", "@k_t{0.000} MN/m") if diff else ("k_t", "@k_t{0.0000} GN/m")
+        items, lines = [], []
+        for i, n in enumerate(names):
+            if diff and i == 0:
+                continue
+            r = fig.line("angle", "k_t", source=self.source(f"{key}:{n}", ("angle", "k_t", "teeth")),
+                         color=condition_color(i), line_width=2, name=f"{key}:{n}")
+            fig.add_tools(hover([r], [("condition", n), ("pinion angle", "@angle{0.00} deg"), value,
+                                      ("teeth in mesh", "@teeth")]))
+            items.append(LegendItem(label=n, renderers=[self._emph.add(n, r)]))
+            lines.append(r)
+        for i, j, n in pinned_pairs(res, self.state.baseline)[0]:
+            if diff and (i == 0 or j == 0):
+                continue
+            r = fig.line("angle", "k_t", source=self.source(f"pin:{key}:{n}", ("angle", "k_t")), color=condition_color(i),
+                         line_width=1.5, line_dash=PINNED_DASH, name=f"pin:{key}:{n}")
+            items.append(LegendItem(label=f"pinned: {n}", renderers=[self._emph.add(n, r, PINNED_ALPHA)]))
+            r.glyph.line_alpha = PINNED_ALPHA
+            lines.append(r)
+        y_range.renderers = lines
+        legend(fig, [*items, LegendItem(label="shaded: two tooth pairs in contact", renderers=[zones]),
+                     LegendItem(label="pitted tooth in contact", renderers=[bands])])
+        self._fig = fig
+
+        rows = [f"{n} · {part}" for n in names[1:] for part in ("single", "double")]
+        self._cmap = LinearColorMapper(palette=Reds256[::-1], low=0.0, high=1.0)
+        table = plain_figure(f"Stiffness reduction per mesh period vs '{names[0]}' (Eq. 10, cf. paper Table 2)",
+                             90 + 24 * len(rows), PERIOD_LABEL, "condition · contact part", tools="save",
+                             x_range=(0.5, z + 0.5), y_range=FactorRange(*reversed(rows)))
+        src = self.source("eq10", ("period", "row", "zvalues", "text", "ink"))
+        cells = table.rect("period", "row", 1, 1, source=src, fill_color={"field": "zvalues", "transform": self._cmap},
+                           line_color="white", name="eq10")
+        table.text("period", "row", text="text", text_color="ink", source=src, text_align="center",
+                   text_baseline="middle", text_font_size="8pt")
+        table.add_tools(hover([cells], [("mesh period", "@period"), ("condition · part", "@row"),
+                                        ("Eq. 10 reduction δ", "@zvalues{0.00} %")]))
+        table.add_layout(ColorBar(color_mapper=self._cmap, title="δ (%)", width=12, ticker=BasicTicker()), "right")
+        table.xaxis.ticker = list(range(1, z + 1))
+        table.grid.visible = False
+        return [fig, table]
+
+    def _refresh(self, res: StudyResult) -> None:
+        conds = res.scenario.conditions
+        label = f"difference from '{conds[0].name}'"
+        if self._toggle.label != label:
+            self._toggle.label = label
+        if self._opts.difference:
+            ref = res.stiffness[0]
+            for c, ks in list(zip(conds, res.stiffness, strict=True))[1:]:
+                def delta(ks: Any = ks) -> dict[str, Any]:
+                    deg, dk = stiffness_difference(ks, ref)
+                    _, _, a, b = stiffness_curve(ks)
+                    return {"angle": deg, "k_t": dk, "teeth": teeth_text(a, b)}
+                self.put(f"dkt:{c.name}", (ks, ref), delta)
+        else:
+            for c, ks in zip(conds, res.stiffness, strict=True):
+                def curve(ks: Any = ks) -> dict[str, Any]:
+                    deg, k, a, b = stiffness_curve(ks)
+                    return {"angle": deg, "k_t": k, "teeth": teeth_text(a, b)}
+                self.put(f"kt:{c.name}", (ks,), curve)
+        base = self.state.baseline
+        for i, j, n in pinned_pairs(res, base)[0]:
+            if self._opts.difference:
+                if i and j:
+                    self.put(f"pin:dkt:{n}", (base.stiffness[j], base.stiffness[0]),
+                             lambda j=j: dict(zip(("angle", "k_t"), stiffness_difference(base.stiffness[j],
+                                                                                         base.stiffness[0]), strict=True)))
+            else:
+                self.put(f"pin:kt:{n}", (base.stiffness[j],),
+                         lambda j=j: dict(zip(("angle", "k_t"), stiffness_curve(base.stiffness[j])[:2], strict=True)))
+        self.put("eq10", tuple(res.stiffness), lambda: self._cells(res))
+
+    def _emphasise(self, res: StudyResult) -> None:
+        focus = self.state.focus
+        self._emph.apply(focus)
+        self.put("contact", (tuple(c.layout for c in res.scenario.conditions), focus),
+                 lambda: band_columns(res, focus, KT_HEIGHT - 90))
+
+    def _cells(self, res: StudyResult) -> dict[str, list]:
+        """Eq. 10 cells: period, row, δ [%], its label and the label's ink (white on dark cells)."""
+        ref = res.stiffness[0]
+        rows, cols, vals = [], [], []
+        for cond, ks in list(zip(res.scenario.conditions, res.stiffness, strict=True))[1:]:
+            t = reduction(ks, ref)
+            for part, v in (("single", t.single), ("double", t.double)):
+                rows += [f"{cond.name} · {part}"] * len(v)
+                cols += list(range(1, len(v) + 1))
+                vals += [float(x) for x in v]
+        top = max(1.0, max(vals, default=1.0))
+        self._cmap.update(low=0.0, high=top)
+        return {"period": cols, "row": rows, "zvalues": vals, "text": [f"{v:.1f}" if v >= 0.05 else "" for v in vals],
+                "ink": ["white" if v > 0.55 * top else "black" for v in vals]}
