@@ -49,7 +49,7 @@ def shared_range(state: SessionState, key: str) -> Range1d:
     """
     per = _SHARED_RANGES.setdefault(state, {})
     if key not in per:
-        per[key] = (Range1d(start=0.0, end=360.0, bounds=(0.0, 360.0), reset_start=0.0, reset_end=360.0)
+        per[key] = (Range1d(start=0.0, end=360.0, bounds=(0.0, 360.0), reset_start=0.0, reset_end=360.0, name="angle:x")
                     if key == "angle" else Range1d(start=0.0, end=1.0))
     return per[key]
 

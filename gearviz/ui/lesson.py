@@ -114,7 +114,7 @@ def _describe(res: StudyResult) -> str:
     sc = res.scenario
     noise = "no noise" if sc.snr_db is None else f"SNR {sc.snr_db:g} dB"
     pits = sum(c.layout.n_pits for c in sc.conditions)
-    return f"pinned: ζ = {sc.zeta:g}, {noise}, {len(sc.conditions)} conditions ({pits} pits)"
+    return f"pinned: ζ = {sc.zeta:g}, {noise}, {len(sc.conditions)} conditions ({pits} pit{'s' if pits != 1 else ''})"
 
 
 def compare_controls(state: SessionState) -> pn.Row:
@@ -156,7 +156,7 @@ def compare_controls(state: SessionState) -> pn.Row:
 def contact_bands(fig: Any, source: ColumnDataSource) -> Any:
     """Light bands over the pitted teeth's contact intervals of ``source`` (:func:`band_columns`), their labels
     along the top of the frame, and a hover naming the tooth; returns the band renderer."""
-    bands = fig.vstrip(x0="x0", x1="x1", source=source, fill_color=BAND_COLOR, fill_alpha=0.22, line_alpha=0,
+    bands = fig.vstrip(x0="x0", x1="x1", source=source, fill_color=BAND_COLOR, fill_alpha=0.18, line_alpha=0,
                        level="underlay")
     fig.add_layout(LabelSet(x="xm", y="ly", y_units="screen", text="text", source=source, text_align="center",
                             text_baseline="top", text_font_size="9px", text_color="#a63603"))

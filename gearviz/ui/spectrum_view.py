@@ -27,8 +27,8 @@ def _signed(k: int) -> str:
 
 
 def _top_labels(fig: Any, source: Any, color: str) -> None:
-    """Texts of ``source`` (x, text) just under the top of ``fig``'s frame."""
-    fig.add_layout(LabelSet(x="x", y="y", y_units="screen", text="text", source=source, text_align="center",
+    """Texts of ``source`` (x, y, text), ``y`` just under the top of ``fig``'s y range (set by the view)."""
+    fig.add_layout(LabelSet(x="x", y="y", text="text", source=source, text_align="center",
                             text_baseline="top", text_font_size="10px", text_color=color,
                             background_fill_color="white", background_fill_alpha=0.7))
 
@@ -47,8 +47,6 @@ class SpectrumView(FigureView):
     unit = param.Selector(default="Hz", objects=["Hz", "order"], doc="Frequency axis: Hz or pinion shaft orders")
     harmonic = param.Integer(default=1, bounds=(1, 50), doc="Mesh harmonic h of the zoom")
     sidebands = param.Integer(default=3, bounds=(1, 10), doc="Sideband markers k = 1 … K around f_m·h")
-
-    FULL_HEIGHT = 270
 
     def __init__(self, state: Any, **params: Any) -> None:
         super().__init__(state, **params)
@@ -87,7 +85,7 @@ class SpectrumView(FigureView):
         u = "Hz" if self.unit == "Hz" else ""
         pairs = pinned_pairs(res, self.state.baseline)[0]
         self._emph.clear()
-        self._full = plain_figure("Amplitude spectrum", self.FULL_HEIGHT, self._x_label(), None, x_range=(0.0, 1.0),
+        self._full = plain_figure("Amplitude spectrum", 270, self._x_label(), None, x_range=(0.0, 1.0),
                                   y_range=(0.0, 1.0))
         marks = self._full.vspan("x", source=self.source("specmarks", ("x",)), line_color="#888888", line_dash="dashed")
         _top_labels(self._full, self.source("speclabels", ("x", "y", "text")), "#555555")
@@ -104,8 +102,9 @@ class SpectrumView(FigureView):
                                 color=condition_color(i), line_width=1.2, line_dash=PINNED_DASH, name=f"pin:spec:{name}")
             r.glyph.line_alpha = PINNED_ALPHA
             pins.append(LegendItem(label=f"pinned: {name}", renderers=[self._emph.add(name, r, PINNED_ALPHA)]))
-        legend(self._full, [*items, *pins,
-                            LegendItem(label=f"mesh harmonics h·f_m{' (Hz)' if u else ''}", renderers=[marks])])
+        # live entries and the markers on the first row, the pinned ones below
+        legend(self._full, [*items, LegendItem(label=f"mesh harmonics h·f_m{' (Hz)' if u else ''}", renderers=[marks]),
+                            *pins])
 
         self._zoomfig = plain_figure("Zoom around mesh harmonic h", 270, self._x_label(), None,
                                      x_range=(0.0, 1.0), y_range=(0.0, 1.0))
@@ -127,7 +126,7 @@ class SpectrumView(FigureView):
                                       size=max(8, 40 // n), line_width=2, color=condition_color(i), name=f"pin:zoom:{name}")
             r.glyph.line_alpha = PINNED_ALPHA
             pins.append(LegendItem(label=f"pinned: {name}", renderers=[self._emph.add(name, r, PINNED_ALPHA)]))
-        legend(self._zoomfig, [*items, *pins, LegendItem(label="h·f_m", renderers=[centre]),
+        legend(self._zoomfig, [*items, LegendItem(label="h·f_m", renderers=[centre]), *pins,
                                LegendItem(label="h·f_m + k·f_s (k written on top)", renderers=[bands])])
         return [self._full, self._zoomfig]
 
@@ -141,13 +140,13 @@ class SpectrumView(FigureView):
         specs = [spectrum(res, i, sig, unit) for i in range(n)]
         top = max(float(a[(f > 0) & (f <= band)].max(initial=0.0)) for f, a in specs)
         set_range(self._full.x_range, (0.0, band))
-        set_range(self._full.y_range, (0.0, 1.15 * top if top > 0 else 1.0))
+        yend = 1.15 * top if top > 0 else 1.0
+        set_range(self._full.y_range, (0.0, yend))
         hs = np.arange(1, hmax + 1)
         xu = "Hz" if unit == "Hz" else "order"
         self.put("specmarks", (fm, hmax), lambda: {"x": fm * hs})
-        ytop = self.FULL_HEIGHT - 75.0
-        self.put("speclabels", (fm, hmax, unit), lambda: {
-            "x": fm * hs, "y": [ytop] * hmax,
+        self.put("speclabels", (fm, hmax, unit, yend), lambda: {
+            "x": fm * hs, "y": [0.99 * yend] * hmax,
             "text": [f"{h}·f_m = {fm * h:.0f} Hz" if unit == "Hz" else f"{h}·f_m = order {fm * h:g}" for h in hs]})
         for i, (c, (f, a)) in enumerate(zip(conds, specs, strict=True)):
             self.put(f"spec:{c.name}", (self._owner(res, i, sig), sig, unit), lambda f=f, a=a: {"f": f, "amp_full": a})
@@ -176,13 +175,14 @@ class SpectrumView(FigureView):
                 return {"x": d["x"], "y1": d["y1"], "line": d["line"]}
             self.put(f"pin:zoom:{name}", (self._owner(base, j, sig), sig, unit, h, k), pinned)
         set_range(self._zoomfig.x_range, (lo, hi))
-        set_range(self._zoomfig.y_range, (0.0, 1.2 * ztop if ztop > 0 else 1.0))
+        zend = 1.2 * ztop if ztop > 0 else 1.0
+        set_range(self._zoomfig.y_range, (0.0, zend))
         kk = np.arange(1, k + 1)
         self.put("zoomcentre", (centre,), lambda: {"x": np.array([centre])})
         self.put("zoombands", (centre, fsh, k), lambda: {"x": np.concatenate([centre - kk * fsh, centre + kk * fsh])})
         ks = [*range(-k, 0), *range(1, k + 1)]
-        self.put("zoomlabels", (centre, fsh, k, unit), lambda: {
-            "x": [centre + q * fsh for q in ks] + [centre], "y": [ytop] * (len(ks) + 1),
+        self.put("zoomlabels", (centre, fsh, k, unit, zend), lambda: {
+            "x": [centre + q * fsh for q in ks] + [centre], "y": [0.99 * zend] * (len(ks) + 1),
             "text": [f"k = {_signed(q)}" for q in ks]
             + [f"{h}·f_m = {centre:.1f} Hz" if unit == "Hz" else f"{h}·f_m = order {centre:g}"]})
         # texts follow the signal and the unit

@@ -87,7 +87,7 @@ class StiffnessView(FigureView):
         zones = fig.vstrip(x0=x0, x1=x0 + dbl, fill_color="#9ecae1", fill_alpha=0.3, line_alpha=0, level="underlay")
         bands = contact_bands(fig, self.source("contact", BAND_COLUMNS))
         value = ("ΔK", "@k_t{0.000} MN/m") if diff else ("k_t", "@k_t{0.0000} GN/m")
-        items, lines = [], []
+        items, pins, lines = [], [], []
         for i, n in enumerate(names):
             if diff and i == 0:
                 continue
@@ -102,11 +102,11 @@ class StiffnessView(FigureView):
                 continue
             r = fig.line("angle", "k_t", source=self.source(f"pin:{key}:{n}", ("angle", "k_t")), color=condition_color(i),
                          line_width=1.5, line_dash=PINNED_DASH, name=f"pin:{key}:{n}")
-            items.append(LegendItem(label=f"pinned: {n}", renderers=[self._emph.add(n, r, PINNED_ALPHA)]))
+            pins.append(LegendItem(label=f"pinned: {n}", renderers=[self._emph.add(n, r, PINNED_ALPHA)]))
             r.glyph.line_alpha = PINNED_ALPHA
             lines.append(r)
         y_range.renderers = lines
-        legend(fig, [*items, LegendItem(label="shaded: two tooth pairs in contact", renderers=[zones]),
+        legend(fig, [*items, LegendItem(label="shaded: two tooth pairs in contact", renderers=[zones]), *pins,
                      LegendItem(label="pitted tooth in contact", renderers=[bands])])
         self._fig = fig
 

@@ -104,8 +104,8 @@ class WaveformView(FigureView):
         y_range.renderers = lines
         if overlaid:
             band_item = [LegendItem(label="pitted tooth in contact", renderers=[bands])]
-            legend(self._figs[0], [it for i in shown for it in items[i][:1]]
-                   + [it for i in shown for it in items[i][1:]] + band_item)
+            legend(self._figs[0], [it for i in shown for it in items[i][:1]] + band_item
+                   + [it for i in shown for it in items[i][1:]])
         return list(self._figs)
 
     @staticmethod
