@@ -3,18 +3,24 @@
 The "measured" record is built from the model's severe record: its one-revolution steady state, band-limited
 to shaft order 600 (the anti-alias filter of any acquisition; 0.05 % of the power lies above), is the truth
 ``y(θ)``. It is played back at a shaft speed varying ±5 % sinusoidally over the record, sampled at 50 kHz,
-with white noise at 20 dB SNR and a 1-pulse-per-revolution tachometer whose pulses have 1 µs (r.m.s.) timing
-jitter and 30 µs edges. The tests set the features the tracker finds beside those of the constant-speed model
-record computed by the model's own chain (:func:`gearviz.signals.make_signals`).
+with 20 dB noise and a 1-pulse-per-revolution tachometer whose pulses have 1 µs (r.m.s.) timing jitter and
+30 µs edges. The tests set the features the tracker finds beside those of the constant-speed model record
+computed by the model's own chain (:func:`gearviz.signals.make_signals`).
 
-Why the comparison uses the measured angle grid and TSA (measured, not assumed): F10 and F11 (median
-absolute deviation, IQR) of this record on ~1700 points per revolution change by up to 4 % when the grid is
-shifted by a fraction of a grid step (the signal repeats nearly every mesh period, so the order statistics
-see about 90 distinct phases); so the model record is evaluated on the angles of the measured grid (the
-tachometer's pulse phase is known to the test). With 20 dB noise and no averaging, the noise alone moves
-F10 of DIFF by ~50 % (DIFF is impulsive, its median deviation small); the time-synchronous average over the
-37 revolutions takes the noise down 37-fold in power, so the noisy record is compared with TSA and the
-noiseless one without it.
+The noise (docs/measured.md, "Accuracy"): to measure the *tracker*, the constant-speed model record carries
+the **same** noise as the measured one — a band-limited random function of the shaft angle over the whole
+record (:class:`AngleNoise`, band-limited at shaft order 600 like the truth: the acquisition's anti-alias
+filter band-limits the noise too), added to both. Then whatever differs between the two records' features is
+the tracker's doing (the tachometer's jitter, the interpolation between pulses, the resampling), and F8–F11
+of all four signals must agree within 1 %. A second test keeps the usual case, independent white noise in
+time against the noiseless model, with its honest bound: there the noise itself moves the order statistics
+F10/F11 by a few per cent (two noise realisations of the model differ by as much), whatever the tracker.
+
+Why the comparison uses the measured angle grid (measured, not assumed): F10 and F11 (median absolute
+deviation, IQR) of this record on ~1700 points per revolution change by up to 4 % when the grid is shifted by
+a fraction of a grid step (the signal repeats nearly every mesh period, so the order statistics see about 90
+distinct phases); so the model record is evaluated on the angles of the measured grid (the tachometer's
+pulse phase and the index of its first pulse are known to the test).
 """
 
 from __future__ import annotations
@@ -95,8 +101,27 @@ def _pulse_train(t: np.ndarray, tau: np.ndarray, width: float = 2e-3, rise: floa
     return volts * x
 
 
+class AngleNoise:
+    """Unit-variance Gaussian noise as a function of the shaft angle over ``revs`` revolutions from ``start``,
+    band-limited to shaft order ``q_max`` (random Fourier coefficients, white up to ``q_max``)."""
+
+    def __init__(self, start: float, revs: int, q_max: int = 600, oversample: int = 8, seed: int = 5) -> None:
+        n = revs * oversample * 2 * q_max
+        spec = np.fft.rfft(np.random.default_rng(seed).standard_normal(n))
+        spec[q_max * revs + 1:] = 0.0                      # bin j is shaft order j / revs
+        x = np.fft.irfft(spec, n=n)
+        x /= x.std()
+        self.start, self.span = start, TWO_PI * revs
+        self._spline = CubicSpline(self.span * np.arange(n + 1) / n, np.append(x, x[0]), bc_type="periodic")
+
+    def __call__(self, theta: np.ndarray) -> np.ndarray:
+        return self._spline(np.mod(theta - self.start, self.span))
+
+
 def make_hard(truth: Truth, snr_db: float | None = 20.0, depth: float = 0.05, jitter: float = 1e-6,
-              revs: float = 40.5, seed: int = 3) -> dict:
+              revs: float = 40.5, seed: int = 3, noise: str = "angle") -> dict:
+    """The hard record. ``noise="angle"``: :class:`AngleNoise` (the model record can carry the same);
+    ``"time"``: independent white noise per sample. ``snr_db`` against the clean record's variance."""
     f0 = truth.f0
     T = revs / f0
     t = np.arange(int(T * FS)) / FS
@@ -104,19 +129,41 @@ def make_hard(truth: Truth, snr_db: float | None = 20.0, depth: float = 0.05, ji
     theta = _angle(t, f0, T, depth, phi, th0)
     vib = truth(theta)
     rng = np.random.default_rng(seed)
+    angle_noise, sd = None, 0.0
     if snr_db is not None:
-        vib = vib + rng.standard_normal(t.size) * math.sqrt(vib.var() / 10 ** (snr_db / 10))
+        sd = math.sqrt(vib.var() / 10 ** (snr_db / 10))
+        if noise == "angle":
+            angle_noise = AngleNoise(th0, math.ceil(revs) + 1)
+            vib = vib + sd * angle_noise(theta)
+        else:
+            vib = vib + sd * rng.standard_normal(t.size)
     k = np.arange(math.ceil((theta[0] - TACH_PHASE) / TWO_PI) + 1, math.floor((theta[-1] - TACH_PHASE) / TWO_PI))
     tau = _edges(TWO_PI * k + TACH_PHASE, f0, T, depth, phi, th0) + jitter * rng.standard_normal(k.size)
-    return {"t": t, "vib": vib, "tach": _pulse_train(t, tau), "tau": tau, "theta": theta, "f0": f0}
+    return {"t": t, "vib": vib, "tach": _pulse_train(t, tau), "tau": tau, "theta": theta, "f0": f0,
+            "first_pulse": TWO_PI * int(k[0]) + TACH_PHASE, "noise": angle_noise, "noise_sd": sd}
 
 
-def model_on_grid(truth: Truth, sig) -> np.ndarray:
-    """Features of the constant-speed model record on the measured grid's angles (the model's own chain)."""
-    P, n_rev = sig.points_per_rev, sig.n_rev
+def model_on_grid(truth: Truth, a, d: dict | None = None, noise_seed: int | None = None) -> np.ndarray:
+    """Features of the constant-speed model record on the measured grid's angles (the model's own chain).
+
+    The model record covers the analysed revolutions of ``a`` (an :class:`~gearviz.ordertrack.Analysis`) at the
+    constant mean speed, sampled on its angle grid; it carries the same :class:`AngleNoise` as the measured
+    record ``d`` when ``d`` has one, or independent white noise of the same level with ``noise_seed``, else none;
+    it is averaged over its revolutions when ``a`` was (TSA), then decomposed by :func:`make_signals`.
+    """
+    sig = a.signals
+    P, n_rev = sig.points_per_rev, a.tracking.n_rev
     t = np.arange(P * n_rev) / (P * truth.f0)
-    theta = sig.angle[0] + TWO_PI * truth.f0 * t
-    s = make_signals(t, theta, truth(theta + TACH_PHASE), n_rev=n_rev, points_per_rev=P)
+    # tracker angle 0 is the first pulse, which sits at truth angle d["first_pulse"] (2π·k0 + TACH_PHASE)
+    theta = sig.angle[0] + TWO_PI * truth.f0 * t + (d["first_pulse"] if d is not None else TACH_PHASE)
+    y = truth(theta)
+    if d is not None and noise_seed is not None:
+        y = y + d["noise_sd"] * np.random.default_rng(noise_seed).standard_normal(y.size)
+    elif d is not None and d["noise"] is not None:
+        y = y + d["noise_sd"] * d["noise"](theta)
+    if sig.n_rev == 1 and n_rev > 1:           # the measured record was averaged: average the model's alike
+        y, t, theta, n_rev = y.reshape(n_rev, P).mean(axis=0), t[:P], theta[:P], 1
+    s = make_signals(t, theta, y, n_rev=n_rev, points_per_rev=P)
     return feature_matrix([s], s.fs)[:, 0]
 
 
@@ -214,13 +261,10 @@ F10_F11 = [j for j, i in enumerate(DISPERSION) if FEATURE_NAMES[i].endswith(("-F
 @pytest.mark.parametrize("fmt", ["csv", "wav", "mat", "npz"])
 def test_dispersion_features_within_1pct_of_the_constant_speed_model(fmt: str, truth: Truth, hard: dict,
                                                                      files: dict) -> None:
-    """±5 % speed, 1-pulse tachometer with 1 µs jitter, 20 dB noise; TSA over the 37 revolutions.
+    """±5 % speed, 1-pulse tachometer with 1 µs jitter, 20 dB noise of the shaft angle; TSA over the 37 revolutions.
 
-    F8 and F9 of the four signals within 1 % of the noiseless constant-speed model (measured ≤ 0.6 %).
-    F10 and F11 (median absolute deviation, IQR: order statistics) are held to 5 %: the noise left after the
-    average (1.6 % of RAW's r.m.s.) moves them by up to 4–5 % — as much with the exact shaft angle instead of the
-    tachometer, and at constant speed (measured) — while without noise they are within 1 %
-    (:func:`test_noiseless_record_all_within_1pct`). See docs/measured.md.
+    The constant-speed model record carries the same noise (module docstring), so F8–F11 of all four signals
+    must come back within 1 % (measured ≤ 0.4 %): the tracker's error, not the noise's.
     """
     names = ("ch0", "ch1") if fmt == "wav" else ("vib", "tach")
     rec = read_record(files[fmt], names, fs=FS if fmt == "mat" else None)
@@ -231,20 +275,50 @@ def test_dispersion_features_within_1pct_of_the_constant_speed_model(fmt: str, t
     got = record_features(a.signals)
     if fmt == "wav":
         got = got * _wav_scale(hard)  # F8–F11 are linear in the scale
-    rel = _rel(got, model_on_grid(truth, a.signals))
+    rel = _rel(got, model_on_grid(truth, a, hard))
     names16 = [FEATURE_NAMES[i] for i in DISPERSION]
-    assert np.all(np.abs(rel[F8_F9]) < 0.01), dict(zip(names16, np.round(rel, 4), strict=True))
-    assert np.all(np.abs(rel[F10_F11]) < 0.05), dict(zip(names16, np.round(rel, 4), strict=True))
+    assert np.all(np.abs(rel) < 0.01), dict(zip(names16, np.round(rel, 4), strict=True))
 
 
-def test_features_clearly_off_without_order_tracking(truth: Truth, files: dict) -> None:
+def test_same_noise_without_tsa_within_1pct(truth: Truth, hard: dict, files: dict) -> None:
+    """Without the average the noise stays whole in both records, and still F8–F11 agree within 1 % (≤ 0.5 %)."""
+    a = analyse(read_record(files["npz"], ["vib", "tach"]), "vib", tach="tach")
+    assert a.signals.n_rev == hard["tau"].size - 1
+    rel = _rel(record_features(a.signals), model_on_grid(truth, a, hard))
+    assert np.all(np.abs(rel) < 0.01), np.round(rel, 4)
+
+
+def test_features_clearly_off_without_order_tracking(truth: Truth, hard: dict, files: dict) -> None:
     rec = read_record(files["npz"], ["vib", "tach"])
+    model = model_on_grid(truth, analyse(rec, "vib", tach="tach", tsa=True), hard)
     off = analyse(rec, "vib", tach="tach", tsa=True, order_tracking=False)
     assert off.tracking.method == "constant speed"
-    rel_off = _rel(record_features(off.signals), model_on_grid(truth, off.signals))
+    rel_off = _rel(record_features(off.signals), model)
     f8 = [DISPERSION.index(FEATURE_NAMES.index(f"{s}-F8")) for s in ("RAW", "RES", "DIFF", "FSB")]
     assert np.all(rel_off[f8] < -0.5)            # the revolutions average out of phase: the std collapses
     assert np.median(np.abs(rel_off)) > 0.3
+
+
+def test_independent_time_noise_against_the_noiseless_model(truth: Truth, tmp_path: Path) -> None:
+    """The usual case: white noise per sample (20 dB), independent of anything the model knows; TSA.
+
+    Against the *noiseless* constant-speed model F8 and F9 come back within 1 % (measured ≤ 0.3 %), F10 and F11
+    (median absolute deviation, IQR: order statistics of impulsive signals) only within 5 % (measured up to
+    4.1 %): the noise left after the average (1.6 % of RAW's r.m.s.) moves them by that much. Not the tracker:
+    two noise realisations of the model record itself, both tracked by nothing, differ by as much (checked
+    here), so no tracker can reach 1 % on them. docs/measured.md, "Accuracy".
+    """
+    d = make_hard(truth, noise="time")
+    rec = read_record(_write("npz", d, tmp_path / "white.npz"), ["vib", "tach"])
+    a = analyse(rec, "vib", tach="tach", tsa=True)
+    rel = _rel(record_features(a.signals), model_on_grid(truth, a))
+    assert np.all(np.abs(rel[F8_F9]) < 0.01), np.round(rel, 4)
+    assert np.all(np.abs(rel[F10_F11]) < 0.05), np.round(rel, 4)
+    # two realisations of the noisy constant-speed model, same level, averaged alike
+    m1, m2 = model_on_grid(truth, a, d, noise_seed=11), model_on_grid(truth, a, d, noise_seed=12)
+    between = _rel(m1, m2)
+    assert np.all(np.abs(between[F8_F9]) < 0.01)
+    assert np.max(np.abs(between[F10_F11])) > 0.01, np.round(between, 4)
 
 
 def test_noiseless_record_all_within_1pct(truth: Truth, tmp_path: Path) -> None:
@@ -256,14 +330,14 @@ def test_noiseless_record_all_within_1pct(truth: Truth, tmp_path: Path) -> None:
     d = make_hard(truth, snr_db=None)
     rec = read_record(_write("npz", d, tmp_path / "clean.npz"), ["vib", "tach"])
     a = analyse(rec, "vib", tach="tach", tsa=True)
-    rel = _rel(record_features(a.signals), model_on_grid(truth, a.signals))
+    rel = _rel(record_features(a.signals), model_on_grid(truth, a, d))
     assert np.all(np.abs(rel) < 0.01), np.round(rel, 4)
     a = analyse(rec, "vib", tach="tach")
     assert a.signals.n_rev == d["tau"].size - 1
-    rel = _rel(record_features(a.signals), model_on_grid(truth, a.signals))
+    rel = _rel(record_features(a.signals), model_on_grid(truth, a, d))
     assert np.all(np.abs(rel[F8_F9]) < 0.01), np.round(rel, 4)
     off = analyse(rec, "vib", tach="tach", order_tracking=False)
-    rel_off = _rel(record_features(off.signals), model_on_grid(truth, off.signals))
+    rel_off = _rel(record_features(off.signals), model_on_grid(truth, a, d))
     assert np.max(np.abs(rel_off)) > 0.3   # the mesh harmonics smear into RES, DIFF, FSB
 
 
