@@ -33,11 +33,12 @@ from bokeh.models import ColumnDataSource, Range1d
 from ..errors import InputError
 from ..features import FEATURE_NAMES
 from ..measured import FORMATS, Record, read_record
-from ..measured_cli import SCALE_FREE, damage_position
+from ..measured_cli import SCALE_FREE
 from ..ordertrack import Analysis, analyse, record_features
 from ..ranking import normalised_trend
 from ..signals import amplitude_spectrum, order_spectrum
 from .figures import angle_figure, hover, padded, plain_figure, set_range
+from .measured_overlay import MEASURED_COLOR, TOP, MeasuredRecord, estimate
 from .views import SIGNAL_LABELS, condition_color
 
 log = logging.getLogger("gearviz.ui")
@@ -47,16 +48,15 @@ __all__ = ["MeasuredPanel", "UPLOAD_LIMIT_BYTES"]
 #: Largest upload accepted [bytes]: 16 MiB (a 10 s, 50 kHz, 2-channel CSV is ≈ 12 MiB, the WAV 2 MiB).
 UPLOAD_LIMIT_BYTES: int = 16 * 2**20
 NO_TACH = "(none: constant shaft speed)"
-TOP = 5
-MEASURED_COLOR = "#1b9e77"
 
 HELP = """**A measured record beside the model.** Upload a record (CSV with a header row and a time column `t`,
 WAV, MATLAB v4–v7 `.mat` or NPZ; at most 16 MiB), choose its vibration channel and its tachometer (rising edges,
 *N* pulses per revolution) or a constant shaft speed, and *analyse*: it is order-tracked, optionally averaged over
 its revolutions (TSA), and split into RAW/RES/DIFF/FSB exactly like the model's conditions (docs/measured.md).
-Its waveform shares the pinion-angle axis of the model's views (angle 0 = the first tachometer pulse, not the
-model's tooth 0) but keeps its own units. The trend plot shows where its values of the model's best-ranked
-scale-free features fall on the model's damage scale."""
+It then appears as one more condition, **measured**, in the model's views — the waveform (first tab), the spectrum
+and the feature trend (Feature ranking tab) — on its own y axis in its own units (angle 0 = the first tachometer
+pulse, not the model's tooth 0); *remove record* takes it out of every view. Below: the record's details and where
+its values of the model's best-ranked scale-free features fall on the model's damage scale."""
 
 
 def _wrap(theta: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -89,6 +89,12 @@ class MeasuredPanel(pn.viewable.Viewer):
         self._tsa = pn.widgets.Checkbox(label="time-synchronous average over the revolutions", value=True)
         self._go = pn.widgets.Button(label="analyse", color="primary", width=120, disabled=True,
                                      css_classes=["gv-measured-go"])
+        self._unit = pn.widgets.TextInput(label="channel units (as the file has them)", value="", width=220,
+                                          placeholder="e.g. m/s², V, g", css_classes=["gv-measured-unit"])
+        self._remove = pn.widgets.Button(label="remove record", width=140, disabled=True,
+                                         css_classes=["gv-measured-remove"],
+                                         description="Take the record out of every view")
+        self._remove.on_click(lambda *_: self.remove())
         self._alert = pn.pane.Alert("", alert_type="warning", visible=False, css_classes=["gv-measured-error"],
                                     sizing_mode="stretch_width")
         self._info = pn.pane.Markdown("", css_classes=["gv-measured-info"], sizing_mode="stretch_width")
@@ -137,6 +143,7 @@ class MeasuredPanel(pn.viewable.Viewer):
                                                               names[0])
         self._tach.options = [NO_TACH, *names]
         self._tach.value = next((n for n in names if n.lower().startswith("tach")), NO_TACH)
+        self._unit.value = "m" if "y1" in names and "angle" in names else ""   # a `gearviz simulate` record is in m
         self._go.disabled = False
         self._info.object = (f"**{filename}**: {rec.n} samples at {rec.fs:.6g} Hz ({rec.duration:.3g} s), channels "
                              + ", ".join(f"`{n}`" for n in names))
@@ -169,10 +176,29 @@ class MeasuredPanel(pn.viewable.Viewer):
             log.exception("measured record analysis failed")
             self._refuse(f"the analysis failed ({type(e).__name__}: {e})")
             return False
+        res = self.state.result
+        unit = self._unit.value.strip() or "file units"
+        rec = MeasuredRecord(analysis=a, channel=a.channel, unit=unit, features=feats)
+        if res is not None:
+            rec = MeasuredRecord(analysis=a, channel=a.channel, unit=unit, features=feats, position=estimate(rec, res),
+                                 result=res)
+        self.state.measured = rec       # the model's views draw it as the condition "measured"
         with param.parameterized.batch_call_watchers(self):
             self.features = feats
             self.analysis = a
+        self._remove.disabled = False
         return True
+
+    def remove(self) -> None:
+        """Take the record out of every view (the model's and this panel's); the upload stays loaded."""
+        self.state.measured = None
+        with param.parameterized.batch_call_watchers(self):
+            self.features = None
+            self.analysis = None
+        for src in self._sources.values():
+            src.data = {c: [] for c in src.data}
+        self._info.object = "Record removed from the views; *analyse* shows it again."
+        self._remove.disabled = True
 
     # --- figures --------------------------------------------------------------------------------------
     def _source(self, name: str, columns: tuple[str, ...]) -> ColumnDataSource:
@@ -280,26 +306,22 @@ class MeasuredPanel(pn.viewable.Viewer):
         set_range(self._trend.x_range, padded(lo_x, hi_x, 0.04))
         finite = [v for pair in my for v in pair if math.isfinite(v)] + [0.0, 1.0]
         set_range(self._trend.y_range, padded(max(min(finite), -3.0), min(max(finite), 4.0)))
-        per, med, lo, hi = damage_position(model, labels, np.asarray(vals))
-        used = int(np.isfinite(per).sum())
         a = self.analysis
+        rec = self.state.measured
+        pos = estimate(rec, res) if isinstance(rec, MeasuredRecord) and rec.analysis is a else None
         tr = a.tracking
-        estimate = (f"**estimated position on the model's damage scale: {med:.3g}** (range {lo:.3g}–{hi:.3g} over "
-                    f"{used} of {len(free)} features)" if used else
-                    f"no estimate: none of the {len(free)} features' values lies inside the model's range")
         self._info.object = (
             f"**{a.record.name}**, channel `{a.channel}`: {tr.n_rev} whole revolutions at {tr.shaft_freq:.5g} Hz mean "
             f"({tr.speed_min:.5g}–{tr.speed_max:.5g} Hz), tracked by {tr.method}"
             + (", time-synchronous average" if a.tsa else "") + ". Its values of the model's best-ranked scale-free "
-            f"features: {', '.join(f'{n} = {v:.4g}' for n, v in zip(names, vals, strict=True))}. {estimate}: per "
-            "feature, the damage label at which the model's curve through its conditions first reaches the record's "
-            "value; the median of those, with their range. Starred metrics normalised by the record itself.")
+            f"features: {', '.join(f'{n} = {v:.4g}' for n, v in zip(names, vals, strict=True))}. "
+            + (pos.text() if pos is not None else "") + " Starred metrics normalised by the record itself.")
 
     def __panel__(self) -> pn.viewable.Viewable:
         controls = pn.Column(
             pn.Row(self._file, self._fs, sizing_mode="stretch_width"),
-            pn.Row(self._channel, self._tach, self._ppr, self._shaft, sizing_mode="stretch_width"),
-            pn.Row(self._tsa, self._go, pn.widgets.RadioButtonGroup.from_param(
+            pn.Row(self._channel, self._unit, self._tach, self._ppr, self._shaft, sizing_mode="stretch_width"),
+            pn.Row(self._tsa, self._go, self._remove, pn.widgets.RadioButtonGroup.from_param(
                 self.param.unit, options={"shaft orders": "order", "Hz": "Hz"}, color="primary",
                 variant="outline", width=200)),
             sizing_mode="stretch_width")

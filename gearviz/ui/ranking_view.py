@@ -10,6 +10,7 @@ of ``state.result``. The studies are :mod:`gearviz.ui.studies_view`.
 from __future__ import annotations
 
 import logging
+import math
 from typing import Any
 
 import numpy as np
@@ -18,7 +19,9 @@ import panel as pn
 import param
 from bokeh.models.widgets.tables import NumberFormatter
 
+from ..features import FEATURE_NAMES
 from ._holoviews import hv
+from .measured_overlay import MEASURED, MEASURED_COLOR, comparable, estimate, scale_free
 from .ranking_table import (
     ROUNDOFF_NOTE,
     SIGNAL_HELP,
@@ -109,6 +112,7 @@ class RankingView(pn.viewable.Viewer):
                                            css_classes=["gv-definition"], name="definition")
         self._count = pn.pane.Markdown(self._count_text(), margin=(0, 10))
         state.param.watch(self._on_result, "result")
+        state.param.watch(self._on_measured, "measured")
         self.param.watch(self._on_feature, "feature")
         self.param.watch(lambda e: setattr(self._count, "object", self._count_text()), "signal")
         self._layout = pn.Column(
@@ -169,6 +173,10 @@ class RankingView(pn.viewable.Viewer):
         self.revision += 1  # redraws the trend
         self._refresh_detail()
 
+    def _on_measured(self, event: param.parameterized.Event) -> None:
+        self.revision += 1  # redraws the trend with (or without) the record
+        self._refresh_detail()
+
     def _refresh_detail(self) -> None:
         self.definition.object = self._definition_text()
 
@@ -222,7 +230,35 @@ class RankingView(pn.viewable.Viewer):
         line = hv.Curve(m, kd, [vd, "value", "spread"], label="selected feature").opts(
             color="#1f77b4", line_width=2.5, hover_tooltips=hover)
         pts = hv.Scatter(m, kd, [vd, "value", "spread"]).opts(color="#1f77b4", size=9, hover_tooltips=hover)
-        return hv.Overlay([ref, per, err, line, pts]).opts(title=self.trend_title())
+        return hv.Overlay([ref, per, err, line, pts, *self._measured_layers(m, kd, vd)]).opts(title=self.trend_title())
+
+    def _measured_layers(self, m: pd.DataFrame, kd: hv.Dimension, vd: hv.Dimension) -> list[Any]:
+        """The measured record (``state.measured``) on the trend: its value of the selected feature, normalised as
+        the model's (Eq. 20 by the first and last condition), as a line "measured" across the conditions; and its
+        estimated damage position (median, band = spread), normalised like the dashed damage label it is read on.
+        Always the same layers (empty without a record or when the feature is not comparable), so the
+        DynamicMap updates in place."""
+        rec, res, feat = self.state.measured, self.state.result, self.feature
+        line = pd.DataFrame({"condition": [], "normalised": [], "value": []})
+        band: tuple[float | None, float | None] = (None, None)
+        if rec is not None and res is not None and feat and len(m):
+            v = float(rec.features[FEATURE_NAMES.index(feat)])
+            first, last = float(m.value.iloc[0]), float(m.value.iloc[-1])
+            if comparable(feat, rec) and last != first and math.isfinite(v):
+                line = pd.DataFrame({"condition": list(m.condition), "normalised": [(v - first) / (last - first)] * len(m),
+                                     "value": [v] * len(m)})
+            pos = estimate(rec, res)
+            labels = np.asarray(res.labels, dtype=float)
+            span = float(labels[-1] - labels[0])
+            if pos.used and span:
+                band = ((pos.low - labels[0]) / span, (pos.high - labels[0]) / span)
+        unit = rec.unit if rec is not None and not scale_free(feat) else ""
+        value = hv.Curve(line, kd, [vd, "value"], label=MEASURED).opts(
+            color=MEASURED_COLOR, line_dash="dotdash", line_width=2.5,
+            hover_tooltips=[("condition", MEASURED), ("normalised", "@normalised{0.000}"),
+                            ("record's value", f"@value{{0.0000g}} {unit}".rstrip())])
+        spread = hv.HSpan(*band).opts(color=MEASURED_COLOR, alpha=0.15, line_alpha=0)
+        return [value, spread]
 
     def _definition_text(self) -> str:
         feat = self.feature
@@ -247,4 +283,18 @@ class RankingView(pn.viewable.Viewer):
             lines += ["", f"**{ROUNDOFF_NOTE}.** The signal has zero mean by construction, so what is left is "
                           "floating-point noise ~1e-18 of the RMS; any PCC of it would be chance."]
         lines += ["", "The dashed line is the damage label normalised the same way: a perfect feature follows it."]
+        lines += self._measured_text(feat)
         return "\n".join(lines)
+
+    def _measured_text(self, feat: str) -> list[str]:
+        rec, res = self.state.measured, self.state.result
+        if rec is None or res is None:
+            return []
+        v = float(rec.features[FEATURE_NAMES.index(feat)])
+        unit = "" if scale_free(feat) else f" {rec.unit}"
+        what = (f"its {feat} = {v:.4g}{unit} is the green line \"{MEASURED}\" (normalised like the model's)"
+                if comparable(feat, rec) else
+                f"its {feat} = {v:.4g}{unit} is not drawn: {feat} has units and the record is in {rec.unit}, "
+                "the model in metres; choose a scale-free feature (F12–F18, F22, F27, F29, …)")
+        return ["", f"**Measured record** {rec.name} (channel `{rec.channel}`): {what}. "
+                    + estimate(rec, res).text() + " The green band is that range, normalised like the damage label."]

@@ -35,6 +35,7 @@ from ..pipeline import StudyResult
 from ..signals import SIGNAL_LABELS as _SIGNAL_LABELS
 from ..signals import amplitude_spectrum, order_spectrum
 from ..stiffness import MeshStiffness, ReductionTable, reduction_table, sample_revolution
+from . import measured_overlay
 from .figures import FigureView, angle_figure, hover, padded, plain_figure, set_range, shared_range
 
 log = logging.getLogger("gearviz.ui")
@@ -269,7 +270,7 @@ class WaveformView(FigureView):
     view. Switching the signal type rewrites data and labels in place.
     """
 
-    _watch = ("result", "signal")
+    _watch = ("result", "signal", "measured")
 
     arrangement = param.Selector(default="overlaid", objects=["overlaid", "one per condition"],
                                  doc="All conditions in one figure, or a figure per condition")
@@ -315,6 +316,7 @@ class WaveformView(FigureView):
             items[i] = LegendItem(label=cond.name, renderers=[r])
         if overlaid:
             _legend(self._figs[0], items)
+        measured_overlay.add_to_waveform(self, self._figs[0])   # the measured record, on its own y axis
         return list(self._figs)
 
     def _source(self, res: StudyResult, i: int) -> Any:
@@ -343,7 +345,8 @@ class WaveformView(FigureView):
             if fig.title.text != title:
                 fig.title.text = title
             if fig.yaxis[0].axis_label != f"{label} (nm)":
-                fig.yaxis.axis_label = f"{label} (nm)"
+                fig.yaxis[0].axis_label = f"{label} (nm)"
+        measured_overlay.refresh_waveform(self, res)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -356,7 +359,7 @@ class SpectrumView(FigureView):
     the hover shows the true frequency) on one shared axis, so the conditions are linked by construction.
     """
 
-    _watch = ("result", "signal")
+    _watch = ("result", "signal", "measured")
 
     unit = param.Selector(default="Hz", objects=["Hz", "order"], doc="Frequency axis: Hz or pinion shaft orders")
     harmonic = param.Integer(default=1, bounds=(1, 50), doc="Mesh harmonic h of the zoom")
@@ -422,6 +425,7 @@ class SpectrumView(FigureView):
             items.append(LegendItem(label=c.name, renderers=[r]))
         _legend(self._zoomfig, [*items, LegendItem(label="f_m·h", renderers=[centre]),
                                 LegendItem(label="f_m·h ± k·f_s", renderers=[bands])])
+        measured_overlay.add_to_spectrum(self, self._full, self._zoomfig)   # the measured record, own y axes
         return [self._full, self._zoomfig]
 
     def _refresh(self, res: StudyResult) -> None:
@@ -466,7 +470,8 @@ class SpectrumView(FigureView):
             if fig.title.text != title:
                 fig.title.text = title
             if fig.yaxis[0].axis_label != label:
-                fig.yaxis.axis_label = label
+                fig.yaxis[0].axis_label = label
+        measured_overlay.refresh_spectrum(self, res, band, (lo, hi), float(specs[0][0][1] - specs[0][0][0]))
         xu = "Hz" if unit == "Hz" else "order"
         for tool, name, field in self._hovers:
             tips = [("condition", name), (f"{'frequency' if unit == 'Hz' else 'shaft order'}", f"{field} {xu}"),

@@ -1,4 +1,8 @@
-"""The measured-record panel: in process (its sources hold the core's numbers), then uploaded in a real browser."""
+"""The measured-record panel: in process (its sources hold the core's numbers), then uploaded in a real browser.
+
+Once analysed, the record is the condition "measured" of the model's own views (waveform, spectrum, the ranking
+tab's trend), on its own y axis in its own units; *remove record* takes it out of all of them.
+"""
 
 from __future__ import annotations
 
@@ -13,6 +17,7 @@ from gearviz.features import FEATURE_NAMES
 from gearviz.measured import read_record
 from gearviz.ordertrack import analyse, record_features
 from gearviz.pipeline import Scenario
+from gearviz.ui.measured_overlay import MeasuredRecord, record_curve, record_spectrum
 from gearviz.ui.measured_panel import UPLOAD_LIMIT_BYTES, MeasuredPanel
 from gearviz.ui.state import SessionState
 
@@ -55,7 +60,7 @@ def test_upload_and_analyse_in_process(state: SessionState, tmp_path: Path) -> N
     assert len(trend["feature"]) == 5 and all(int(n.rsplit("-F", 1)[1]) not in (28, 30, 32, 34, 36) for n in trend["feature"])
     values = p._sources["measured-value"].data["value"]
     assert values == [float(p.features[FEATURE_NAMES.index(n)]) for n in trend["feature"]]
-    assert "estimated position on the model's damage scale" in p._info.object or "no estimate" in p._info.object
+    assert "estimated position on the model's damage scale" in p._info.object.lower()
     state.signal = "fsb"
     np.testing.assert_allclose(np.sort(p._sources["measured-wave"].data["w"]), np.sort(a.signals.fsb))
     state.signal = "raw"
@@ -75,6 +80,68 @@ def test_refusals_name_the_uploaded_file(state: SessionState, tmp_path: Path) ->
     p._shaft.value = 25.0
     assert p.run(), p.message
     assert p.analysis.tracking.method == "constant speed"
+
+
+def test_record_is_a_condition_of_the_models_views_in_process(tmp_path: Path) -> None:
+    from gearviz.ui.ranking_view import RankingView
+    from gearviz.ui.views import SpectrumView, WaveformView
+
+    st = SessionState(scenario=Scenario())
+    wave, spec = WaveformView(st), SpectrumView(st)
+    wave.__panel__(), spec.__panel__()
+    ranking = RankingView(st)
+    p = MeasuredPanel(st)
+    p.__panel__()
+    assert wave._sources["wave:measured"].data["w"] == [] and not wave._measured["axis"].visible
+    assert p.load(_csv(tmp_path / "rig.csv").read_bytes(), "rig.csv")
+    p._unit.value = "m/s²"
+    assert p.run(), p.message
+    rec = st.measured
+    assert isinstance(rec, MeasuredRecord) and rec.unit == "m/s²" and rec.channel == "acc"
+    # waveform: the record's RAW over its averaged revolution, on the right axis in its units
+    _, deg, y = record_curve(rec.analysis, "raw")
+    np.testing.assert_array_equal(wave._sources["wave:measured"].data["w"], y)
+    fig = wave._figs[0]
+    assert "measured" in fig.extra_y_ranges and wave._measured["renderer"].y_range_name == "measured"
+    assert wave._measured["axis"].visible and wave._measured["axis"].axis_label == "measured acc, RAW (m/s²)"
+    assert fig.extra_y_ranges["measured"].start < y.min() and fig.extra_y_ranges["measured"].end > y.max()
+    assert "measured" in [i.label.value for i in fig.legend[0].items if i.visible]
+    assert fig.yaxis[0].axis_label == "RAW (nm)"         # the model's axis keeps the model's units
+    # spectrum: orders up to the model's band; the zoom around f_m·h
+    st.signal = "fsb"
+    _, f, amp = record_spectrum(rec.analysis, "fsb", spec.unit)
+    got = spec._sources["spec:measured"].data
+    assert len(got["f"]) > 10 and max(got["amp"]) == pytest.approx(float(amp[(f > 0) & (f <= max(got["f"]))].max()))
+    assert len(spec._sources["zoom:measured"].data["x"]) > 0
+    assert spec._measured[0]["axis"].axis_label == "measured acc, FSB amplitude (m/s²)"
+    np.testing.assert_array_equal(wave._sources["wave:measured"].data["w"], record_curve(rec.analysis, "fsb")[2])
+    st.signal = "raw"
+    # the trend: a scale-free feature gets the line "measured" at the record's normalised value
+    feat = rec.position.features[0]
+    ranking.select(feat)
+    layers = ranking._measured_layers(*_trend_frame(ranking))
+    line = layers[0].data
+    assert len(line) == len(st.scenario.conditions)
+    v = float(rec.features[FEATURE_NAMES.index(feat)])
+    m = st.result.mean_features[FEATURE_NAMES.index(feat)]
+    np.testing.assert_allclose(line["normalised"], (v - m[0]) / (m[-1] - m[0]))
+    assert "Estimated position on the model's damage scale" in ranking.definition.object or \
+        "No estimated position" in ranking.definition.object
+    ranking.select("RAW-F8")                      # has units: not set beside the model's metres
+    assert len(ranking._measured_layers(*_trend_frame(ranking))[0].data) == 0
+    assert "not drawn" in ranking.definition.object
+    # removed: out of every view
+    p.remove()
+    assert st.measured is None and wave._sources["wave:measured"].data["w"] == []
+    assert spec._sources["spec:measured"].data["f"] == [] and not wave._measured["renderer"].visible
+    assert "Measured record" not in ranking.definition.object
+
+
+def _trend_frame(ranking):
+    from gearviz.ui._holoviews import hv
+    from gearviz.ui.ranking_table import trend_frame
+    m, _ = trend_frame(ranking.state.result, ranking.feature)
+    return m, hv.Dimension("condition"), hv.Dimension("normalised")
 
 
 @pytest.mark.ui
