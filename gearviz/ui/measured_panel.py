@@ -262,7 +262,7 @@ class MeasuredPanel(pn.viewable.Viewer):
         set_range(self._wave.y_range, padded(float(w.min()), float(w.max())))
         self._wave.title.text = (f"measured: {label} of {a.record.name}, channel '{a.channel}', over one revolution"
                                  + (" (time-synchronous average)" if a.tsa else ""))
-        self._wave.yaxis.axis_label = f"{label} (file units)"
+        self._wave.yaxis.axis_label = f"{label} ({self._unit.value.strip() or 'file units'})"
 
     def _draw_spectrum(self, a: Analysis) -> None:
         sig = a.signals
@@ -279,6 +279,7 @@ class MeasuredPanel(pn.viewable.Viewer):
         set_range(self._spec.y_range, (0.0, 1.08 * top if top > 0 else 1.0))
         self._spec.xaxis.axis_label = "pinion shaft order (-)" if self.unit == "order" else "frequency (Hz)"
         self._spec.title.text = f"measured: amplitude spectrum of {SIGNAL_LABELS[key]} (dashed: mesh harmonics)"
+        self._spec.yaxis.axis_label = f"amplitude ({self._unit.value.strip() or 'file units'})"
 
     def _draw_trend(self) -> None:
         res, values = self.state.result, self.features
@@ -320,7 +321,8 @@ class MeasuredPanel(pn.viewable.Viewer):
     def __panel__(self) -> pn.viewable.Viewable:
         controls = pn.Column(
             pn.Row(self._file, self._fs, sizing_mode="stretch_width"),
-            pn.Row(self._channel, self._unit, self._tach, self._ppr, self._shaft, sizing_mode="stretch_width"),
+            pn.Row(self._channel, self._unit, self._tach, sizing_mode="stretch_width"),
+            pn.Row(self._ppr, self._shaft, sizing_mode="stretch_width"),
             pn.Row(self._tsa, self._go, self._remove, pn.widgets.RadioButtonGroup.from_param(
                 self.param.unit, options={"shaft orders": "order", "Hz": "Hz"}, color="primary",
                 variant="outline", width=200)),

@@ -7,7 +7,7 @@ tab's trend), on its own y axis in its own units; *remove record* takes it out o
 from __future__ import annotations
 
 import math
-import time
+import re
 from pathlib import Path
 
 import numpy as np
@@ -144,6 +144,105 @@ def _trend_frame(ranking):
     return m, hv.Dimension("condition"), hv.Dimension("normalised")
 
 
+# the newest renderer carrying a legend entry ``label`` in each plot: its data (HoloViews' trend has no source names)
+LEGEND_DATA = """(label) => { const d = Bokeh.documents[0]; if (!d) return [];
+  const num = (m) => parseInt(String(m.id).replace(/\\D/g, ''), 10) || 0; const out = [];
+  for (const m of d._all_models.values()) {
+    if (!m.items || !m.location) continue;
+    for (const it of m.items) { const l = it.label && (it.label.value !== undefined ? it.label.value : it.label);
+      if (l !== label) continue;
+      for (const r of it.renderers) { const o = {id: num(r), visible: r.visible, data: {}};
+        for (const [k, v] of Object.entries(r.data_source.data)) o.data[k] = Array.from(v); out.push(o); } } }
+  return out.sort((a, b) => b.id - a.id); }"""
+
+# the plot holding the renderer ``name``: its extra y ranges and its right axes (label, range name, visible)
+PLOT_OF = """(name) => { const d = Bokeh.documents[0]; if (!d) return null;
+  for (const m of d._all_models.values()) {
+    if (!m.renderers || !m.right || !m.renderers.some((r) => r.name === name)) continue;
+    return {extra: Object.keys(Object.fromEntries(m.extra_y_ranges instanceof Map ? m.extra_y_ranges
+                                                   : Object.entries(m.extra_y_ranges || {}))),
+            right: m.right.filter((a) => a.y_range_name !== undefined).map((a) => [a.axis_label, a.y_range_name, a.visible])};
+  } return null; }"""
+
+
+@pytest.mark.ui
+def test_browser_record_in_the_models_views_and_removed(app_url: str, page, tmp_path: Path) -> None:
+    """Acceptance (issue #13): upload a CSV, analyse; the record is in the waveform (first tab, own right axis),
+    the spectrum and the ranking tab's trend; *remove record* takes it out of all three."""
+    from test_dashboard import LOAD_TIMEOUT, cds, click_tab, deep_text, no_traceback, wait_sources, wait_until
+
+    path = _csv(tmp_path / "rig.csv")
+    page.goto(app_url, timeout=LOAD_TIMEOUT)
+    wait_sources(page, ["strip:source", "wave:perfect:source"], timeout=90)
+    assert not (cds(page, "wave:measured:source") or {"w": []})["w"]          # no record: nothing drawn
+    click_tab(page, "Measured record")
+    page.locator(".gv-measured-file input[type=file]").set_input_files(str(path))
+    wait_until(lambda: "rig.csv" in deep_text(page, ".gv-measured-info"), 60, "the upload")
+    unit = page.locator(".gv-measured-unit input").first
+    unit.fill("m/s²")
+    unit.press("Enter")
+    page.locator(".gv-measured-go button").click()
+    wait_sources(page, ["measured-wave:source", "measured-trend:source"], timeout=60)
+    info = deep_text(page, ".gv-measured-info")
+    assert "Estimated position on the model's damage scale" in info or "No estimated position" in info
+    scale_free = info.split("scale-free features (", 1)[1].split(")", 1)[0].split(", ")
+    page.set_viewport_size({"width": 1400, "height": 1700})   # the whole panel on screen, so every figure paints
+    view = page.locator(".gv-view-measured").first
+    view.scroll_into_view_if_needed()
+    page.wait_for_timeout(1500)  # the figures' next paint
+    view.screenshot(path=str(DOCS / "screenshot_measured.png"))
+    page.set_viewport_size({"width": 1400, "height": 1000})
+    # first tab: the waveform view holds "measured" on its own right axis, in the record's units
+    click_tab(page, "Teeth → stiffness → vibration")
+    wait_sources(page, ["wave:measured:source"], timeout=30)
+    wave = cds(page, "wave:measured:source")
+    assert len(wave["w"]) > 500 and 0 <= min(wave["angle"]) and max(wave["angle"]) < 360
+    plot = page.evaluate(PLOT_OF, "wave:measured")
+    assert "measured" in plot["extra"] and ["measured acc, RAW (m/s²)", "measured", True] in plot["right"], plot
+    assert any(e["visible"] for e in page.evaluate(LEGEND_DATA, "measured"))
+    wv = page.locator(".gv-view-waveform").first
+    wv.scroll_into_view_if_needed()
+    page.wait_for_timeout(800)
+    wv.screenshot(path=str(DOCS / "screenshot_waveform_measured.png"))
+    # Spectrum tab
+    click_tab(page, "Spectrum")
+    wait_sources(page, ["spec:measured:source", "zoom:measured:source"], timeout=60)
+    spec = cds(page, "spec:measured:source")
+    f_mean = float(info.split("whole revolutions at ", 1)[1].split(" Hz", 1)[0])
+    peak = spec["f"][max(range(len(spec["amp"])), key=spec["amp"].__getitem__)]
+    assert peak == pytest.approx(19 * f_mean, rel=0.01)        # its mesh frequency, in Hz as the view shows
+    assert ["measured acc, RAW amplitude (m/s²)", "measured", True] in page.evaluate(PLOT_OF, "spec:measured")["right"]
+    # Feature ranking tab: pick the record's best scale-free feature; the trend has the line "measured"
+    click_tab(page, "Feature ranking")
+    page.locator(".tabulator-row").first.wait_for(timeout=60_000)
+    feat = scale_free[0]
+    cell = page.locator('.tabulator-tableholder .tabulator-row .tabulator-cell[tabulator-field="feature"]',
+                        has_text=re.compile(f"^{re.escape(feat)}$")).first
+    cell.scroll_into_view_if_needed()
+    cell.click()
+    page.locator("h3", has_text=feat).wait_for(timeout=30_000)
+    wait_until(lambda: "Measured record" in deep_text(page, ".gv-definition"), 30, "the record's text in the definition")
+    wait_until(lambda: any(len(e["data"].get("normalised", [])) == 4 for e in page.evaluate(LEGEND_DATA, "measured")),
+               30, "the trend's line 'measured'")
+    assert "Estimated position" in deep_text(page, ".gv-definition") or "No estimated" in deep_text(page, ".gv-definition")
+    no_traceback(page)
+    # remove: gone from every view
+    click_tab(page, "Measured record")
+    page.locator(".gv-measured-remove button").click()
+    wait_until(lambda: "removed" in deep_text(page, ".gv-measured-info"), 30, "the removal")
+    click_tab(page, "Feature ranking")
+    wait_until(lambda: "Measured record" not in deep_text(page, ".gv-definition"), 30, "the definition without it")
+    wait_until(lambda: all(not e["data"]["normalised"] for e in page.evaluate(LEGEND_DATA, "measured")[:1]), 30,
+               "the trend without the line 'measured'")
+    click_tab(page, "Spectrum")
+    wait_until(lambda: not cds(page, "spec:measured:source")["f"] and not cds(page, "zoom:measured:source")["x"], 30,
+               "the spectrum without the record")
+    click_tab(page, "Teeth → stiffness → vibration")
+    wait_until(lambda: not cds(page, "wave:measured:source")["w"], 30, "the waveform without the record")
+    assert ["measured acc, RAW (m/s²)", "measured", False] in page.evaluate(PLOT_OF, "wave:measured")["right"]
+    no_traceback(page)
+
+
 @pytest.mark.ui
 def test_browser_upload_shows_the_record_in_its_views(app_url: str, page, tmp_path: Path) -> None:
     from test_dashboard import LOAD_TIMEOUT, cds, click_tab, deep_text, wait_sources, wait_until
@@ -163,8 +262,3 @@ def test_browser_upload_shows_the_record_in_its_views(app_url: str, page, tmp_pa
     assert not page.js_errors, page.js_errors
     trend = cds(page, "measured-trend:source")
     assert len(trend["feature"]) == 5 and all(len(ys) == 4 for ys in trend["ys"])
-    page.set_viewport_size({"width": 1400, "height": 1700})   # the whole panel on screen, so every figure paints
-    view = page.locator(".gv-view-measured").first
-    view.scroll_into_view_if_needed()
-    time.sleep(1.5)  # the figures' next paint
-    view.screenshot(path=str(DOCS / "screenshot_measured.png"))
