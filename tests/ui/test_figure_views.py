@@ -28,7 +28,8 @@ def test_sources_are_named_and_hold_the_result():
     state = SessionState(scenario=Scenario())
     pits, stiff, wave, spec = _views(state)
     assert set(stiff._sources) == {f"kt:{n}" for n in NAMES} | {"eq10"}
-    assert {f"wave:{n}" for n in NAMES} == set(wave._sources)
+    assert {f"wave:{n}" for n in NAMES} | {"wave:measured"} == set(wave._sources)   # + the measured record (empty)
+    assert not _data(wave, "wave:measured")["w"]
     assert stiff._sources["kt:severe"].name == "kt:severe:source"
     deg, k, _, _ = stiffness_curve(state.result.stiffness[3])
     np.testing.assert_array_equal(_data(stiff, "kt:severe")["k_t"], k)
@@ -80,7 +81,7 @@ def test_the_waveforms_switch_between_one_figure_and_one_per_condition():
     state = SessionState(scenario=Scenario())
     wave = WaveformView(state)
     wave.__panel__()
-    assert len(wave._figs) == 1 and len(wave._figs[0].renderers) == 4
+    assert len(wave._figs) == 1 and len(wave._figs[0].renderers) == 5   # 4 conditions + the (hidden) measured record
     data = _data(wave, "wave:severe")["w"]
     wave.arrangement = "one per condition"
     assert len(wave._figs) == 4 and [f.title.text for f in wave._figs] == [f"{n}: RAW" for n in NAMES]
