@@ -12,6 +12,7 @@ import param
 from bokeh.models import LabelSet, LegendItem
 
 from ..pipeline import StudyResult
+from . import measured_overlay
 from .curves import SIGNAL_LABELS, condition_color, spectrum
 from .figures import FigureView, hover, plain_figure, set_range
 from .lesson import PINNED_ALPHA, PINNED_DASH, Emphasis, compare_controls, pinned_pairs
@@ -42,7 +43,7 @@ class SpectrumView(FigureView):
     pinned baseline is drawn dashed (full spectrum) and as dashes at its line heights (zoom).
     """
 
-    _watch = ("result", "signal", "baseline")
+    _watch = ("result", "signal", "baseline", "measured")
 
     unit = param.Selector(default="Hz", objects=["Hz", "order"], doc="Frequency axis: Hz or pinion shaft orders")
     harmonic = param.Integer(default=1, bounds=(1, 50), doc="Mesh harmonic h of the zoom")
@@ -128,6 +129,7 @@ class SpectrumView(FigureView):
             pins.append(LegendItem(label=f"pinned: {name}", renderers=[self._emph.add(name, r, PINNED_ALPHA)]))
         legend(self._zoomfig, [*items, LegendItem(label="h·f_m", renderers=[centre]), *pins,
                                LegendItem(label="h·f_m + k·f_s (k written on top)", renderers=[bands])])
+        measured_overlay.add_to_spectrum(self, self._full, self._zoomfig)   # the measured record, own y axes
         return [self._full, self._zoomfig]
 
     def _refresh(self, res: StudyResult) -> None:
@@ -198,7 +200,8 @@ class SpectrumView(FigureView):
             if fig.title.text != title:
                 fig.title.text = title
             if fig.yaxis[0].axis_label != label:
-                fig.yaxis.axis_label = label
+                fig.yaxis[0].axis_label = label
+        measured_overlay.refresh_spectrum(self, res, band, (lo, hi), float(specs[0][0][1] - specs[0][0][0]))
         for tool, name, field in self._hovers:
             tips = [("condition", name), (f"{'frequency' if unit == 'Hz' else 'shaft order'}", f"{field} {xu}"),
                     (label, "@amp_full{0.0000}" if field == "@f{0.00}" else "@y1{0.0000}")]

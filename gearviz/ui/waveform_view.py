@@ -13,6 +13,7 @@ from bokeh.models import LegendItem
 
 from ..pipeline import StudyResult
 from ..signals import SIGNAL_LABELS as _SIGNAL_LABELS
+from . import measured_overlay
 from .curves import SIGNAL_LABELS, condition_color, signal_curve, signal_difference
 from .figures import FigureView, angle_figure, hover, shared_data_range
 from .lesson import BAND_COLUMNS, PINNED_ALPHA, PINNED_DASH, Emphasis, band_columns, contact_bands, lesson_options, pinned_pairs
@@ -33,7 +34,7 @@ class WaveformView(FigureView):
     emphasised condition are banded; a pinned baseline is drawn dashed.
     """
 
-    _watch = ("result", "signal", "baseline")
+    _watch = ("result", "signal", "baseline", "measured")
 
     arrangement = param.Selector(default="overlaid", objects=["overlaid", "one per condition"],
                                  doc="All conditions in one figure, or a figure per condition")
@@ -106,6 +107,7 @@ class WaveformView(FigureView):
             band_item = [LegendItem(label="pitted tooth in contact", renderers=[bands])]
             legend(self._figs[0], [it for i in shown for it in items[i][:1]] + band_item
                    + [it for i in shown for it in items[i][1:]])
+        measured_overlay.add_to_waveform(self, self._figs[0])   # the measured record, on its own y axis
         return list(self._figs)
 
     @staticmethod
@@ -167,7 +169,8 @@ class WaveformView(FigureView):
             if fig.title.text != title:
                 fig.title.text = title
             if fig.yaxis[0].axis_label != y_label:
-                fig.yaxis.axis_label = y_label
+                fig.yaxis[0].axis_label = y_label
+        measured_overlay.refresh_waveform(self, res)
 
     def _emphasise(self, res: StudyResult) -> None:
         focus = self.state.focus
