@@ -352,6 +352,7 @@ class Pipeline:
         self.sigs = BoundedCache(max_entries=512, max_bytes=max_bytes // 2, name="signals")
         self.feats = BoundedCache(max_entries=512, max_bytes=64 * 2**20, name="features")
         self.stiff = BoundedCache(max_entries=512, max_bytes=32 * 2**20, name="stiffness")
+        self._ref_var: tuple[DynamicsResult, float] | None = None
 
     # --- stages, keyed by their inputs (the API calls these directly; a Scenario delegates to them) -----
     def pair_stiffness(self, geo: PairGeometry, layout: PitLayout) -> MeshStiffness:
@@ -401,7 +402,11 @@ class Pipeline:
         ``noise_reference="reference"`` and noise; ``None`` (each condition's own) otherwise."""
         if sc.snr_db is None or sc.noise_reference == "each":
             return None
-        return noise_reference_var(self.simulation(sc, 0).y1)
+        rec = self.simulation(sc, 0)
+        memo = self._ref_var   # (record, its variance): asked per condition and seed, computed once per record
+        if memo is None or memo[0] is not rec:
+            memo = self._ref_var = (rec, noise_reference_var(rec.y1))
+        return memo[1]
 
     def _sig_key(self, sc: Scenario, i: int, seed: int | None) -> tuple:
         return self._signal_key(sc.geometry(), sc.conditions[i].layout, sc.dynamics_params(), sc.snr_db, seed,
@@ -444,6 +449,7 @@ class Pipeline:
     def clear(self) -> None:
         for c in (self.sims, self.sigs, self.feats, self.stiff):
             c.clear()
+        self._ref_var = None
 
 
 _SHARED: Pipeline | None = None
