@@ -1,0 +1,62 @@
+"""The links of docs/teaching.md, one per step of the lesson (``python tools/teaching_links.py [BASE_URL]``).
+
+Each link opens the dashboard on one exercise: the scenario (``s=``, :func:`gearviz.ui.layout.encode_scenario`)
+and the view (``tab``, ``signal``, ``cond``, ``tooth``, ``h``, ``unit``, ``focus``, ``diff``:
+:mod:`gearviz.ui.url_state`). ``tests/ui/test_teaching.py`` checks that docs/teaching.md holds exactly these links,
+opens each in Chromium and writes the lesson's screenshots (docs/teaching_<step>.png).
+"""
+
+from __future__ import annotations
+
+import sys
+from urllib.parse import urlencode
+
+from gearviz.geometry import derive
+from gearviz.pipeline import Condition, Scenario, default_conditions
+from gearviz.pitting import PitLayout, Pit, preset_layout
+from gearviz.ui.layout import encode_scenario
+
+BASE = "http://127.0.0.1:5006/app"
+ONE_PIT_TOOTH = 9
+"""0-based tooth carrying the single pit of step 2 (the page calls it tooth 10)."""
+
+
+def one_pit_scenario() -> Scenario:
+    """perfect, one pit (radius 1 mm, depth 1 mm, mid-face on the pitch line of tooth 10), slight, severe."""
+    geo = derive()
+    pit = Pit(u_mm=geo.pinion.pitch_height * 1e3, z_mm=geo.L * 1e3 / 2, radius_mm=1.0, depth_mm=1.0)
+    one = PitLayout.healthy(geo.pinion.Z).with_tooth(ONE_PIT_TOOTH, (pit,))
+    return Scenario(conditions=(Condition("perfect", PitLayout.healthy(geo.pinion.Z)), Condition("one pit", one),
+                                Condition("slight", preset_layout("slight", geo)),
+                                Condition("severe", preset_layout("severe", geo))))
+
+
+def steps() -> list[tuple[str, Scenario | None, dict[str, str]]]:
+    """(step key, scenario or None for the default propagation, view arguments) of each lesson step."""
+    one = one_pit_scenario()
+    return [
+        ("1-pits", None, {"tab": "teeth", "cond": "severe", "tooth": "4"}),
+        ("2-one-pit", one, {"tab": "teeth", "cond": "one pit", "tooth": str(ONE_PIT_TOOTH + 1), "diff": "1"}),
+        ("3-vibration", None, {"tab": "teeth", "signal": "raw", "focus": "severe"}),
+        ("4-spectrum", None, {"tab": "spectrum", "signal": "raw", "h": "1", "unit": "order"}),
+        ("5-features", None, {"tab": "ranking"}),
+        ("6-robustness", None, {"tab": "studies"}),
+    ]
+
+
+def link(scenario: Scenario | None, view: dict[str, str], base: str = BASE) -> str:
+    """The dashboard link of one step."""
+    args = dict(view)
+    if scenario is not None:
+        args["s"] = encode_scenario(scenario)
+    return f"{base}?{urlencode(args)}"
+
+
+def links(base: str = BASE) -> dict[str, str]:
+    """Step key → link."""
+    return {key: link(sc, view, base) for key, sc, view in steps()}
+
+
+if __name__ == "__main__":
+    for key, url in links(sys.argv[1] if len(sys.argv) > 1 else BASE).items():
+        print(f"{key}\t{url}")
