@@ -158,9 +158,10 @@ def _teeth_text(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def teeth_text(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hover text of the teeth in mesh: ``"a + b"`` (``a`` alone where ``b`` is −1)."""
-    sa = a.astype(str)
-    return np.where(b >= 0, np.char.add(np.char.add(sa, " + "), b.astype(str)), sa)
+    """Hover text of the teeth in mesh as the page numbers them (1…Z1): ``"a+1 + b+1"`` (``a+1`` alone where the
+    core's 0-based ``b`` is −1)."""
+    sa = (a + 1).astype(str)
+    return np.where(b >= 0, np.char.add(np.char.add(sa, " + "), (b + 1).astype(str)), sa)
 
 
 # ---------------------------------------------------------------------------------------------------

@@ -58,9 +58,9 @@ delete it, or type in the table. *Why it matters:* a pit removes width and secti
 bends more exactly while the contact line crosses the pit.""",
     "stiffness": """**Mesh stiffness k_t — the cause.** Shaded: two tooth pairs share the load (stiff); white: one pair
 (soft). *Look for* the dip of a pitted condition in the periods of its pitted teeth: a pit on tooth *j* lowers
-k_t only while tooth *j* is in contact, i.e. from its entry angle for ε·360°/Z1 (the table's period *j*+1 and
-the double-pair part of period *j*+2). The largest loss is in the single-pair part, where the pitted pair carries
-the whole load (Eq. 10, cf. the paper's Table 2).""",
+k_t only while tooth *j* is in contact, i.e. from its entry angle for ε·360°/Z1 (the table's period *j* and
+the double-pair part of period *j*+1; teeth are numbered 1…Z1). The largest loss is in the single-pair part,
+where the pitted pair carries the whole load (Eq. 10, cf. the paper's Table 2).""",
     "waveform": """**Vibration y1 and its parts — the effect.** The pinion's bearing displacement over one revolution
 (static deflection removed, nm), on the same angle axis: zoom one plot and the others follow. *Look for* a
 spike where the stiffness dips. RAW is y1 without its mean; RES removes the mesh harmonics (what remains is the

@@ -6,13 +6,17 @@
   box (or use the tooth field) to select the tooth.
 * **Flank** – the selected tooth's meshing flank to scale (face width × height in mm, equal axis scales):
   the involute flank from the base-circle section to the tip, the pitch line, and each pit as a circle of
-  its true radius. With the point-draw tool: tap to add a pit (r = δ = 1 mm, the preset size), drag to
-  move it, select it and press Backspace to delete it.
+  its true radius. With the point-draw tool: tap the flank to add a pit there (r = δ = 1 mm, the preset
+  size; a tap outside the flank is refused, naming where pits may go), drag to move it, select it and press
+  Backspace to delete it.
 * **Table** – the same pits as numbers (u, z, radius, depth in mm); edit a cell, add or delete rows.
 
 Every edit builds a new :class:`~gearviz.pitting.PitLayout` with :meth:`~gearviz.pitting.PitLayout.with_tooth`
 and submits ``conditions=…`` once. A refused edit (overlap, outside the flank, too deep…) shows the reason
 here and puts the plot and the table back to the last valid layout, which stays on screen everywhere.
+
+The page counts teeth 1…Z1 and pits 1…n (:mod:`gearviz.ui.messages`); :attr:`PitEditor.tooth` and the core stay
+0-based.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from bokeh.palettes import Reds256
 from ..pipeline import Condition, StudyResult
 from ..pitting import PAPER_FLANK_AREA_MM2, Pit, pitted_area_fraction
 from .figures import FigureView, angle_figure, hover, plain_figure
+from .messages import humanise, tooth_name
 from .scenario import set_value
 from .state import SessionState
 
@@ -43,6 +48,8 @@ __all__ = ["PitEditor", "pits_frame", "free_spot"]
 PIT_COLUMNS = ("u_mm", "z_mm", "radius_mm", "depth_mm")
 PIT_TITLES = {"u_mm": "u [mm]", "z_mm": "z [mm]", "radius_mm": "r [mm]", "depth_mm": "δ [mm]"}
 COPY_PROMPT, COPY_ALL = "choose a tooth…", "every other tooth"
+NEW_PIT = {"radius_mm": 1.0, "depth_mm": 1.0}
+"""Radius and depth of a pit added by a tap or by "add pit" [mm] (the presets' size, docs/model.md §3)."""
 STRIP_TOP = 60.0
 """Pitted-area percentage at the dark end of the tooth strip's colour scale."""
 
@@ -55,15 +62,18 @@ def pits_frame(pits: Sequence[Pit]) -> pd.DataFrame:
 def free_spot(pits: Sequence[Pit], u_mm: float, face_width_mm: float, radius_mm: float = 1.0) -> tuple[float, float]:
     """A position (u, z) for a new pit of ``radius_mm`` on the line ``u_mm`` that overlaps none of ``pits``.
 
-    Scans across the face width, then one pit diameter above and below; falls back to the face centre
-    (where the validation will explain the overlap).
+    Mid-face first, then outwards across the face width (nearest to the middle first), then one pit diameter
+    above and below; falls back to the face centre (where the validation will explain the overlap).
     """
+    mid = face_width_mm / 2
+    zs = np.arange(radius_mm, face_width_mm - radius_mm + 1e-9, 0.25)
+    zs = np.concatenate([[mid], zs[np.argsort(np.abs(zs - mid), kind="stable")]])
     for du in (0.0, 2 * radius_mm, -2 * radius_mm):
         u = u_mm + du
-        for z in np.arange(radius_mm, face_width_mm - radius_mm + 1e-9, 0.25):
+        for z in zs:
             if all(math.hypot(p.u_mm - u, p.z_mm - z) >= p.radius_mm + radius_mm for p in pits):
                 return float(u), float(z)
-    return float(u_mm), face_width_mm / 2
+    return float(u_mm), mid
 
 
 def _pits_from_columns(data: dict[str, Sequence[float]], x: str = "z_mm", y: str = "u_mm") -> tuple[Pit, ...]:
@@ -86,7 +96,7 @@ class PitEditor(FigureView):
     """Tooth strip, flank drawing (Bokeh point-draw tool) and pit table for one condition and tooth."""
 
     condition = param.String(default="", doc="Name of the condition being edited")
-    tooth = param.Integer(default=3, bounds=(0, None), doc="Pinion tooth being edited (0-based)")
+    tooth = param.Integer(default=3, bounds=(0, None), doc="Pinion tooth being edited (0-based; the page shows tooth + 1)")
 
     _watch = ("result",)
 
@@ -98,11 +108,13 @@ class PitEditor(FigureView):
         self._cond_select = pn.widgets.Select(label="condition", options=names, value=self.condition, width=170,
                                               css_classes=["gv-pit-condition"],
                                               description="Health condition whose pits you edit")
-        self._tooth_input = pn.widgets.IntInput(label="tooth", value=self.tooth, start=0, end=self._z() - 1, width=90,
+        self._tooth_input = pn.widgets.IntInput(label="tooth", value=self.tooth + 1, start=1, end=self._z(), width=90,
                                                 css_classes=["gv-pit-tooth"],
-                                                description="Pinion tooth (0-based); tooth j enters mesh at j·360°/Z1")
+                                                description="Pinion tooth 1…Z1; tooth j enters mesh at (j − 1)·360°/Z1 "
+                                                            "(or tap its box on the strip)")
         self._add = pn.widgets.Button(label="add pit", color="primary", width=90, css_classes=["gv-pit-add"],
-                                      description="Add a 1 mm pit (1 mm deep) at a free spot on the pitch line")
+                                      description="Add a pit of radius 1 mm, 1 mm deep, mid-face on the pitch line (or "
+                                                  "the nearest free spot); or tap the flank where it should go")
         self._delete = pn.widgets.Button(label="delete selected", color="warning", width=120, css_classes=["gv-pit-delete"],
                                          description="Delete the pits selected in the table")
         self._clear = pn.widgets.Button(label="clear tooth", color="light", width=100, css_classes=["gv-pit-clear"],
@@ -152,7 +164,7 @@ class PitEditor(FigureView):
     def _build(self, res: StudyResult) -> list[Any]:
         geo = res.stiffness[0].geo
         z = geo.pinion.Z
-        self._tooth_input.end = z - 1
+        self._tooth_input.end = z
         return [self._build_strip(z), self._build_flank(geo)]
 
     def _build_strip(self, z: int) -> Any:
@@ -195,8 +207,10 @@ class PitEditor(FigureView):
                           line_color="#67000d", name="flank")
         fig.add_tools(hover([pits], [("z", "@z_mm{0.00} mm"), ("u", "@u_mm{0.00} mm"), ("radius", "@radius_mm{0.00} mm"),
                                      ("depth", "@depth_mm{0.00} mm")]))
-        draw = PointDrawTool(renderers=[pits], empty_value=1.0, add=True, drag=True,
-                             description="Pits: tap to add, drag to move, select + Backspace to delete")
+        # a tap fills the new row's other columns from default_overrides (else a numeric column gets 0)
+        draw = PointDrawTool(renderers=[pits], empty_value=1.0, default_overrides=dict(NEW_PIT), add=True, drag=True,
+                             description="Pits: tap the flank to add one there (radius 1 mm, 1 mm deep), drag to move, "
+                                         "select + Backspace to delete")
         fig.add_tools(draw)
         fig.toolbar.active_tap = draw
         fig.toolbar.active_drag = draw
@@ -210,7 +224,8 @@ class PitEditor(FigureView):
         self.put("flank", key, lambda: {c: col.to_numpy() for c, col in pits_frame(self._current_pits()).items()})
         sc = res.scenario
         cond = sc.conditions[self._cond_index()]
-        titles = ((self._strip_fig, f"Pinion teeth of '{cond.name}' (tap one to edit it; colour: pitted % of the "
+        titles = ((self._strip_fig, f"Pinion teeth 1–{sc.geometry().pinion.Z} of '{cond.name}' (tap one to edit it; "
+                                    f"colour: pitted % of the "
                                     f"{sc.flank_area_mm2:g} mm² flank)"), (self._flank_fig, self._flank_title(res)))
         for fig, title in titles:
             if fig.title.text != title:
@@ -226,15 +241,16 @@ class PitEditor(FigureView):
         x0, x1 = j * d + 0.06 * d, (j + 1) * d - 0.06 * d
         pitted = pitted_area_fraction(cond.layout, sc.flank_area_mm2) * 100.0
         return {"left": x0, "right": x1, "bottom": np.zeros(z), "top": np.ones(z), "mid": 0.5 * (x0 + x1),
-                "label": [str(k) for k in j], "pitted": pitted, "ink": np.where(pitted > 0.45 * STRIP_TOP, "white", "#08306b"),
-                "tooth": j, "pits": np.array([len(t) for t in cond.layout.teeth]), "sel": sel,
+                "label": [str(k + 1) for k in j], "pitted": pitted,
+                "ink": np.where(pitted > 0.45 * STRIP_TOP, "white", "#08306b"),
+                "tooth": j + 1, "pits": np.array([len(t) for t in cond.layout.teeth]), "sel": sel,
                 "line_width": 0.5 + 3.0 * sel, "line_color": np.where(sel > 0, "#08306b", "#777777")}
 
     def _flank_title(self, res: StudyResult) -> str:
         cond = res.scenario.conditions[self._cond_index()]
         pits = self._current_pits()
         area = sum(p.area_mm2 for p in pits)
-        return (f"'{cond.name}', tooth {self.tooth}: {len(pits)} pits, {area:.1f} mm² "
+        return (f"'{cond.name}', {tooth_name(self.tooth)}: {len(pits)} pits, {area:.1f} mm² "
                 f"({100 * area / res.scenario.flank_area_mm2:.1f} % of the flank), to scale")
 
     # ---- widget sync ----------------------------------------------------------------------------------------
@@ -251,10 +267,10 @@ class PitEditor(FigureView):
                 self._cond_select.options = names
             set_value(self._cond_select, self.condition)
             z = self._z()
-            self._tooth_input.end = z - 1
+            self._tooth_input.end = z
             if self.tooth > z - 1:
                 self.tooth = z - 1
-            set_value(self._tooth_input, self.tooth)
+            set_value(self._tooth_input, self.tooth + 1)
             options = self._copy_options()
             if list(self._copy.options) != options:
                 self._copy.options = options
@@ -276,7 +292,7 @@ class PitEditor(FigureView):
         frac = pitted_area_fraction(cond.layout, sc.flank_area_mm2)
         worst = int(np.argmax(frac))
         return (f"{cond.name}: {cond.layout.n_pits} pits on {int((frac > 0).sum())} teeth; most pitted tooth "
-                f"{worst} ({100 * frac[worst]:.1f} %, the label used for ranking). Flank area "
+                f"{worst + 1} ({100 * frac[worst]:.1f} %, the label used for ranking). Flank area "
                 f"{sc.flank_area_mm2:g} mm² (paper: {PAPER_FLANK_AREA_MM2:g}).")
 
     def update(self) -> None:
@@ -298,7 +314,7 @@ class PitEditor(FigureView):
             if event.obj is self._cond_select and event.new in [c.name for c in self.state.scenario.conditions]:
                 self.condition = event.new
             elif event.obj is self._tooth_input and event.new is not None:
-                self.tooth = int(min(max(0, event.new), self._z() - 1))
+                self.tooth = int(min(max(0, event.new - 1), self._z() - 1))   # the box shows 1…Z1
         except Exception:  # noqa: BLE001
             log.exception("pit editor selection failed")
 
@@ -338,17 +354,20 @@ class PitEditor(FigureView):
         if ok:
             self._alert.visible = False
         else:
-            self._alert.object = f"**Pit edit refused**: {self.state.error}. The last valid layout is shown."
-            self._alert.visible = True
-            self._revert()
+            self._refuse(self.state.error)
         return ok
+
+    def _refuse(self, message: str) -> None:
+        """Say why (in the page's words: the condition's name, teeth and pits 1-based), show the accepted layout."""
+        text = humanise(message, [c.name for c in self.state.scenario.conditions])
+        self._alert.object = f"**Pit edit refused**: {text}. The last valid layout is shown."
+        self._alert.visible = True
+        self._revert()
 
     def _on_refused(self, *_: Any) -> None:
         """A pit edit accepted by its checks but refused while it was evaluated: say so, show the accepted layout."""
         if getattr(self.state, "origin", "") == "pits":
-            self._alert.object = f"**Pit edit refused**: {self.state.error}. The last valid layout is shown."
-            self._alert.visible = True
-            self._revert()
+            self._refuse(self.state.error)
 
     def _revert(self) -> None:
         """Put the table and the flank drawing back to the accepted layout."""
@@ -363,7 +382,32 @@ class PitEditor(FigureView):
         """The point-draw tool's edit (a tap, the end of a drag, a deletion): one submit."""
         if self._writing or self._syncing or new is None:
             return
-        self._submit_pits(_pits_from_columns(new))
+        pits = _pits_from_columns(new)
+        old = self._current_pits()
+        kept = [(p.u_mm, p.z_mm) for p in pits[:-1]] == [(q.u_mm, q.z_mm) for q in old]
+        if len(pits) == len(old) + 1 and kept:
+            placed = self._place_tapped(pits[-1])   # a tap added this pit
+            if placed is None:
+                return
+            pits = (*old, placed)
+        self._submit_pits(pits)
+
+    def _place_tapped(self, pit: Pit) -> Pit | None:
+        """The pit of a tap at (pit.z, pit.u): on the flank, nudged so that its circle fits (radius 1 mm); a tap
+        off the flank (the root–base block, beyond the tip, off the face) is refused with where pits may go."""
+        geo = self.state.scenario.geometry()
+        base, tip, L = geo.pinion.base_height * 1e3, geo.pinion.tip_height * 1e3, geo.L * 1e3
+        r = NEW_PIT["radius_mm"]
+        u, z = pit.u_mm, pit.z_mm
+        if not (math.isfinite(u) and math.isfinite(z) and base <= u <= tip and 0.0 <= z <= L):
+            where = ("in the root–base block (no pits in the model)" if math.isfinite(u) and u < base
+                     else "beyond the tip" if math.isfinite(u) and u > tip else "off the face")
+            self._refuse(f"the tap at z = {z:.2f} mm, u = {u:.2f} mm is {where}; pits go on the involute flank: "
+                         f"height u from the base line {base:.2f} mm to the tip {tip:.2f} mm, across the face "
+                         f"z from 0 to {L:.2f} mm (a 1 mm pit's centre in u {base + r:.2f}–{tip - r:.2f}, "
+                         f"z {r:.2f}–{L - r:.2f} mm)")
+            return None
+        return Pit(u_mm=min(max(u, base + r), tip - r), z_mm=min(max(z, r), L - r), **NEW_PIT)
 
     def _on_table_edit(self, event: Any) -> None:
         if self._syncing:
@@ -375,7 +419,7 @@ class PitEditor(FigureView):
         geo = self.state.scenario.geometry()
         pits = self._current_pits()
         u, z = free_spot(pits, geo.pinion.pitch_height * 1e3, geo.L * 1e3)
-        self._submit_pits((*pits, Pit(u_mm=u, z_mm=z, radius_mm=1.0, depth_mm=1.0)))
+        self._submit_pits((*pits, Pit(u_mm=u, z_mm=z, **NEW_PIT)))
 
     def _on_delete(self, *_: Any) -> None:
         sel = set(self._table.selection)
@@ -386,7 +430,7 @@ class PitEditor(FigureView):
         self._submit_pits(())
 
     def _copy_options(self) -> list[str]:
-        return [COPY_PROMPT, COPY_ALL, *(f"tooth {j}" for j in range(self._z()) if j != self.tooth)]
+        return [COPY_PROMPT, COPY_ALL, *(tooth_name(j) for j in range(self._z()) if j != self.tooth)]
 
     def _on_copy(self, event: Any) -> None:
         """Copy the edited tooth's pits onto another tooth (or every other tooth) of the same condition."""
@@ -395,7 +439,8 @@ class PitEditor(FigureView):
         try:
             pits = self._current_pits()
             z = self._z()
-            targets = [j for j in range(z) if j != self.tooth] if event.new == COPY_ALL else [int(event.new.split()[-1])]
+            targets = ([j for j in range(z) if j != self.tooth] if event.new == COPY_ALL
+                       else [int(event.new.split()[-1]) - 1])   # "tooth 12" is the core's tooth 11
             self._submit_teeth({j: pits for j in targets if 0 <= j < z})
         except Exception:  # noqa: BLE001 - never a traceback on the page
             log.exception("pit copy failed")

@@ -13,7 +13,6 @@ sampling rate, harmonics); the reference ODE solver (15–40 s per record) is no
 from __future__ import annotations
 
 import logging
-import math
 import re
 from collections.abc import Callable
 from typing import Any
@@ -22,11 +21,16 @@ import panel as pn
 import param
 
 from ..dynamics import DynamicsConfig
-from ..errors import InputError, check_range, range_text
+from ..errors import InputError, range_text
 from ..geometry import GearPair, PairGeometry
 from ..pipeline import MAX_SEEDS, Condition, Scenario
 from ..pitting import LEVELS, PitLayout, preset_layout
 from ..signals import SIGNAL_LABELS, SNR_RANGE_DB
+from .fields import UI_LIMITS, FieldMessage, check_bounds, parse_number, remove_button, set_value
+from .fields import fmt as _fmt
+from .fields import param_range_text as _range_text
+from .fields import parse_field as _parse_field
+from .messages import field_label, humanise
 from .state import SessionState
 
 log = logging.getLogger("gearviz.ui")
@@ -38,8 +42,6 @@ COMMON_PAIR = ("Z1", "Z2", "module_mm", "pressure_angle_deg", "face_width_mm")
 ADVANCED_PAIR = ("youngs_modulus_gpa", "poisson")
 DYNAMICS_UI = ("m1", "m2", "I1", "I2", "Im", "k1", "k2", "c1", "c2", "kp", "kg", "cp", "cg", "M1", "f_load",
                "fs", "n_rev", "max_harmonic", "theta0")
-UI_LIMITS: dict[str, tuple[float, float]] = {"fs": (10e3, 400e3), "n_rev": (1, 16), "max_harmonic": (1, 20)}
-"""Dashboard-only limits (a shared server must stay responsive); the model itself allows more."""
 ZETA_SLIDER: tuple[float, float] = (0.0, 0.3)
 """Range of the ζ slider (the paper's damping study and some margin); the box beside it takes the model's range."""
 
@@ -47,63 +49,6 @@ SNR_LEVELS = {"none": None, "10 dB": 10.0, "0 dB": 0.0, "−10 dB": -10.0}
 SIGNAL_NAMES = {"y1": "y1", **{label: key for key, label in SIGNAL_LABELS.items()}}
 
 
-def parse_number(text: Any, *, allow_none: bool = False, integer: bool = False, field: str = "value") -> float | int | None:
-    """Parse a typed number ("5e8", "0.07", "", …), raising :class:`InputError` with a plain message."""
-    if text is None or (isinstance(text, str) and not text.strip()):
-        if allow_none:
-            return None
-        raise InputError(field, "a value is required")
-    try:
-        v = float(str(text).strip().replace("−", "-").replace(",", "."))
-    except ValueError:
-        raise InputError(field, f"{text!r} is not a number") from None
-    if not math.isfinite(v):
-        raise InputError(field, f"must be a finite number, got {text!r}")
-    if integer:
-        if not v.is_integer():
-            raise InputError(field, f"must be a whole number, got {text!r}")
-        return int(v)
-    return v
-
-
-def _bounds(p: param.Parameter, name: str) -> tuple[Any, Any, bool, bool]:
-    lo, hi = getattr(p, "bounds", None) or (None, None)
-    ilo, ihi = getattr(p, "inclusive_bounds", (True, True))
-    if name in UI_LIMITS:
-        lo, hi, ilo, ihi = UI_LIMITS[name][0], UI_LIMITS[name][1], True, True
-    return lo, hi, ilo, ihi
-
-
-def _range_text(p: param.Parameter, name: str) -> str:
-    lo, hi, ilo, ihi = _bounds(p, name)
-    if lo is None and hi is None:
-        return ""
-    return range_text(lo, hi, not ilo, not ihi).replace("-inf", "−∞").replace("inf", "∞")
-
-
-def check_bounds(cls: type[param.Parameterized], name: str, value: Any) -> None:
-    """Raise :class:`InputError` if ``value`` is outside the bounds of ``cls.param[name]`` (or the UI limit)."""
-    if value is None:
-        return
-    lo, hi, ilo, ihi = _bounds(cls.param[name], name)
-    try:
-        check_range(name, value, lo, hi, lo_open=not ilo, hi_open=not ihi)
-    except InputError as e:
-        raise InputError(name, e.message + (" (dashboard limit)" if name in UI_LIMITS else "")) from None
-
-
-def set_value(widget: pn.widgets.Widget, value: Any) -> None:
-    """Show ``value`` in ``widget`` from the server (no event if it already shows it)."""
-    if widget.value != value:
-        widget.value = value
-
-
-def _fmt(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, float) and v.is_integer() and abs(v) < 1e5:
-        return f"{v:g}"
-    return f"{v:g}"
 
 
 class ScenarioPanel(pn.viewable.Viewer):
@@ -126,8 +71,8 @@ class ScenarioPanel(pn.viewable.Viewer):
                                                    value=state.scenario.zeta,
                                                    show_value=False, sizing_mode="stretch_width",
                                                    css_classes=["gv-zeta-slider"])
-        self._zeta = pn.widgets.FloatInput(label="mesh damping ratio ζ", value=state.scenario.zeta, step=0.01, width=150,
-                                           css_classes=["gv-zeta"], description=zeta_tip)
+        self._zeta = pn.widgets.TextInput(label="mesh damping ratio ζ", value=_fmt(state.scenario.zeta), width=150,
+                                          css_classes=["gv-zeta"], description=zeta_tip + " Code name: zeta.")
         self._snr = pn.widgets.RadioButtonGroup(label="noise", options=[*SNR_LEVELS, "custom"], value="none",
                                                 color="primary", variant="outline", sizing_mode="stretch_width",
                                                 css_classes=["gv-snr"])
@@ -135,9 +80,10 @@ class ScenarioPanel(pn.viewable.Viewer):
                                             description="Signal-to-noise ratio of the added white noise [dB], range "
                                                         f"{range_text(*SNR_RANGE_DB).replace('-', '−')}; empty: no "
                                                         "noise (docs/model.md §6)")
-        self._seeds = pn.widgets.IntInput(label="noise seeds", value=state.scenario.seeds, width=100, css_classes=["gv-seeds"],
-                                          description=f"Number of noise realisations (1–{MAX_SEEDS}); the ranking shows their "
-                                                      "mean ± spread. Ignored without noise.")
+        self._seeds = pn.widgets.TextInput(label="noise seeds", value=str(state.scenario.seeds), width=100,
+                                           css_classes=["gv-seeds"],
+                                           description=f"Number of noise realisations (1–{MAX_SEEDS}); the ranking shows "
+                                                       "their mean ± spread. Ignored without noise.")
         self._noise_ref = pn.widgets.RadioButtonGroup(   # what the SNR refers to (docs/model.md §6, noise reference)
             options={"each condition": "each", "the healthy condition": "reference"},
             value=state.scenario.noise_reference, color="primary", variant="outline", sizing_mode="stretch_width",
@@ -145,14 +91,14 @@ class ScenarioPanel(pn.viewable.Viewer):
             "own variance / 10^(SNR/10). The healthy condition: the first condition's variance for all, the same "
             "absolute noise as a real sensor adds (docs/model.md §6)")
         self._noise_ref_tip = pn.widgets.TooltipIcon(value=self._noise_ref.description, margin=(8, 0))
-        self._seed = pn.widgets.IntInput(label="first seed", value=state.scenario.seed, width=90,
-                                         description="Seeds used: first … first + n − 1 (reproducible noise)")
+        self._seed = pn.widgets.TextInput(label="first seed", value=str(state.scenario.seed), width=90,
+                                          description="Seeds used: first … first + n − 1 (reproducible noise)")
         self._signal = pn.widgets.RadioButtonGroup.from_param(state.param.signal, options=SIGNAL_NAMES, label="signal shown",
                                                               color="primary", variant="outline",
                                                               sizing_mode="stretch_width")
         self._n_harm = pn.widgets.TextInput(label="mesh harmonics removed (empty: all)", value="", width=140,
                                             description="RES = RAW without the mesh harmonics 1…n (empty: all up to Nyquist)")
-        self._sb = pn.widgets.IntInput(label="sideband orders", value=state.scenario.sideband_orders, width=110,
+        self._sb = pn.widgets.TextInput(label="sideband orders", value=str(state.scenario.sideband_orders), width=110,
                                        description="DIFF = RES without the sidebands ±1…k around each mesh harmonic")
         self._flank = pn.widgets.TextInput(label="flank area for labels [mm²]", value="", width=140,
                                            description="Pitted-area labels are pit area / this flank area (paper: 194 mm²)")
@@ -161,33 +107,44 @@ class ScenarioPanel(pn.viewable.Viewer):
             description="One number per condition, in order, e.g. 0, 1, 2, 3 for the propagation stages; empty: each "
                         "condition's largest pitted-area fraction (docs/model.md §8). The ranking correlates the features with "
                         "these labels.")
-        self._preset_n = pn.widgets.IntInput(label="most damaged tooth n (presets)", value=3, width=130,
-                                             description="Tooth n of the presets (docs/model.md §3) used by 'reset to preset'")
+        self._preset_n = pn.widgets.TextInput(label="most damaged tooth (presets)", value="4", width=130,
+                                              description="The tooth (1…Z1) that carries the most damage in the presets "
+                                                          "used by 'reset to…' (docs/model.md §3, where it is tooth n + 1)")
         self._add_cond = pn.widgets.Button(label="add condition", color="primary", width=130,
                                            description="Append a healthy condition (then give it pits in the pit editor)")
         self._conditions = pn.Column(sizing_mode="stretch_width", css_classes=["gv-conditions"])
         self._cond_names: tuple[str, ...] = ()
         self._tags: list[pn.widgets.StaticText] = []
         self._name_inputs: list[pn.widgets.TextInput] = []
+        self._field_msg = FieldMessage()   # a refusal is also shown right under the field that caused it
+        self._last_widget: Any = None
+        self._layout: pn.viewable.Viewable | None = None
 
         for n, w in self._pair_w.items():
-            w.param.watch(self._callback(lambda v, n=n: self._set_pair(n, v)), "value")
+            w.param.watch(self._callback(lambda v, n=n: self._set_pair(n, v), w), "value")
         for n, w in self._dyn_w.items():
-            w.param.watch(self._callback(lambda v, n=n: self._set_dynamics(n, v)), "value")
-        self._zeta.param.watch(self._callback(self._set_zeta), "value")
-        self._zeta_slider.param.watch(self._callback(self._set_zeta), "value_throttled")
-        self._snr.param.watch(self._callback(self._set_snr_choice), "value")
-        self._snr_db.param.watch(self._callback(self._set_snr_text), "value")
-        self._seeds.param.watch(self._callback(lambda v: self._submit(seeds=v)), "value")
-        self._noise_ref.param.watch(self._callback(lambda v: self._submit(noise_reference=v)), "value")
-        self._seed.param.watch(self._callback(lambda v: self._submit(seed=v)), "value")
+            w.param.watch(self._callback(lambda v, n=n: self._set_dynamics(n, v), w), "value")
+        self._zeta.param.watch(self._callback(self._set_zeta, self._zeta), "value")
+        self._zeta_slider.param.watch(self._callback(self._set_zeta, self._zeta), "value_throttled")
+        self._snr.param.watch(self._callback(self._set_snr_choice, self._snr), "value")
+        self._snr_db.param.watch(self._callback(self._set_snr_text, self._snr_db), "value")
+        self._seeds.param.watch(self._callback(
+            lambda v: self._submit(seeds=parse_number(v, integer=True, field="seeds")), self._seeds), "value")
+        self._seed.param.watch(self._callback(
+            lambda v: self._submit(seed=parse_number(v, integer=True, field="seed")), self._seed), "value")
+        self._noise_ref.param.watch(self._callback(lambda v: self._submit(noise_reference=v), self._noise_ref), "value")
         self._n_harm.param.watch(self._callback(
-            lambda v: self._submit(n_harmonics=parse_number(v, allow_none=True, integer=True, field="n_harmonics"))), "value")
-        self._sb.param.watch(self._callback(lambda v: self._submit(sideband_orders=v)), "value")
-        self._labels.param.watch(self._callback(self._set_labels), "value")
+            lambda v: self._submit(n_harmonics=parse_number(v, allow_none=True, integer=True, field="n_harmonics")),
+            self._n_harm), "value")
+        self._sb.param.watch(self._callback(
+            lambda v: self._submit(sideband_orders=parse_number(v, integer=True, field="sideband_orders")), self._sb),
+            "value")
+        self._labels.param.watch(self._callback(self._set_labels, self._labels), "value")
         self._flank.param.watch(self._callback(
-            lambda v: self._submit(flank_area_mm2=parse_number(v, field="flank_area_mm2"))), "value")
-        self._add_cond.on_click(self._callback(lambda _: self._add_condition()))
+            lambda v: self._submit(flank_area_mm2=parse_number(v, field="flank_area_mm2")), self._flank), "value")
+        self._preset_good = self._preset_n.value
+        self._preset_n.param.watch(self._callback(self._check_preset, self._preset_n), "value")
+        self._add_cond.on_click(self._callback(lambda _: self._add_condition(), self._add_cond))
         state.param.watch(self._on_scenario, ["scenario"])
         state.param.watch(self._on_refused, ["refused"])
         self.sync()
@@ -195,7 +152,7 @@ class ScenarioPanel(pn.viewable.Viewer):
     def _on_refused(self, *_: Any) -> None:
         """A change accepted by its checks but refused while it was evaluated (e.g. no steady state)."""
         if getattr(self.state, "origin", "") != "pits":
-            self._show_error()
+            self._show_error(self._last_widget)
 
     # ---- widget factory ------------------------------------------------------------------------------------
     def _make(self, cls: type[param.Parameterized], name: str) -> pn.widgets.Widget:
@@ -207,40 +164,45 @@ class ScenarioPanel(pn.viewable.Viewer):
         tip = f"{doc}. Allowed range {rng}{limit}; default {_fmt(default) or 'computed'}."
         if getattr(p, "allow_None", False) and default is None:
             tip += " Leave empty for the default."
-        label = f"{name} — {doc.split('[')[0].strip()}" if len(doc) < 60 else name
-        unit = doc[doc.rfind("[") + 1:doc.rfind("]")] if "[" in doc else ""
-        if unit and unit != "-":
-            label = f"{label} [{unit}]"
-        css = [f"gv-field-{name}"]
-        if isinstance(p, param.Integer):
-            return pn.widgets.IntInput(label=label, value=default, description=tip, sizing_mode="stretch_width", css_classes=css)
-        return pn.widgets.TextInput(label=label, value=_fmt(default), description=tip, sizing_mode="stretch_width",
-                                    css_classes=css)
+        tip += f" Code name: {name} (scenario JSON, CLI)."
+        # a text box for integers too: a number box silently drops typed letters, a text box lets us say why
+        return pn.widgets.TextInput(label=field_label(name), value=_fmt(default), description=tip,
+                                    sizing_mode="stretch_width", css_classes=[f"gv-field-{name}"])
 
     # ---- callbacks --------------------------------------------------------------------------------------------
-    def _callback(self, fn: Callable[[Any], Any]) -> Callable[[Any], None]:
-        """Wrap a widget callback: ignore our own syncing, turn any error into a message, revert on refusal."""
+    def _callback(self, fn: Callable[[Any], Any], widget: Any = None) -> Callable[[Any], None]:
+        """Wrap a widget callback: ignore our own syncing, turn any error into a message (under ``widget``),
+        revert on refusal."""
         def cb(event: Any) -> None:
             if self._syncing:
                 return
+            self._last_widget = widget
             try:
                 fn(getattr(event, "new", event))
             except InputError as e:
-                self._refuse(str(e))
+                self._refuse(str(e), widget)
             except Exception as e:  # noqa: BLE001 - never a traceback on the page
                 log.exception("scenario widget callback failed")
-                self._refuse(f"internal error ({type(e).__name__}): {e}")
+                self._refuse(f"internal error ({type(e).__name__}): {e}", widget)
         return cb
 
-    def _refuse(self, message: str) -> None:
+    def _refuse(self, message: str, widget: Any = None) -> None:
         self.state.error = message
         self.state.status = "change refused"
-        self._show_error()
+        self._show_error(widget)
         self.sync()
 
-    def _show_error(self) -> None:
-        self._alert.object = f"**Change refused** — {self.state.error}. The last valid scenario is kept."
+    def _show_error(self, widget: Any = None) -> None:
+        """The refusal in the page's words: one line at the top, and the same under the field that caused it."""
+        text = humanise(self.state.error, [c.name for c in self.state.scenario.conditions])
+        self._alert.object = f"**Change refused** — {text}. The last valid scenario is kept."
         self._alert.visible = True
+        self._field_msg.show(widget, text)
+
+    def _clear_errors(self) -> None:
+        """An accepted change: the refusal messages go."""
+        self._alert.visible = False
+        self._field_msg.clear()
 
     def _submit(self, scenario: Scenario | None = None, slow: bool = False, **changes: Any) -> None:
         """One submit; on refusal the reason is shown here and the widgets go back to the accepted scenario.
@@ -279,14 +241,15 @@ class ScenarioPanel(pn.viewable.Viewer):
 
     def _do_submit(self, scenario: Scenario | None, changes: dict[str, Any]) -> None:
         self.state.origin = "scenario"
+        widget = self._last_widget
         if self.state.submit(scenario, **changes):
-            self._alert.visible = False
+            self._clear_errors()
         else:
-            self._show_error()
+            self._show_error(widget)
             self.sync()
 
     def _set_pair(self, name: str, value: Any) -> None:
-        v = parse_number(value, integer=isinstance(GearPair.param[name], param.Integer), field=name)
+        v = _parse_field(GearPair, name, value)
         check_bounds(GearPair, name, v)
         pair = dict(self.state.scenario.pair)
         if pair.get(name, GearPair.param[name].default) == v:
@@ -294,13 +257,13 @@ class ScenarioPanel(pn.viewable.Viewer):
         pair[name] = v
         sc = self.state.scenario
         new_geo = sc.replace(pair=pair).geometry()      # an impossible pair is refused here, with the reason
-        n = int(parse_number(self._preset_n.value, integer=True, field="most damaged tooth n"))
+        n = self._preset_tooth()
         conds = tuple(_adapt(c, sc.geometry(), new_geo, n) for c in sc.conditions)
         self._submit(sc.replace(pair=pair, conditions=conds), slow=True)
 
     def _set_dynamics(self, name: str, value: Any) -> None:
         p = DynamicsConfig.param[name]
-        v = parse_number(value, allow_none=getattr(p, "allow_None", False), integer=isinstance(p, param.Integer), field=name)
+        v = _parse_field(DynamicsConfig, name, value)
         check_bounds(DynamicsConfig, name, v)
         dyn = dict(self.state.scenario.dynamics)
         if dyn.get(name, p.default) == v:
@@ -312,7 +275,25 @@ class ScenarioPanel(pn.viewable.Viewer):
         self._submit(dynamics=dyn, slow=name in UI_LIMITS)
 
     def _set_zeta(self, value: Any) -> None:
-        self._submit(zeta=parse_number(value, field="zeta"))
+        self._submit(zeta=_parse_field(DynamicsConfig, "zeta", value))
+
+    def _check_preset(self, _: Any) -> None:
+        try:
+            self._preset_tooth()
+            self._preset_good = self._preset_n.value
+        except InputError:
+            self._syncing = True
+            self._preset_n.value = self._preset_good
+            self._syncing = False
+            raise
+
+    def _preset_tooth(self) -> int:
+        """The presets' most damaged tooth, 0-based (the box shows 1…Z1)."""
+        z = self.state.scenario.geometry().pinion.Z
+        shown = parse_number(self._preset_n.value, integer=True, field="most damaged tooth n")
+        if not 1 <= int(shown) <= z:
+            raise InputError("most damaged tooth n", f"tooth {shown} is outside the allowed range [1, {z}] (Z1 = {z})")
+        return int(shown) - 1
 
     def _set_snr_choice(self, choice: str) -> None:
         if choice == "custom":
@@ -350,9 +331,9 @@ class ScenarioPanel(pn.viewable.Viewer):
         if level not in LEVELS:
             return
         sc = self.state.scenario
-        n = parse_number(self._preset_n.value, integer=True, field="most damaged tooth n")
+        n = self._preset_tooth()
         c = sc.conditions[i]
-        lay = preset_layout(level, sc.geometry(), n=int(n)).renamed(c.name)
+        lay = preset_layout(level, sc.geometry(), n=n).renamed(c.name)
         self._replace_conditions(sc.conditions[:i] + (Condition(c.name, lay, c.label),) + sc.conditions[i + 1:])
 
     def _set_labels(self, text: str) -> None:
@@ -389,16 +370,17 @@ class ScenarioPanel(pn.viewable.Viewer):
             preset = pn.widgets.Select(options=["reset to…", *LEVELS], value="reset to…", width=105, margin=(2, 4),
                                        css_classes=[f"gv-cond-preset-{i}"],
                                        description="Replace this condition's pits by a preset level (docs/model.md §3)")
-            remove = pn.widgets.Button(label="✕", width=36, margin=(2, 4), color="light",
-                                       css_classes=[f"gv-cond-remove-{i}"],
-                                       description="Remove this condition (at least 3 are needed to rank features)")
-            name.param.watch(self._callback(lambda v, i=i: self._rename(i, v)), "value")
+            remove = remove_button(c.name, i)
+            row = pn.Row(name, preset, pn.pane.Bokeh(remove, margin=(2, 4)), sizing_mode="stretch_width")
+            name.param.watch(self._callback(lambda v, i=i: self._rename(i, v), row), "value")
             self._name_inputs.append(name)
-            preset.param.watch(self._callback(lambda v, i=i: self._reset(i, v)), "value")
-            remove.on_click(self._callback(lambda _, i=i: self._remove(i)))
+            preset.param.watch(self._callback(lambda v, i=i: self._reset(i, v), row), "value")
+            remove.on_click(self._callback(lambda _, i=i: self._remove(i), row))
             tag = pn.widgets.StaticText(value="", margin=(8, 2), styles={"font-size": "11px"})   # filled by sync()
             self._tags.append(tag)
-            rows.append(pn.Row(name, preset, remove, tag, sizing_mode="stretch_width"))
+            row.append(tag)
+            self._field_msg.anchor(row, self._conditions)
+            rows.append(row)
         return rows
 
     @staticmethod
@@ -407,6 +389,7 @@ class ScenarioPanel(pn.viewable.Viewer):
 
     # ---- state → widgets -------------------------------------------------------------------------------------------
     def _on_scenario(self, *_: Any) -> None:
+        self._clear_errors()
         self.sync()
 
     def sync(self) -> None:
@@ -416,21 +399,19 @@ class ScenarioPanel(pn.viewable.Viewer):
         try:
             pair = dict(sc.pair)
             for n, w in self._pair_w.items():
-                v = pair.get(n, GearPair.param[n].default)
-                set_value(w, v if isinstance(w, pn.widgets.IntInput) else _fmt(v))
+                set_value(w, _fmt(pair.get(n, GearPair.param[n].default)))
             dyn = dict(sc.dynamics)
             for n, w in self._dyn_w.items():
-                v = dyn.get(n, DynamicsConfig.param[n].default)
-                set_value(w, v if isinstance(w, pn.widgets.IntInput) else _fmt(v))
-            set_value(self._zeta, sc.zeta)
+                set_value(w, _fmt(dyn.get(n, DynamicsConfig.param[n].default)))
+            set_value(self._zeta, _fmt(sc.zeta))
             set_value(self._zeta_slider, min(max(sc.zeta, ZETA_SLIDER[0]), ZETA_SLIDER[1]))
             set_value(self._snr, next((k for k, v in SNR_LEVELS.items() if v == sc.snr_db), "custom"))
             set_value(self._snr_db, _fmt(sc.snr_db))
-            set_value(self._seeds, sc.seeds)
+            set_value(self._seeds, str(sc.seeds))
             set_value(self._noise_ref, sc.noise_reference)
-            set_value(self._seed, sc.seed)
+            set_value(self._seed, str(sc.seed))
             set_value(self._n_harm, _fmt(sc.n_harmonics))
-            set_value(self._sb, sc.sideband_orders)
+            set_value(self._sb, str(sc.sideband_orders))
             set_value(self._flank, _fmt(sc.flank_area_mm2))
             labels = sc.labels()
             given = any(c.label is not None for c in sc.conditions)
@@ -448,12 +429,20 @@ class ScenarioPanel(pn.viewable.Viewer):
             self._syncing = False
 
     def __panel__(self) -> pn.viewable.Viewable:
+        if self._layout is None:
+            self._layout = self._build_layout()
+        return self._layout
+
+    def _build_layout(self) -> pn.viewable.Viewable:
+        harm_row = pn.Row(self._n_harm, self._sb)
+        noise_row = pn.Row(self._snr_db, self._seeds)
+        cond_row = pn.Row(self._add_cond, self._preset_n)
         sc_help = pn.pane.Markdown("Changes apply on Enter or when leaving a field; hover the (?) marks for units and ranges.",
                                    styles={"font-size": "12px", "color": "#555"}, margin=(0, 10))
         contents = [
             pn.pane.Markdown("**Material**", margin=(0, 5)), *(self._pair_w[n] for n in ADVANCED_PAIR),
             pn.pane.Markdown("**Dynamic model** (docs/model.md §5)", margin=(0, 5)), *self._dyn_w.values(),
-            pn.pane.Markdown("**Signal options** (docs/model.md §6)", margin=(0, 5)), pn.Row(self._n_harm, self._sb),
+            pn.pane.Markdown("**Signal options** (docs/model.md §6)", margin=(0, 5)), harm_row,
             self._flank, self._seed, pn.pane.Markdown("**Ranking**", margin=(0, 5)), self._labels]
         # filled when first opened: ~25 widgets fewer to build and lay out for the first page
         advanced = pn.Card(pn.pane.Markdown("…", margin=(0, 5)), title="advanced", collapsed=True,
@@ -463,15 +452,30 @@ class ScenarioPanel(pn.viewable.Viewer):
             if not event.new and len(advanced.objects) == 1:
                 advanced.objects = contents
         advanced.param.watch(open_advanced, "collapsed")
-        return pn.Column(
+        column = pn.Column(
             self._alert, sc_help,
             pn.pane.Markdown("### Gear pair", margin=(0, 5)), *(self._pair_w[n] for n in COMMON_PAIR),
             pn.pane.Markdown("### Operating point and noise", margin=(0, 5)), self._zeta, self._zeta_slider,
-            pn.pane.Markdown("noise (SNR)", margin=(0, 10)), self._snr, pn.Row(self._snr_db, self._seeds),
+            pn.pane.Markdown("noise (SNR)", margin=(0, 10)), self._snr, noise_row,
             pn.Row(pn.pane.Markdown("noise scaled to", margin=(0, 10)), self._noise_ref_tip), self._noise_ref,
             pn.pane.Markdown("signal shown", margin=(0, 10)), self._signal,
             pn.pane.Markdown("### Health conditions", margin=(0, 5)), self._conditions,
-            pn.Row(self._add_cond, self._preset_n), advanced, sizing_mode="stretch_width")
+            cond_row, advanced, sizing_mode="stretch_width")
+        # where a refusal is shown: right under the field (or the row holding it)
+        for n in COMMON_PAIR:
+            self._field_msg.anchor(self._pair_w[n], column, self._pair_w[n])
+        self._field_msg.anchor(self._zeta, column, self._zeta_slider)
+        self._field_msg.anchor(self._snr, column, self._snr)
+        self._field_msg.anchor(self._noise_ref, column, self._noise_ref)
+        for w in (self._snr_db, self._seeds):
+            self._field_msg.anchor(w, column, noise_row)
+        for w in (self._add_cond, self._preset_n):
+            self._field_msg.anchor(w, column, cond_row)
+        for w in (*(self._pair_w[n] for n in ADVANCED_PAIR), *self._dyn_w.values(), self._flank, self._seed, self._labels):
+            self._field_msg.anchor(w, advanced, w)
+        for w in (self._n_harm, self._sb):
+            self._field_msg.anchor(w, advanced, harm_row)
+        return column
 
     @property
     def widgets(self) -> dict[str, pn.widgets.Widget]:

@@ -31,7 +31,7 @@ __all__ = ["StiffnessView", "KT_LABEL", "DKT_LABEL", "PERIOD_LABEL", "legend"]
 
 KT_LABEL = "mesh stiffness k_t (GN/m)"
 DKT_LABEL = "ΔK = k_t − k_t,ref (MN/m)"
-PERIOD_LABEL = "mesh period (period p starts when tooth p − 1 enters mesh)"
+PERIOD_LABEL = "mesh period p (starts when tooth p enters mesh)"
 KT_HEIGHT = 330
 
 

@@ -141,7 +141,7 @@ class WaveformView(FigureView):
             else:
                 def columns(i: int = i) -> dict[str, Any]:
                     deg, y = signal_curve(res, i, sig)
-                    return {"angle": deg, "w": y, "tooth": np.minimum((deg // (360.0 / z)).astype(int), z - 1)}
+                    return {"angle": deg, "w": y, "tooth": np.minimum((deg // (360.0 / z)).astype(int), z - 1) + 1}
                 self.put(f"wave:{cond.name}", (self._source(res, i), sig), columns)
                 tips = [("condition", cond.name), ("pinion angle", "@angle{0.00} deg"), (f"{label}", "@w{0.0000} nm"),
                         ("tooth entered last", "@tooth")]

@@ -66,7 +66,7 @@ def test_a_pit_edit_rewrites_only_its_condition_and_a_refused_one_nothing():
     assert all(_data(stiff, f"kt:{n}") is kt[n] for n in ("perfect", "moderate", "severe"))
     good = state.scenario
     src.data = {"z_mm": [10.0], "u_mm": [40.0], "radius_mm": [1.0], "depth_mm": [1.0]}  # dragged off the flank
-    assert state.scenario is good and "tooth[10].pit[0]" in pits._alert.object
+    assert state.scenario is good and "'slight', tooth 11, pit 1" in pits._alert.object   # the page counts from 1
     assert list(_data(pits, "flank")["u_mm"]) == [4.0]          # drawn back where it was
 
 
@@ -97,11 +97,11 @@ def test_the_pit_editor_copies_a_tooths_pits_to_another_tooth_or_to_every_tooth(
     src = state.scenario.conditions[1].layout.teeth[3]
     assert src and not state.scenario.conditions[1].layout.teeth[10]
     kt = _data(stiff, "kt:slight")["k_t"]
-    pits._copy.value = "tooth 10"
+    pits._copy.value = "tooth 11"                                # the page counts teeth 1…Z1: the core's tooth 10
     lay = state.scenario.conditions[1].layout
     assert lay.teeth[10] == src and lay.teeth[3] == src and pits._copy.value.startswith("choose")
     assert not np.array_equal(_data(stiff, "kt:slight")["k_t"], kt)
-    assert "tooth 3" not in pits._copy.options                  # not onto itself
+    assert "tooth 4" not in pits._copy.options and "tooth 3" in pits._copy.options   # not onto itself
     pits._copy.value = "every other tooth"
     assert all(t == src for t in state.scenario.conditions[1].layout.teeth)
     assert state.scenario.conditions[0].layout.n_pits == 0       # other conditions untouched

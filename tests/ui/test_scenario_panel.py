@@ -27,15 +27,17 @@ def test_labels_typed_replace_the_pitted_area_labels_and_change_the_ranking():
     np.testing.assert_allclose(state.result.labels, area)
 
 
-@pytest.mark.parametrize("text, message", [("0, 1", "one number per condition (4"), ("1, 1, 1, 1", "all labels are equal"),
-                                           ("0, 1, x, 3", "labels[2]")])
-def test_bad_labels_are_refused_with_the_reason_and_the_box_shows_the_accepted_ones(text, message):
+@pytest.mark.parametrize("text, message, shown", [  # the core's field path, the page's words (1-based numbers)
+    ("0, 1", "one number per condition (4", "one number per condition (4"),
+    ("1, 1, 1, 1", "all labels are equal", "all labels are equal"),
+    ("0, 1, x, 3", "labels[2]", "damage label 3: 'x' is not a number")])
+def test_bad_labels_are_refused_with_the_reason_and_the_box_shows_the_accepted_ones(text, message, shown):
     state = SessionState(scenario=Scenario())
     panel = ScenarioPanel(state)
     good = state.scenario
     panel._labels.value = text
     assert message in state.error and state.scenario is good
-    assert panel._alert.visible and message in panel._alert.object
+    assert panel._alert.visible and shown in panel._alert.object
     assert panel._labels.value == ""
 
 
@@ -69,11 +71,12 @@ def test_every_scenario_field_takes_any_text_without_an_escaping_error():
 def test_every_integer_field_takes_any_number_without_an_escaping_error():
     state = SessionState(scenario=Scenario())
     panel = ScenarioPanel(state)
-    ints = {n: w for n, w in panel.widgets.items() if isinstance(w.value, int) and not isinstance(w.value, bool)}
-    assert {"Z1", "Z2", "seeds"} <= set(ints)
+    # integer fields are text boxes (a number box would drop typed letters without a word)
+    ints = {n: w for n, w in panel.widgets.items() if isinstance(w.value, str) and w.value.isdigit()}
+    assert {"Z1", "Z2", "seeds", "n_rev"} <= set(ints)
     for name, box in ints.items():
         for v in ODD_INT:
-            box.value = v
+            box.value = str(v)
             assert state.result is not None and state.result.scenario == state.scenario, (name, v)
             assert state.scenario == Scenario() or state.error == "", (name, v)
             if state.scenario != Scenario():

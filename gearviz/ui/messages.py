@@ -1,0 +1,117 @@
+"""What the dashboard calls things: field labels in plain words, 1-based tooth and pit numbers, readable refusals.
+
+The core names fields by their code names and counts teeth and pits from 0 (``slight.tooth[10].pit[0].radius_mm``,
+``n_rev``); the page shows plain words with the symbol and unit (*Record length n_rev [revolutions]*) and counts
+teeth 1…Z1 and pits 1…n (*'slight', tooth 11, pit 1: radius*). :func:`humanise` turns a core message into the
+page's words; the code names stay in the tooltips so a user can map a field to the scenario JSON and the CLI.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+
+__all__ = ["FIELD_LABELS", "field_label", "humanise", "tooth_name"]
+
+FIELD_LABELS: dict[str, str] = {
+    # gear pair (GearPair)
+    "Z1": "Teeth on the pinion Z1",
+    "Z2": "Teeth on the gear Z2",
+    "module_mm": "Module m [mm]",
+    "pressure_angle_deg": "Pressure angle α0 [deg]",
+    "face_width_mm": "Face width L [mm]",
+    "youngs_modulus_gpa": "Young's modulus E [GPa]",
+    "poisson": "Poisson's ratio ν",
+    # dynamic model (DynamicsConfig)
+    "m1": "Pinion mass m1 [kg]",
+    "m2": "Gear mass m2 [kg]",
+    "I1": "Pinion inertia I1 [kg·m²]",
+    "I2": "Gear inertia I2 [kg·m²]",
+    "Im": "Motor inertia Im [kg·m²]",
+    "k1": "Pinion bearing stiffness k1 [N/m]",
+    "k2": "Gear bearing stiffness k2 [N/m]",
+    "c1": "Pinion bearing damping c1 [N·s/m]",
+    "c2": "Gear bearing damping c2 [N·s/m]",
+    "kp": "Motor–pinion coupling stiffness kp [N·m/rad]",
+    "kg": "Gear–load coupling stiffness kg [N·m/rad]",
+    "cp": "Motor–pinion coupling damping cp [N·m·s/rad]",
+    "cg": "Gear–load coupling damping cg [N·m·s/rad]",
+    "M1": "Motor torque M1 [N·m]",
+    "f_load": "Load shaft speed f_load [Hz]",
+    "fs": "Sampling rate fs [Hz]",
+    "n_rev": "Record length n_rev [revolutions]",
+    "max_harmonic": "Highest mesh harmonic analysed",
+    "theta0": "Pinion angle at t = 0, θ0 [rad]",
+    # the rest of the sidebar
+    "zeta": "mesh damping ratio ζ",
+    "snr_db": "SNR [dB]",
+    "snr": "noise",
+    "seeds": "noise seeds",
+    "seed": "first seed",
+    "n_harmonics": "mesh harmonics removed",
+    "sideband_orders": "sideband orders",
+    "flank_area_mm2": "flank area for labels [mm²]",
+    "labels": "damage labels",
+    "conditions": "health conditions",
+    "most damaged tooth n": "most damaged tooth n (presets)",
+}
+"""The label a user sees for each field code name (the code name stays in the tooltip)."""
+
+
+def field_label(name: str) -> str:
+    """The label a user sees for field ``name`` (the name itself when it has none)."""
+    return FIELD_LABELS.get(name, name)
+
+
+def tooth_name(j: int) -> str:
+    """Tooth ``j`` (0-based, the core's index) as the page names it: ``"tooth j+1"``."""
+    return f"tooth {j + 1}"
+
+
+_PATH = re.compile(r"tooth\[(\d+)\](?:\.pit\[(\d+)\])?(?:\.(\w+))?")
+_PIT = re.compile(r"\bpit\[(\d+)\]")
+_INDEX = re.compile(r"^(labels)\[(\d+)\]")
+
+
+def _where(path: str, names: Sequence[str]) -> str:
+    """A core field path → the page's words: ``slight.tooth[10].pit[0].radius_mm`` → ``'slight', tooth 11, pit 1``."""
+    parts: list[str] = []
+    m = re.match(r"conditions\[(\d+)\](?:\.layout|\.name)?\.?", path)   # a scenario file's path
+    if m:
+        i = int(m.group(1))
+        parts.append(f"'{names[i]}'" if i < len(names) else f"condition {i + 1}")
+        path = path[m.end():]
+    elif ".tooth[" in path:                       # '<condition name>.tooth[j]…'
+        name, _, tail = path.partition(".tooth[")
+        parts.append(f"'{name}'")
+        path = "tooth[" + tail
+    else:
+        for name in sorted(names, key=len, reverse=True):
+            if path == name or path.startswith(name + "."):
+                parts.append(f"'{name}'")
+                path = path[len(name):].lstrip(".")
+                path = "" if path in ("layout", "name") else path
+                break
+    t = _PATH.match(path)
+    if t:
+        parts.append(tooth_name(int(t.group(1))))
+        if t.group(2) is not None:
+            parts.append(f"pit {int(t.group(2)) + 1}")
+        path = path[t.end():]
+    if path.strip("."):
+        i = _INDEX.match(path)
+        parts.append(f"damage label {int(i.group(2)) + 1}" if i else field_label(path.strip(".")))
+    return ", ".join(parts)
+
+
+def humanise(message: str, names: Sequence[str] = ()) -> str:
+    """A core refusal (``field: what is wrong``) in the page's words, with 1-based tooth and pit numbers.
+
+    ``names`` are the scenario's condition names (to name ``conditions[i]``). Messages without a field path
+    pass through (their ``pit[k]`` references are still renumbered).
+    """
+    field, sep, rest = message.partition(": ")
+    if not sep or " " in field.strip():
+        return _PIT.sub(lambda m: f"pit {int(m.group(1)) + 1}", message)
+    rest = _PIT.sub(lambda m: f"pit {int(m.group(1)) + 1}", rest)
+    return f"{_where(field.strip(), names)}: {rest}"
