@@ -23,8 +23,9 @@ __all__ = ["UI_LIMITS", "FIELD_ERROR_STYLE", "FieldMessage", "parse_number", "pa
 
 UI_LIMITS: dict[str, tuple[float, float]] = {"fs": (10e3, 400e3), "n_rev": (1, 16), "max_harmonic": (1, 20)}
 """Dashboard-only limits (a shared server must stay responsive); the model itself allows more."""
-SR_ONLY = ".gv-sr{position:absolute;width:1px;height:1px;overflow:hidden;clip-path:inset(50%);white-space:nowrap}"
-"""Text for screen readers only (the accessible name of the ✕ buttons)."""
+SR_ONLY = "position:absolute;width:1px;height:1px;overflow:hidden;clip-path:inset(50%);white-space:nowrap"
+"""Inline style of text for screen readers only (the accessible name of the ✕ buttons; inline, as a DOM label
+renders in a shadow root of its own)."""
 FIELD_ERROR_STYLE = {"color": "#b00020", "font-size": "12px", "line-height": "1.3"}
 
 
@@ -108,9 +109,9 @@ def remove_button(name: str, i: int) -> BokehButton:
     A Bokeh button (in a :class:`panel.pane.Bokeh`): its label may be a DOM node, so the ✕ is hidden from
     screen readers and "remove condition '<name>'" is read instead; the title is the mouse tooltip.
     """
-    say = escape(f"remove condition '{name}'")
-    return BokehButton(label=HTML(html=f'<span aria-hidden="true">✕</span><span class="gv-sr">{say}</span>'),
-                       width=36, button_type="light", css_classes=[f"gv-cond-remove-{i}"], stylesheets=[SR_ONLY],
+    say = f"remove condition '{name}'"
+    label = HTML(html=f'<span aria-hidden="true">✕</span><span style="{SR_ONLY}">{escape(say)}</span>')
+    return BokehButton(label=label, width=36, button_type="light", css_classes=[f"gv-cond-remove-{i}"],
                        html_attributes={"title": f"{say} (at least 3 conditions are needed to rank features)"})
 
 

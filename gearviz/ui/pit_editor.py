@@ -250,7 +250,7 @@ class PitEditor(FigureView):
         cond = res.scenario.conditions[self._cond_index()]
         pits = self._current_pits()
         area = sum(p.area_mm2 for p in pits)
-        return (f"'{cond.name}', {tooth_name(self.tooth)}: {len(pits)} pits, {area:.1f} mm² "
+        return (f"'{cond.name}', {tooth_name(self.tooth)}: {len(pits)} pit{'' if len(pits) == 1 else 's'}, {area:.1f} mm² "
                 f"({100 * area / res.scenario.flank_area_mm2:.1f} % of the flank), to scale")
 
     # ---- widget sync ----------------------------------------------------------------------------------------
@@ -402,10 +402,8 @@ class PitEditor(FigureView):
         if not (math.isfinite(u) and math.isfinite(z) and base <= u <= tip and 0.0 <= z <= L):
             where = ("in the root–base block (no pits in the model)" if math.isfinite(u) and u < base
                      else "beyond the tip" if math.isfinite(u) and u > tip else "off the face")
-            self._refuse(f"the tap at z = {z:.2f} mm, u = {u:.2f} mm is {where}; pits go on the involute flank: "
-                         f"height u from the base line {base:.2f} mm to the tip {tip:.2f} mm, across the face "
-                         f"z from 0 to {L:.2f} mm (a 1 mm pit's centre in u {base + r:.2f}–{tip - r:.2f}, "
-                         f"z {r:.2f}–{L - r:.2f} mm)")
+            self._refuse(f"the tap at z = {z:.2f} mm, u = {u:.2f} mm is {where}; pits go on the involute flank, "
+                         f"height u {base:.2f}–{tip:.2f} mm (base line to tip), z 0–{L:.2f} mm across the face")
             return None
         return Pit(u_mm=min(max(u, base + r), tip - r), z_mm=min(max(z, r), L - r), **NEW_PIT)
 

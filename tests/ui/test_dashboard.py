@@ -204,9 +204,10 @@ def tap_tooth(pg, tooth: int, z1: int = 19) -> None:
 
 
 def select_tooth(pg, condition: str, tooth: int) -> None:
+    """Pick the core's tooth ``tooth`` (0-based): the page numbers teeth 1…Z1, so its box shows tooth + 1."""
     pg.locator(".gv-pit-condition select").select_option(condition)
     wait_until(lambda: f"{condition}: " in deep_text(pg, ".gv-view-pits"), 20, f"condition {condition} selected")
-    set_input(pg, ".gv-pit-tooth", str(tooth))
+    set_input(pg, ".gv-pit-tooth", str(tooth + 1))
     wait_until(lambda: cds(pg, "strip:source")["sel"][tooth] == 1, 20, f"tooth {tooth} selected")
 
 
@@ -238,7 +239,7 @@ def test_03_a_pit_changes_the_stiffness_only_in_its_tooths_mesh_periods(dash):
     # tapping the strip picks a tooth too
     tap_tooth(pg, 12)
     wait_until(lambda: cds(pg, "strip:source")["sel"][12] == 1, 20, "tooth 12 picked by a tap")
-    assert pg.locator(".gv-pit-tooth input").first.input_value() == "12"
+    assert pg.locator(".gv-pit-tooth input").first.input_value() == "13"   # the page's tooth 13
     select_tooth(pg, "slight", tooth)
     no_traceback(pg)
 
@@ -254,7 +255,7 @@ def test_04_an_invalid_pit_shows_a_message_and_leaves_the_plots(dash):
     editor.press("Enter")
     wait_until(lambda: "Pit edit refused" in deep_text(pg, ".gv-pit-error"), 20, "the refusal message")
     msg = deep_text(pg, ".gv-pit-error")
-    assert "tooth[10].pit[0]" in msg and ("face" in msg or "flank" in msg), msg
+    assert "'slight', tooth 11, pit 1" in msg and ("face" in msg or "flank" in msg), msg   # 1-based on the page
     wait_until(lambda: cell.inner_text().strip() == "1.000", 10, "the table to show the accepted radius")
     assert cds(pg, "kt:slight:source") == kt and cds(pg, "wave:slight:source") == wave
     # 2) the pit dragged above the tip (what the point-draw tool sends): refused, drawn back where it was
