@@ -153,12 +153,12 @@ def test_03_a_refused_value_is_explained_under_its_field_and_cleared_by_the_next
     wait_until(lambda: "not a number" in deep_text(pg, ".gv-field-error"), 20, "the message under Z1")
     msg = deep_text(pg, ".gv-field-error")
     assert "Teeth on the pinion Z1" in msg and "whole number in [8, 200]" in msg, msg
-    assert pg.locator(".gv-field-Z1 input").first.input_value() == "19"
+    wait_until(lambda: pg.locator(".gv-field-Z1 input").first.input_value() == "19", 10, "Z1 back to 19")
     _near(pg, ".gv-field-error", ".gv-field-Z1")
     typed(pg, ".gv-zeta", "abc")
     wait_until(lambda: "mesh damping ratio ζ" in deep_text(pg, ".gv-field-error"), 20, "the message under ζ")
     _near(pg, ".gv-field-error", ".gv-zeta")
-    assert pg.locator(".gv-zeta input").first.input_value() == "0.08"
+    wait_until(lambda: pg.locator(".gv-zeta input").first.input_value() == "0.08", 10, "ζ back to 0.08")
     no_traceback(pg)
 
 
