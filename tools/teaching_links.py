@@ -12,8 +12,8 @@ import sys
 from urllib.parse import urlencode
 
 from gearviz.geometry import derive
-from gearviz.pipeline import Condition, Scenario, default_conditions
-from gearviz.pitting import PitLayout, Pit, preset_layout
+from gearviz.pipeline import Condition, Scenario
+from gearviz.pitting import Pit, PitLayout, preset_layout
 from gearviz.ui.layout import encode_scenario
 
 BASE = "http://127.0.0.1:5006/app"
