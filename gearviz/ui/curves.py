@@ -151,12 +151,6 @@ def spectrum(res: StudyResult, i: int, signal: str, unit: str) -> tuple[np.ndarr
 
 
 
-
-def _teeth_text(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    sa = a.astype(str)
-    return np.where(b >= 0, np.char.add(np.char.add(sa, " + "), b.astype(str)), sa)
-
-
 def teeth_text(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hover text of the teeth in mesh as the page numbers them (1…Z1): ``"a+1 + b+1"`` (``a+1`` alone where the
     core's 0-based ``b`` is −1)."""
