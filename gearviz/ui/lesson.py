@@ -61,18 +61,24 @@ class Emphasis:
 
     def __init__(self) -> None:
         self._items: list[tuple[str, Any, float]] = []
+        self._applied: str | None = None
 
     def clear(self) -> None:
         """Forget every renderer (the view builds new figures)."""
         self._items = []
+        self._applied = None
 
     def add(self, name: str, renderer: Any, alpha: float = 1.0) -> Any:
         """Register ``renderer`` of condition ``name`` drawn at ``alpha``; returns the renderer."""
         self._items.append((name, renderer, alpha))
+        self._applied = None
         return renderer
 
     def apply(self, focus: str) -> None:
         """Alpha ``alpha`` for the focused condition (every one when ``focus`` names none), ``FADED·alpha`` else."""
+        if focus == self._applied:      # every refresh calls this: nothing to do unless the focus changed
+            return
+        self._applied = focus
         names = {n for n, _, _ in self._items}
         on = focus if focus in names else ""
         for name, r, alpha in self._items:

@@ -161,7 +161,7 @@ class StiffnessView(FigureView):
     def _emphasise(self, res: StudyResult) -> None:
         focus = self.state.focus
         self._emph.apply(focus)
-        self.put("contact", (tuple(c.layout for c in res.scenario.conditions), focus),
+        self.put("contact", (focus, *(c.layout for c in res.scenario.conditions)),
                  lambda: band_columns(res, focus, KT_HEIGHT - 90))
 
     def _cells(self, res: StudyResult) -> dict[str, list]:

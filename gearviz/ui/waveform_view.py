@@ -177,5 +177,5 @@ class WaveformView(FigureView):
         self._emph.apply(focus)
         key = "dwavecontact" if self._opts.difference else "wavecontact"
         height = self._height(len(self._figs) == 1, False) - (90 if len(self._figs) == 1 else 40)
-        self.put(key, (tuple(c.layout for c in res.scenario.conditions), focus),
+        self.put(key, (focus, *(c.layout for c in res.scenario.conditions)),
                  lambda: band_columns(res, focus, height))
