@@ -189,9 +189,9 @@ def main() -> None:
                 snr.append((time.perf_counter() - t0, server_ms(status)))
             typed(pg, ".gv-snr-db", "")
             wait_status(pg, "no noise")
-            # a pit on tooth 10 of 'slight', then dragged to new heights
+            # a pit on tooth 11 of 'slight' (the page counts from 1: the core's tooth 10), then dragged to new heights
             pg.locator(".gv-pit-condition select").select_option("slight")
-            typed(pg, ".gv-pit-tooth", "10")
+            typed(pg, ".gv-pit-tooth", "11")
             pg.wait_for_function("(a) => { " + NEWEST + " const s = newest('strip:source'); return s && s.data.sel[10] === 1; }",
                                  arg=None, polling=POLL_MS, timeout=60_000)
             pg.locator(".gv-pit-add button").click()
