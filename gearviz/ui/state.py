@@ -12,6 +12,10 @@ so a drag that sends many events costs at most two computations — the one runn
 applied on the session's own loop (``doc.add_next_tick_callback``, Bokeh's thread-safe entry). A closed session
 cancels what it has waiting. Without a server (tests, notebooks) :meth:`submit` evaluates at once.
 
+Every scenario whose result is shown enters the session's undo history (:mod:`gearviz.ui.history`, the last 50):
+:meth:`SessionState.undo` and :meth:`SessionState.redo` submit the previous/next one without recording it again;
+a refused change never enters, and a coalesced drag makes one entry.
+
 Long work (the damping and noise studies, the report) runs in :data:`STUDY_POOL`, one study at a time per server
 process, or on Dask when ``GEARVIZ_DASK_SCHEDULER`` names a scheduler (docs/deploy.md); it is cancelled when the
 scenario changes or the session closes.
@@ -33,6 +37,7 @@ from ..errors import InputError
 from ..pipeline import Pipeline, Scenario, StudyResult, shared_pipeline
 from ..signals import SIGNAL_KEYS
 from ..studies import StudyTable, damping_study, noise_study
+from .history import HISTORY_LENGTH, History
 
 log = logging.getLogger("gearviz.ui")
 
@@ -70,6 +75,11 @@ class SessionState(param.Parameterized):
                                    doc="A pinned result the views draw dashed beside the live one (compare)")
     measured = param.Parameter(None, doc="The analysed measured record shown beside the model's conditions "
                                          "(None: no record); set by the measured-record panel")
+    can_undo = param.Boolean(False, doc="Whether undo() has an earlier accepted scenario to go back to")
+    can_redo = param.Boolean(False, doc="Whether redo() has an undone scenario to go forward to")
+
+    #: Accepted scenarios kept for undo (per session).
+    history_length: int = HISTORY_LENGTH
 
     def __init__(self, pipeline: Pipeline | None = None, scenario: Scenario | None = None,
                  schedule: Callable[[Callable[[], None]], None] | None = None, **params: Any) -> None:
@@ -82,6 +92,9 @@ class SessionState(param.Parameterized):
         self._lock = threading.Lock()
         self._study_token = object()
         self.origin = ""                   # which component submitted last ("scenario", "pits")
+        self._history: History[Scenario] = History(self.history_length)
+        self._from_history: Scenario | None = None   # submitted by undo/redo: not recorded again when shown
+        self._history_revert: Callable[[], Any] | None = None   # puts the position back if that one is refused
         self.submit(scenario or Scenario())
 
     # --- the session's loop -------------------------------------------------------------------------
@@ -126,6 +139,34 @@ class SessionState(param.Parameterized):
             self._launch()
         return True
 
+    # --- undo / redo ----------------------------------------------------------------------------------
+    def undo(self) -> bool:
+        """Submit the accepted scenario before the one on screen (False when there is none or it is refused)."""
+        target = self._history.back()
+        return target is not None and self._go(target, self._history.forward)
+
+    def redo(self) -> bool:
+        """Submit the scenario the last undo left (False when there is none or it is refused)."""
+        target = self._history.forward()
+        return target is not None and self._go(target, self._history.back)
+
+    def _go(self, target: Scenario, revert: Callable[[], Any]) -> bool:
+        self._from_history, self._history_revert = target, revert
+        self.origin = "history"
+        ok = self.submit(target)
+        if not ok and self._history_revert is revert:
+            revert()
+            self._from_history, self._history_revert = None, None
+        self._history_flags()
+        return ok
+
+    def _history_flags(self) -> None:
+        with param.parameterized.batch_call_watchers(self):
+            if self.can_undo != self._history.can_undo:
+                self.can_undo = self._history.can_undo
+            if self.can_redo != self._history.can_redo:
+                self.can_redo = self._history.can_redo
+
     def _refuse(self, message: str) -> bool:
         with param.parameterized.batch_call_watchers(self):
             self.error = message
@@ -149,7 +190,11 @@ class SessionState(param.Parameterized):
         return True
 
     def _show(self, sc: Scenario, res: StudyResult, dt: float) -> None:
+        if sc is not self._from_history:
+            self._history.record(sc)
+        self._from_history, self._history_revert = None, None
         with param.parameterized.batch_call_watchers(self):
+            self.can_undo, self.can_redo = self._history.can_undo, self._history.can_redo
             self.scenario = sc
             self.result = res
             self.error = ""
@@ -193,6 +238,10 @@ class SessionState(param.Parameterized):
             self._launch()
 
     def _late_refusal(self, message: str) -> None:
+        if self._history_revert is not None:      # an undo/redo whose scenario failed: the position goes back
+            self._history_revert()
+            self._from_history, self._history_revert = None, None
+            self._history_flags()
         with param.parameterized.batch_call_watchers(self):
             if self.result is not None:
                 self.scenario = self.result.scenario
