@@ -17,7 +17,7 @@ import io
 import logging
 import time
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,9 +33,14 @@ from ._panel_compat import (
     serve_own_stylesheets,
 )
 from .downloads import features_csv, ranking_csv  # re-exported: the CSV downloads live in downloads.py
+from .history_controls import undo_redo_buttons
+from .page_shim import NARROW_CSS, attach_page_script
 from .pit_editor import PitEditor
+from .player import PropagationPlayer
 from .scenario import ScenarioPanel
 from .state import SessionState
+from .top_features import TopFeatures
+from .url_state import apply_view, parse_view, sync_view
 from .views import SpectrumView, StiffnessView, WaveformView
 
 log = logging.getLogger("gearviz.ui")
@@ -273,6 +278,8 @@ class Dashboard:
         The session state every component reads.
     scenario, pits, stiffness, waveform, spectrum
         The components of the sidebar and of the first two tabs.
+    tabs, player, top
+        The page's tabs, the propagation player and the "top features now" list (first tab).
     """
 
     template: OfflineVanilla
@@ -282,10 +289,14 @@ class Dashboard:
     stiffness: StiffnessView
     waveform: WaveformView
     spectrum: SpectrumView
+    tabs: pn.Tabs
+    player: PropagationPlayer
+    top: TopFeatures
 
 
 def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] | None = ranking_view,
-                    studies: Callable[[SessionState], Any] | None = studies_view) -> Dashboard:
+                    studies: Callable[[SessionState], Any] | None = studies_view,
+                    view: Mapping[str, str] | None = None) -> Dashboard:
     """The page of one session (``.template``) with its state and components.
 
     Parameters
@@ -295,6 +306,9 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     ranking, studies
         Factories of the feature-ranking and studies views, called when their tab is first shown
         (``None``: a placeholder).
+    view
+        The link's arguments (``tab``, ``signal``, ``cond``, ``tooth``, ``h``, ``unit``, ``focus``:
+        gearviz/ui/url_state.py); a value that cannot be used is left out with a message on the page.
     """
     scenario = ScenarioPanel(state)
     pits, stiff, wave, spec = PitEditor(state), StiffnessView(state), WaveformView(state), SpectrumView(state)
@@ -329,7 +343,10 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
         """Content built the first time its tab is shown (the tabs are dynamic), not with the page."""
         return pn.param.ParamFunction(make, lazy=True, sizing_mode="stretch_width")
 
-    first = pn.Column(section("pits", pits, "gv-view-pits"), section("stiffness", stiff, "gv-view-stiffness"),
+    player, top = PropagationPlayer(state, editor=pits), TopFeatures(state)
+    lesson = pn.Row(pn.Column(player, width=300), pn.Column(top, sizing_mode="stretch_width", min_width=200),
+                    sizing_mode="stretch_width", css_classes=["gv-lesson-bar"])
+    first = pn.Column(lesson, section("pits", pits, "gv-view-pits"), section("stiffness", stiff, "gv-view-stiffness"),
                       section("waveform", wave, "gv-view-waveform"), name="Teeth → stiffness → vibration",
                       sizing_mode="stretch_width")
     tabs = pn.Tabs(
@@ -344,16 +361,30 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
                   name="Measured record", sizing_mode="stretch_width"),
         dynamic=True, sizing_mode="stretch_width", css_classes=["gv-tabs"])
     _sync_url(state)
+    values, problems = parse_view(view or {}, [str(t.name) for t in tabs.objects],
+                                  [c.name for c in state.scenario.conditions], state.scenario.geometry().pinion.Z,
+                                  SpectrumView.param.harmonic.bounds)
+    apply_view(values, tabs=tabs, state=state, editor=pits, spectrum=spec)
+    sync_view(tabs=tabs, state=state, editor=pits, spectrum=spec, now=bool(problems))
+    view_note = pn.pane.Alert("**Part of the link not used:** " + "; ".join(problems) + ".", alert_type="warning",
+                              visible=bool(problems), css_classes=["gv-link-view"], sizing_mode="stretch_width")
+    if problems:
+        def hide_view_note(*_: Any) -> None:
+            view_note.visible = False
+        state.param.watch(hide_view_note, ["scenario"])
+    undo, redo = undo_redo_buttons(state)
     # Vanilla, not Fast: the same page renders sooner (no FAST web components; docs/notes.md), and it loads no web font
     template = OfflineVanilla(
         title="gearviz — spur-gear pitting lab",
         sidebar=[pn.Column(scenario, css_classes=["gv-view-scenario"], sizing_mode="stretch_width"), _downloads(state)],
-        header=[status_line], main=[pn.Column(alert, tabs, sizing_mode="stretch_width")], sidebar_width=360,
+        header=[undo, redo, status_line], main=[pn.Column(alert, view_note, tabs, sizing_mode="stretch_width")],
+        sidebar_width=360,
         # no busy indicator: Panel's follows the process-wide busy state, so every student's edit would send a
         # patch to every open page; the status line shows this session's own progress
         header_background="#0072B5", busy_indicator=None)
+    template.config.raw_css.append(NARROW_CSS)
     return Dashboard(template=template, state=state, scenario=scenario, pits=pits, stiffness=stiff, waveform=wave,
-                     spectrum=spec)
+                     spectrum=spec, tabs=tabs, player=player, top=top)
 
 
 def serve(page: Dashboard) -> None:
@@ -368,6 +399,7 @@ def serve(page: Dashboard) -> None:
         if doc.session_context is not None:
             serve_own_stylesheets(doc)
             local_styles_for_detached_models()
+            attach_page_script(doc)
     if doc.session_context is not None:
         state = page.state
         state.attach(doc.add_next_tick_callback)     # edits evaluated off the loop from now on (state.py)

@@ -449,10 +449,12 @@ class PitEditor(FigureView):
 
     def __panel__(self) -> pn.viewable.Viewable:
         self._first_show()
-        controls = pn.Row(self._cond_select, self._tooth_input, self._add, self._delete, self._clear, self._copy,
-                          sizing_mode="stretch_width")
+        # a FlexBox, not a Row: it wraps on a narrow screen (a Row's minimum width is the sum of its widgets')
+        controls = pn.FlexBox(self._cond_select, self._tooth_input, self._add, self._delete, self._clear, self._copy,
+                              flex_wrap="wrap", align_items="flex-end", sizing_mode="stretch_width")
         return pn.Column(controls, self._alert, self._message, self._holder,
-                         pn.Row(self._table, self._info, sizing_mode="stretch_width"), sizing_mode="stretch_width")
+                         pn.FlexBox(self._table, self._info, flex_wrap="wrap", sizing_mode="stretch_width"),
+                         sizing_mode="stretch_width")
 
     @property
     def table(self) -> pn.widgets.Tabulator:

@@ -48,13 +48,13 @@ class WaveformView(FigureView):
         self._opts.param.watch(self._on_change, ["difference"])
         self.param.watch(self._on_change, ["arrangement"])
         self._toggle = difference_toggle(state)
-        self._controls = [pn.Row(
+        self._controls = [pn.FlexBox(   # wraps on a narrow screen (a Row's minimum width is its widgets' sum)
             pn.widgets.RadioButtonGroup.from_param(
                 state.param.signal, label="signal", options={v: k for k, v in SIGNAL_BUTTONS.items()},
                 color="primary", variant="outline", width=360),
             pn.widgets.RadioButtonGroup.from_param(self.param.arrangement, color="default",
                                                    variant="outline", width=280, css_classes=["gv-wave-arrangement"]),
-            self._toggle, sizing_mode="stretch_width")]
+            self._toggle, flex_wrap="wrap", sizing_mode="stretch_width")]
 
     def _structure(self, res: StudyResult) -> Hashable:
         pairs = tuple(n for _, _, n in pinned_pairs(res, self.state.baseline)[0])
