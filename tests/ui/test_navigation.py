@@ -178,8 +178,8 @@ def test_top_features_follow_a_pit_edit(nav):
     assert text.count("RAW-") + text.count("RES-") + text.count("DIFF-") + text.count("FSB-") >= 5, text
     before = text
     pg.locator(".gv-pit-condition select").select_option("slight")
-    set_input(pg, ".gv-pit-tooth", "9")
-    wait_until(lambda: cds(pg, "strip:source")["sel"][9] == 1, 20, "tooth picked")
+    set_input(pg, ".gv-pit-tooth", "9")                                  # the page counts teeth from 1
+    wait_until(lambda: cds(pg, "strip:source")["sel"][8] == 1, 20, "tooth 9 picked")
     pg.locator(".gv-pit-add button").click()
     wait_until(lambda: deep_text(pg, ".gv-top-features") != before, 30, "the list to follow the pit edit")
     after = deep_text(pg, ".gv-top-features")
