@@ -43,7 +43,7 @@ from .geometry import GearPair, PairGeometry
 
 __all__ = [
     "Pit", "PitLayout", "LEVELS", "PAPER_FLANK_AREA_MM2", "preset_layout", "validate_layout",
-    "pitted_area_fraction", "flank_area_mm2", "tooth_pit_arrays", "pit_row",
+    "pitted_area_fraction", "flank_area_mm2", "tooth_pit_arrays", "pit_row", "carry_layout",
 ]
 
 PAPER_FLANK_AREA_MM2 = 194.0
@@ -300,3 +300,23 @@ def tooth_pit_arrays(pits: Sequence[Pit]) -> tuple[tuple[float, float, float], .
     moving a pit sideways leaves the key, and the cached stiffness, unchanged.
     """
     return tuple(sorted((p.u_mm * 1e-3, p.radius_mm * 1e-3, p.depth_mm * 1e-3) for p in pits))
+
+
+def carry_layout(layout: PitLayout, old: PairGeometry, new: PairGeometry, n: int = 3) -> PitLayout:
+    """``layout`` carried over from gear pair ``old`` to ``new`` (the dashboard's gear-pair edits).
+
+    A preset layout (§3 of docs/model.md, most damaged tooth ``n``) is rebuilt for the new geometry, its rows
+    following the new pitch line and face width; any other layout keeps its pits, teeth beyond the new Z1 dropped and
+    new teeth healthy (the result is validated when its scenario is built).
+    """
+    if old == new:
+        return layout
+    for level in LEVELS:
+        try:
+            if layout.teeth == preset_layout(level, old, n=n).teeth:
+                return preset_layout(level, new, n=min(n, new.pinion.Z - 1)).renamed(layout.name)
+        except InputError:
+            break
+    z1 = new.pinion.Z
+    teeth = tuple(layout.teeth[:z1]) + tuple(() for _ in range(max(0, z1 - layout.Z1)))
+    return PitLayout(teeth=teeth, name=layout.name)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import panel as pn
+from panel.io.document import unlocked
 
 from ..errors import InputError, excerpt
 from ..pipeline import Scenario
@@ -387,6 +388,19 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
                      spectrum=spec, tabs=tabs, player=player, top=top)
 
 
+def _one_patch(fn: Callable[[], None]) -> Callable[[], None]:
+    """``fn`` (a result applied on the session's loop) with every model change it causes sent as one patch.
+
+    Without it each view's write, the status line and the ranking list went out as separate messages, and Bokeh
+    builds each message's serializer over every model of the document (``synced_references``): the per-edit cost
+    grew with the page, not with what changed (docs/notes.md, "one patch per result").
+    """
+    def run() -> None:
+        with unlocked():
+            fn()
+    return run
+
+
 def serve(page: Dashboard) -> None:
     """Add ``page.template`` to the session's document (``.servable()``) with one model-graph walk for the whole page
     (:func:`~gearviz.ui._panel_compat.one_model_walk`), and tie the session state to the session."""
@@ -402,5 +416,5 @@ def serve(page: Dashboard) -> None:
             attach_page_script(doc)
     if doc.session_context is not None:
         state = page.state
-        state.attach(doc.add_next_tick_callback)     # edits evaluated off the loop from now on (state.py)
+        state.attach(lambda fn: doc.add_next_tick_callback(_one_patch(fn)))   # edits evaluated off the loop (state.py)
         doc.on_session_destroyed(lambda ctx: state.close())

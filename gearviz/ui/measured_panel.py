@@ -319,11 +319,11 @@ class MeasuredPanel(pn.viewable.Viewer):
             + (pos.text() if pos is not None else "") + " Starred metrics normalised by the record itself.")
 
     def __panel__(self) -> pn.viewable.Viewable:
+        def row(*items: Any) -> pn.FlexBox:   # wraps on a narrow screen (a Row's minimum width is its widgets' sum)
+            return pn.FlexBox(*items, flex_wrap="wrap", sizing_mode="stretch_width")
         controls = pn.Column(
-            pn.Row(self._file, self._fs, sizing_mode="stretch_width"),
-            pn.Row(self._channel, self._unit, self._tach, sizing_mode="stretch_width"),
-            pn.Row(self._ppr, self._shaft, sizing_mode="stretch_width"),
-            pn.Row(self._tsa, self._go, self._remove, pn.widgets.RadioButtonGroup.from_param(
+            row(self._file, self._fs), row(self._channel, self._unit, self._tach), row(self._ppr, self._shaft),
+            row(self._tsa, self._go, self._remove, pn.widgets.RadioButtonGroup.from_param(
                 self.param.unit, options={"shaft orders": "order", "Hz": "Hz"}, color="primary",
                 variant="outline", width=200)),
             sizing_mode="stretch_width")

@@ -119,7 +119,9 @@ class RankingView(pn.viewable.Viewer):
             pn.pane.Markdown(_RANKING_HELP, sizing_mode="stretch_width", styles={"font-size": "0.9em"}),
             pn.Row(pn.pane.Markdown("**Signal type:**", margin=(0, 5, 0, 10), align="center"), self._filter, self._count),
             self.table,
-            pn.Row(self.trend, pn.Column(self.definition, width=380, margin=(10, 10)), sizing_mode="stretch_width"),
+            # a FlexBox: beside a narrow sidebar the definition wraps under the trend instead of cutting it off
+            pn.FlexBox(self.trend, pn.Column(self.definition, width=380, margin=(10, 10)), flex_wrap="wrap",
+                       sizing_mode="stretch_width"),
             sizing_mode="stretch_width", name="Feature ranking")
 
     # --- public -------------------------------------------------------------------------------------

@@ -22,9 +22,9 @@ import param
 
 from ..dynamics import DynamicsConfig
 from ..errors import InputError, range_text
-from ..geometry import GearPair, PairGeometry
+from ..geometry import GearPair
 from ..pipeline import MAX_SEEDS, Condition, Scenario
-from ..pitting import LEVELS, PitLayout, preset_layout
+from ..pitting import LEVELS, PitLayout, carry_layout, preset_layout
 from ..signals import SIGNAL_LABELS, SNR_RANGE_DB
 from .fields import UI_LIMITS, FieldMessage, check_bounds, parse_number, remove_button, set_value
 from .fields import fmt as _fmt
@@ -258,7 +258,8 @@ class ScenarioPanel(pn.viewable.Viewer):
         sc = self.state.scenario
         new_geo = sc.replace(pair=pair).geometry()      # an impossible pair is refused here, with the reason
         n = self._preset_tooth()
-        conds = tuple(_adapt(c, sc.geometry(), new_geo, n) for c in sc.conditions)
+        conds = tuple(Condition(c.name, carry_layout(c.layout, sc.geometry(), new_geo, n), c.label)
+                      for c in sc.conditions)
         self._submit(sc.replace(pair=pair, conditions=conds), slow=True)
 
     def _set_dynamics(self, name: str, value: Any) -> None:
@@ -483,26 +484,3 @@ class ScenarioPanel(pn.viewable.Viewer):
         return {**self._pair_w, **self._dyn_w, "zeta": self._zeta, "snr": self._snr, "snr_db": self._snr_db,
                 "seeds": self._seeds, "noise_reference": self._noise_ref}
 
-
-def _resize(layout: PitLayout, z1: int) -> PitLayout:
-    """The layout on a pinion of ``z1`` teeth: the pits of teeth ≥ z1 are dropped, new teeth are healthy."""
-    teeth = tuple(layout.teeth[:z1]) + tuple(() for _ in range(max(0, z1 - layout.Z1)))
-    return PitLayout(teeth=teeth, name=layout.name)
-
-
-def _adapt(c: Condition, old: PairGeometry, new: PairGeometry, n: int) -> Condition:
-    """Carry a condition over to a new gear pair.
-
-    A preset layout (docs/model.md §3, most damaged tooth ``n``) is rebuilt for the new geometry (its rows follow the
-    new pitch line and face width); any other layout keeps its pits (teeth beyond the new Z1 are dropped)
-    and is validated as it is.
-    """
-    if old == new:
-        return c
-    for level in LEVELS:
-        try:
-            if c.layout.teeth == preset_layout(level, old, n=n).teeth:
-                return Condition(c.name, preset_layout(level, new, n=min(n, new.pinion.Z - 1)).renamed(c.name), c.label)
-        except InputError:
-            break
-    return Condition(c.name, _resize(c.layout, new.pinion.Z), c.label)

@@ -12,6 +12,8 @@ key        what                                                                e
 ``h``      the spectrum zoom's mesh harmonic                                   ``h=2``
 ``unit``   the spectrum's frequency axis: ``Hz`` or ``order``                  ``unit=order``
 ``focus``  the condition the views emphasise (the propagation player), or ""   ``focus=severe``
+``diff``   the stiffness and waveform views as differences from the reference  ``diff=1``
+           condition (``1``) or as they are (``0``)
 =========  ==================================================================  =============================
 
 :func:`parse_view` checks a link's values (a bad one is left out, with a message naming the key, the value and what
@@ -27,6 +29,7 @@ from typing import Any
 
 import panel as pn
 
+from .lesson import lesson_options
 from .state import SIGNALS, SessionState
 
 log = logging.getLogger("gearviz.ui")
@@ -36,7 +39,7 @@ __all__ = ["TAB_KEYS", "VIEW_KEYS", "link_args", "parse_view", "apply_view", "vi
 TAB_KEYS = ("teeth", "spectrum", "ranking", "studies", "measured")
 """The ``tab`` values, in the order of the dashboard's tabs."""
 
-VIEW_KEYS = ("tab", "signal", "cond", "tooth", "h", "unit", "focus")
+VIEW_KEYS = ("tab", "signal", "cond", "tooth", "h", "unit", "focus", "diff")
 """The link's keys for the view (``s`` holds the scenario)."""
 
 UNITS = {"hz": "Hz", "order": "order", "orders": "order"}
@@ -125,6 +128,12 @@ def parse_view(args: Mapping[str, str], tab_titles: Sequence[str], conditions: S
             values["unit"] = unit
     if "focus" in args and (c := condition("focus", allow_all=True)) is not None:
         values["focus"] = c
+    if "diff" in args:
+        text = args["diff"].strip().lower()
+        if text in ("1", "0", "true", "false", "yes", "no", "on", "off"):
+            values["diff"] = text in ("1", "true", "yes", "on")
+        else:
+            bad("diff", "1 (differences from the reference condition) or 0")
     return values, problems
 
 
@@ -135,6 +144,8 @@ def apply_view(values: Mapping[str, Any], *, tabs: Any, state: SessionState, edi
         state.signal = values["signal"]
     if "focus" in values:
         state.focus = values["focus"]
+    if "diff" in values:
+        lesson_options(state).difference = values["diff"]
     editor_changes = {k: values[v] for k, v in (("condition", "cond"), ("tooth", "tooth")) if v in values}
     if editor_changes:
         editor.param.update(**editor_changes)
@@ -150,7 +161,7 @@ def view_query(*, tabs: Any, state: SessionState, editor: Any, spectrum: Any) ->
     active = int(tabs.active or 0)
     return {"tab": TAB_KEYS[active] if active < len(TAB_KEYS) else TAB_KEYS[0], "signal": state.signal,
             "cond": editor.condition, "tooth": str(int(editor.tooth) + 1), "h": str(int(spectrum.harmonic)),
-            "unit": spectrum.unit, "focus": state.focus}
+            "unit": spectrum.unit, "focus": state.focus, "diff": "1" if lesson_options(state).difference else "0"}
 
 
 def sync_view(*, tabs: Any, state: SessionState, editor: Any, spectrum: Any, now: bool = False) -> None:
@@ -172,6 +183,7 @@ def sync_view(*, tabs: Any, state: SessionState, editor: Any, spectrum: Any, now
             log.exception("could not update the URL's view")
     tabs.param.watch(push, ["active"])
     state.param.watch(push, ["signal", "focus"])
+    lesson_options(state).param.watch(push, ["difference"])
     editor.param.watch(push, ["condition", "tooth"])
     spectrum.param.watch(push, ["harmonic", "unit"])
     if now:   # once the page is up (the location is synced with the browser then)

@@ -101,3 +101,19 @@ def test_touching_pits_are_allowed_and_tooth_index_checked():
     assert validate_layout(lay, G) is lay
     with pytest.raises(InputError, match="tooth"):
         lay.with_tooth(19, [])
+
+
+def test_carry_layout_rebuilds_presets_and_keeps_other_pits():
+    from gearviz.geometry import derive
+    from gearviz.pitting import Pit, PitLayout, carry_layout, preset_layout
+    old, new = derive(), derive(Z1=23, face_width_mm=30.0)
+    moved = carry_layout(preset_layout("moderate", old).renamed("mod"), old, new)
+    assert moved.teeth == preset_layout("moderate", new).teeth and moved.name == "mod"   # rows follow the new face
+    pit = Pit(u_mm=4.5, z_mm=10.0, radius_mm=0.8, depth_mm=0.5)
+    own = PitLayout.healthy(19).with_tooth(18, (pit,)).with_tooth(2, (pit,))
+    wider = carry_layout(own, old, new)
+    assert wider.Z1 == 23 and wider.teeth[2] == (pit,) and wider.teeth[18] == (pit,) and not any(wider.teeth[19:])
+    fewer = derive(Z1=17)
+    narrow = carry_layout(own, old, fewer)
+    assert narrow.Z1 == 17 and narrow.teeth[2] == (pit,) and sum(len(t) for t in narrow.teeth) == 1
+    assert carry_layout(own, old, old) is own

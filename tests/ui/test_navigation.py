@@ -84,10 +84,8 @@ def check_layout(pg, width: int, settle: float = 15.0) -> dict:
     return box
 
 
-# Two tabs still hold rows of fixed widths wider than the main area beside a 310 px sidebar: the ranking tab's
-# trend + definition row (~700 px, gearviz/ui/ranking_view.py) and the measured-record panel's rows (~920 px,
-# gearviz/ui/measured_panel.py). They are reached here, not measured, until their rows wrap.
-FITS = (TABS[0], TABS[1], TABS[3])
+# every tab fits the main area (rows of fixed-width widgets are FlexBoxes that wrap)
+FITS = tuple(TABS)
 
 
 def visit_every_tab(pg, width: int) -> None:
@@ -237,7 +235,7 @@ def test_player_steps_through_the_conditions(nav):
 # --------------------------------------------------------------------------------------------------
 def test_link_opens_the_view_and_follows_it(page_factory, app_url):
     pg = page_factory({"width": 1400, "height": 1000})
-    pg.goto(f"{app_url}?tab=Spectrum&signal=res&h=2&unit=order&cond=slight&tooth=4", timeout=LOAD_TIMEOUT)
+    pg.goto(f"{app_url}?tab=Spectrum&signal=res&h=2&unit=order&cond=slight&tooth=4&diff=1", timeout=LOAD_TIMEOUT)
     wait_until(lambda: active_tab(pg) == "Spectrum", 60, "the linked tab")
     wait_until(lambda: pg.locator(".gv-view-spectrum input").count() >= 2, 60, "the spectrum view")
     assert "2" in [pg.locator(".gv-view-spectrum input").nth(i).input_value()
@@ -248,19 +246,20 @@ def test_link_opens_the_view_and_follows_it(page_factory, app_url):
     click_tab(pg, TABS[0])
     wait_until(lambda: (d := cds(pg, "strip:source")) and d["sel"][3] == 1, 60, "tooth 4 (1-based) picked")
     assert pg.locator(".gv-pit-condition select").first.input_value() == "slight"
+    wait_until(lambda: (d := cds(pg, "dkt:severe:source")) and min(d["k_t"]) < 0, 60, "the difference view (diff=1)")
     # change something: the URL follows
     click_tab(pg, "Feature ranking")
     wait_until(lambda: query(pg).get("tab") == "ranking", 20, "tab in the URL")
     q = query(pg)
-    assert (q["signal"], q["cond"], q["tooth"], q["h"], q["unit"]) == ("res", "slight", "4", "2", "order"), q
+    assert (q["signal"], q["cond"], q["tooth"], q["h"], q["unit"], q["diff"]) == ("res", "slight", "4", "2", "order", "1"), q
     no_traceback(pg)
 
 
 def test_bad_link_values_are_ignored_with_a_message(page_factory, app_url):
     pg = page_factory({"width": 1400, "height": 1000})
-    open_dashboard(pg, f"{app_url}?tab=99&signal=xyz&tooth=-4&h=0&focus=nowhere")
+    open_dashboard(pg, f"{app_url}?tab=99&signal=xyz&tooth=-4&h=0&focus=nowhere&diff=maybe")
     msg = wait_until(lambda: deep_text(pg, ".gv-link-view"), 30, "the message about the link")
-    for part in ("tab=99", "signal=xyz", "tooth=-4", "h=0", "focus=nowhere"):
+    for part in ("tab=99", "signal=xyz", "tooth=-4", "h=0", "focus=nowhere", "diff=maybe"):
         assert part in msg, msg
     assert "1 to 19" in msg and "teeth, spectrum" in msg, msg
     assert active_tab(pg) == TABS[0]
