@@ -13,7 +13,7 @@ from urllib.parse import urlencode
 
 from gearviz.geometry import derive
 from gearviz.pipeline import Condition, Scenario
-from gearviz.pitting import Pit, PitLayout, preset_layout
+from gearviz.pitting import Pit, PitLayout
 from gearviz.ui.layout import encode_scenario
 
 BASE = "http://127.0.0.1:5006/app"
@@ -22,13 +22,15 @@ ONE_PIT_TOOTH = 9
 
 
 def one_pit_scenario() -> Scenario:
-    """perfect, one pit (radius 1 mm, depth 1 mm, mid-face on the pitch line of tooth 10), slight, severe."""
+    """perfect; one pit (radius 1 mm, depth 1 mm, mid-face on the pitch line of tooth 10); the same pit 2 mm deep."""
     geo = derive()
-    pit = Pit(u_mm=geo.pinion.pitch_height * 1e3, z_mm=geo.L * 1e3 / 2, radius_mm=1.0, depth_mm=1.0)
-    one = PitLayout.healthy(geo.pinion.Z).with_tooth(ONE_PIT_TOOTH, (pit,))
-    return Scenario(conditions=(Condition("perfect", PitLayout.healthy(geo.pinion.Z)), Condition("one pit", one),
-                                Condition("slight", preset_layout("slight", geo)),
-                                Condition("severe", preset_layout("severe", geo))))
+    healthy = PitLayout.healthy(geo.pinion.Z)
+
+    def pit(depth_mm: float) -> PitLayout:
+        p = Pit(u_mm=geo.pinion.pitch_height * 1e3, z_mm=geo.L * 1e3 / 2, radius_mm=1.0, depth_mm=depth_mm)
+        return healthy.with_tooth(ONE_PIT_TOOTH, (p,))
+    return Scenario(conditions=(Condition("perfect", healthy), Condition("one pit", pit(1.0)),
+                                Condition("2 mm deep", pit(2.0))))
 
 
 def steps() -> list[tuple[str, Scenario | None, dict[str, str]]]:
@@ -36,7 +38,8 @@ def steps() -> list[tuple[str, Scenario | None, dict[str, str]]]:
     one = one_pit_scenario()
     return [
         ("1-pits", None, {"tab": "teeth", "cond": "severe", "tooth": "4"}),
-        ("2-one-pit", one, {"tab": "teeth", "cond": "one pit", "tooth": str(ONE_PIT_TOOTH + 1), "diff": "1"}),
+        ("2-one-pit", one, {"tab": "teeth", "cond": "one pit", "tooth": str(ONE_PIT_TOOTH + 1), "diff": "1",
+                             "focus": "one pit"}),
         ("3-vibration", None, {"tab": "teeth", "signal": "raw", "focus": "severe"}),
         ("4-spectrum", None, {"tab": "spectrum", "signal": "raw", "h": "1", "unit": "order"}),
         ("5-features", None, {"tab": "ranking"}),

@@ -291,7 +291,8 @@ class PitEditor(FigureView):
         cond = sc.conditions[self._cond_index()]
         frac = pitted_area_fraction(cond.layout, sc.flank_area_mm2)
         worst = int(np.argmax(frac))
-        return (f"{cond.name}: {cond.layout.n_pits} pits on {int((frac > 0).sum())} teeth; most pitted tooth "
+        n, teeth = cond.layout.n_pits, int((frac > 0).sum())
+        return (f"{cond.name}: {n} pit{'' if n == 1 else 's'} on {teeth} {'tooth' if teeth == 1 else 'teeth'}; most pitted tooth "
                 f"{worst + 1} ({100 * frac[worst]:.1f} %, the label used for ranking). Flank area "
                 f"{sc.flank_area_mm2:g} mm² (paper: {PAPER_FLANK_AREA_MM2:g}).")
 
