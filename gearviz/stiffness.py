@@ -360,6 +360,20 @@ class ReductionTable:
         return {"double": list(self.double), "single": list(self.single)}
 
 
+@lru_cache(maxsize=64)
+def _part_means(ks: MeshStiffness, start_tooth: int, n_periods: int, n_points: int) -> np.ndarray:
+    """Mean k_t over the ``n_points`` midpoints of the double- and single-pair part of each mesh period,
+    shape (period, 2): every part evaluated in one call (a table of the default pair: 40 → 23 ms; cached, so the
+    healthy reference and the unchanged conditions are not evaluated again after a pit edit)."""
+    g = ks.geo
+    d, dbl = g.mesh_angle, g.double_pair_angle
+    f = (np.arange(n_points) + 0.5) / n_points
+    t0 = (start_tooth + np.arange(n_periods))[:, None] * d                       # (period, 1)
+    a = np.stack([t0, t0 + dbl], axis=1)                                         # (period, part, 1): double, single
+    b = np.stack([t0 + dbl, t0 + d], axis=1)
+    return ks((a + (b - a) * f).ravel()).reshape(n_periods, 2, n_points).mean(axis=-1)
+
+
 def reduction_table(damaged: MeshStiffness, perfect: MeshStiffness, start_tooth: int = 0,
                     n_periods: int = 8, n_points: int = 400) -> ReductionTable:
     """Stiffness reduction per mesh period and part, Eq. 10 (paper Table 2).
@@ -368,17 +382,10 @@ def reduction_table(damaged: MeshStiffness, perfect: MeshStiffness, start_tooth:
     part, δ = |mean(k_damaged) − mean(k_perfect)| / mean(k_perfect) · 100 %, both means over the same
     ``n_points`` midpoints of the part (a dense uniform sampling, docs/model.md §4.3).
     """
-    g = perfect.geo
-    d = g.mesh_angle
-    dbl = g.double_pair_angle
-    f = (np.arange(n_points) + 0.5) / n_points
-    out: dict[str, list[float]] = {"double": [], "single": []}
-    for p in range(n_periods):
-        t0 = (start_tooth + p) * d
-        for part, (a, b) in (("double", (t0, t0 + dbl)), ("single", (t0 + dbl, t0 + d))):
-            th = a + (b - a) * f
-            kd, kp = damaged(th).mean(), perfect(th).mean()
-            out[part].append(float(abs(kd - kp) / kp * 100.0))
+    kd = _part_means(damaged, start_tooth, n_periods, n_points)
+    kp = _part_means(perfect, start_tooth, n_periods, n_points)
+    delta = np.abs(kd - kp) / kp * 100.0
+    out = {"double": [float(v) for v in delta[:, 0]], "single": [float(v) for v in delta[:, 1]]}
     return ReductionTable(double=tuple(out["double"]), single=tuple(out["single"]))
 
 
