@@ -267,6 +267,10 @@ def _validate(layout: PitLayout, geo: PairGeometry) -> None:
                 raise InputError(f"{w}.radius_mm", f"radius {p.radius_mm:g} mm must be > 0")
             if p.depth_mm <= 0:
                 raise InputError(f"{w}.depth_mm", f"depth {p.depth_mm:g} mm must be > 0")
+            r_max = min(tip - base, L) / 2
+            if p.radius_mm > r_max + tol:
+                raise InputError(f"{w}.radius_mm", f"radius {p.radius_mm:g} mm does not fit on the flank: at most "
+                                                   f"{r_max:.3f} mm (half the flank height, {tip - base:.3f} mm)")
             if p.z_mm - p.radius_mm < -tol or p.z_mm + p.radius_mm > L + tol:
                 raise InputError(f"{w}.z_mm", f"pit spans {p.z_mm - p.radius_mm:.3f}–{p.z_mm + p.radius_mm:.3f} mm "
                                               f"across the face; it must lie within [0, {L:.3f}] mm "

@@ -114,6 +114,15 @@ def test_02_the_page_counts_teeth_and_pits_from_one(pg):
     msg = deep_text(pg, ".gv-pit-error")
     assert "'slight', tooth 11, pit 1:" in msg and "tooth[" not in msg, msg
     wait_until(lambda: cell.inner_text().strip() == "1.000", 10, "the table to show the accepted radius")
+    # item 4: an absurd radius (1e308) is refused naming the radius, never an internal error
+    cell.click()
+    editor = pg.locator(".gv-pit-table .tabulator-cell input[type=number]").first
+    editor.fill("1e308")
+    editor.press("Enter")
+    wait_until(lambda: "1e+308 mm" in deep_text(pg, ".gv-pit-error"), 20, "the refusal of a 1e308 mm pit")
+    msg = deep_text(pg, ".gv-pit-error")
+    assert "'slight', tooth 11, pit 1: radius 1e+308 mm does not fit on the flank" in msg and "internal" not in msg, msg
+    wait_until(lambda: cell.inner_text().strip() == "1.000", 10, "the table to show the accepted radius again")
     no_traceback(pg)
 
 
