@@ -444,8 +444,8 @@ class BokehStudent(Student):
     async def _apply(self, kind: str) -> Any:
         if kind == "zeta":
             v = self.zeta.value
-            while v == self.zeta.value:
-                v = round(self.rng.uniform(0.02, 0.15), 3)
+            while float(v or "nan") == float(self.zeta.value or "nan") or v == self.zeta.value:
+                v = f"{self.rng.uniform(0.02, 0.15):.3f}"   # a text box since round 3 (typed text gets a message)
             self.zeta.value = v
             return v
         if kind == "snr":
@@ -693,8 +693,8 @@ class LightStudent(Student):
         if kind == "zeta":
             z = self.models[self.zeta]
             v = z.get("value")
-            while v == z.get("value"):
-                v = round(self.rng.uniform(0.02, 0.15), 3)
+            while v == z.get("value") or float(v or "nan") == float(z.get("value") or "nan"):
+                v = f"{self.rng.uniform(0.02, 0.15):.3f}"   # a text box since round 3
             z["value"] = v
             await self._change(self.zeta, "value", v)
             return v
