@@ -41,10 +41,6 @@ class PropagationPlayer:
     def _condition_names(self) -> list[str]:
         return [c.name for c in self.state.scenario.conditions]
 
-    def step_to(self, name: str) -> None:
-        """Show ``name`` (a condition, or :data:`ALL`), as the player's buttons would."""
-        self.widget.value = name
-
     def _on_step(self, event: Any) -> None:
         name = event.new
         focus = "" if name == ALL or name not in self._names else name

@@ -106,24 +106,25 @@ def test_02_the_page_counts_teeth_and_pits_from_one(pg):
     assert "most pitted tooth 4 " in deep_text(pg, ".gv-view-pits")   # the presets' most damaged tooth, n = 3 in the core
     # a refused pit names the condition and the 1-based tooth and pit
     cell = pg.locator(".gv-pit-table .tabulator-row").first.locator(".tabulator-cell[tabulator-field='radius_mm']")
-    cell.click()
-    editor = pg.locator(".gv-pit-table .tabulator-cell input[type=number]").first
-    editor.fill("9")
-    editor.press("Enter")
-    wait_until(lambda: "pit 1:" in deep_text(pg, ".gv-pit-error"), 20, "the refusal of a 9 mm pit")
-    msg = deep_text(pg, ".gv-pit-error")
+    msg = _refused_radius(pg, cell, "9", "pit 1:")
     assert "'slight', tooth 11, pit 1:" in msg and "tooth[" not in msg, msg
-    wait_until(lambda: cell.inner_text().strip() == "1.000", 10, "the table to show the accepted radius")
     # item 4: an absurd radius (1e308) is refused naming the radius, never an internal error
+    msg = _refused_radius(pg, cell, "1e308", "1e+308 mm")
+    assert "'slight', tooth 11, pit 1: radius 1e+308 mm does not fit on the flank" in msg and "internal" not in msg, msg
+    no_traceback(pg)
+
+
+def _refused_radius(pg, cell, text: str, expect: str) -> str:
+    """Type ``text`` as the radius in ``cell`` of the pit table; the refusal's text (once it holds ``expect``), after
+    the table has gone back to the accepted 1 mm."""
     cell.click()
     editor = pg.locator(".gv-pit-table .tabulator-cell input[type=number]").first
-    editor.fill("1e308")
+    editor.fill(text)
     editor.press("Enter")
-    wait_until(lambda: "1e+308 mm" in deep_text(pg, ".gv-pit-error"), 20, "the refusal of a 1e308 mm pit")
+    wait_until(lambda: expect in deep_text(pg, ".gv-pit-error"), 20, f"the refusal of a {text} mm pit")
     msg = deep_text(pg, ".gv-pit-error")
-    assert "'slight', tooth 11, pit 1: radius 1e+308 mm does not fit on the flank" in msg and "internal" not in msg, msg
-    wait_until(lambda: cell.inner_text().strip() == "1.000", 10, "the table to show the accepted radius again")
-    no_traceback(pg)
+    wait_until(lambda: cell.inner_text().strip() == "1.000", 10, "the table to show the accepted radius")
+    return msg
 
 
 def _near(pg, msg_sel: str, field_sel: str, limit: float = 150.0) -> None:
