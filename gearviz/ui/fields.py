@@ -137,6 +137,10 @@ class FieldMessage:
         """Show ``text`` under ``widget``; a widget without a place (or not on the page yet): nowhere."""
         entry = self._anchors.get(id(widget)) if widget is not None else None
         where = entry[1:] if entry is not None and entry[0] is widget else None
+        with pn.io.hold():   # the new text and its new place reach the browser in one message
+            self._show(where, text)
+
+    def _show(self, where: tuple[Any, Any] | None, text: str) -> None:
         if self._home is not None and (where is None or where[0] is not self._home):
             self.clear()
         self.text.value = text

@@ -204,6 +204,9 @@ def test_undo_brings_back_a_removed_condition(nav):
     pg.locator(".gv-status").first.click()
     pg.keyboard.press("Control+z")
     wait_until(lambda: condition_names(pg) == names, 30, "Ctrl+Z to undo")
+    # the browser knows there is something to redo once the server has enabled the button (a key pressed before
+    # that finds nothing to redo, as the button itself would)
+    wait_until(lambda: redo_btn.is_enabled(), 10, "redo enabled after Ctrl+Z")
     pg.keyboard.press("Control+Shift+z")
     wait_until(lambda: condition_names(pg) == ["perfect", "moderate", "severe"], 30, "Ctrl+Shift+Z to redo")
     undo_btn.click()

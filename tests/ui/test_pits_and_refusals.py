@@ -128,10 +128,18 @@ def _refused_radius(pg, cell, text: str, expect: str) -> str:
 
 
 def _near(pg, msg_sel: str, field_sel: str, limit: float = 150.0) -> None:
-    m, f = box(pg, msg_sel), box(pg, field_sel)
-    assert m and f, (m, f)
-    gap = max(m[1] - (f[1] + f[3]), f[1] - (m[1] + m[3]), 0.0)
-    assert gap < limit, (m, f)
+    """The message ``msg_sel`` ends up within ``limit`` px of the field ``field_sel`` and inside the viewport (the
+    browser may show the new text a moment before it has laid the message out at its new place: wait up to 10 s)."""
+    def gap() -> float | None:
+        m, f = box(pg, msg_sel), box(pg, field_sel)
+        if not (m and f):
+            return None
+        return max(m[1] - (f[1] + f[3]), f[1] - (m[1] + m[3]), 0.0)
+    try:
+        wait_until(lambda: (g := gap()) is not None and g < limit, 10, f"the message to sit by {field_sel}")
+    except AssertionError:
+        raise AssertionError((box(pg, msg_sel), box(pg, field_sel), gap())) from None
+    m = box(pg, msg_sel)
     height = pg.evaluate("() => window.innerHeight")
     assert 0 <= m[1] and m[1] + m[3] <= height, (m, height)   # within the viewport
 
