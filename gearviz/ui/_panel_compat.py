@@ -5,7 +5,8 @@ loudly when Panel changes them).
 * :func:`leave_out_mathjax` — no MathJax bundle with pages that hold Markdown (a module function replaced);
 * :func:`one_model_walk` — one model-graph walk for all of a page's roots (``Document.models.freeze``);
 * :func:`serve_own_stylesheets` — Panel's style sheets from this server, not its CDN (``patch_model_css``);
-* :func:`accept_one_connection_per_wakeup` — Tornado's accept batch (a module global).
+* :func:`accept_one_connection_per_wakeup` — Tornado's accept batch (a module global);
+* :func:`plain_text_tooltips` — a widget's ``description`` as a plain-text tooltip (a method wrapped).
 
 gearviz keeps its own objects beside Panel's, never as attributes set on them: a session's page and its
 components are a :class:`gearviz.ui.layout.Dashboard`.
@@ -21,7 +22,7 @@ import panel.io.resources as _pn_resources
 from panel.io.resources import CDN_DIST, LOCAL_DIST, patch_model_css
 
 __all__ = ["OfflineVanilla", "leave_out_mathjax", "PANEL_USE_MATHJAX", "one_model_walk", "serve_own_stylesheets",
-           "accept_one_connection_per_wakeup", "local_styles_for_detached_models"]
+           "accept_one_connection_per_wakeup", "local_styles_for_detached_models", "plain_text_tooltips"]
 
 
 class OfflineVanilla(pn.template.VanillaTemplate):
@@ -114,3 +115,44 @@ def local_styles_for_detached_models() -> None:
     import panel.reactive
 
     panel.reactive.CDN_DIST = LOCAL_DIST
+
+
+#: The tooltip Panel makes of a widget's ``description``, but with the text itself as its content.
+TOOLTIP_STYLE = ":host { white-space: initial; max-width: 300px; }"
+
+
+def plain_text_tooltips() -> None:
+    """Make the (?) tooltip of a widget whose ``description`` is plain text hold that text, not an HTML model.
+
+    Panel renders every ``description`` through markdown-it into a Bokeh ``HTML`` model inside a ``Tooltip``
+    (``panel.widgets.base.Widget._process_param_change``, the internal wrapped here): one more Bokeh model per
+    field, built, serialised and walked with every page (≈ 2.5 ms a widget; the dashboard's first page holds some
+    twenty). A Bokeh ``Tooltip`` takes a plain string as its content, which the browser shows the same way. A
+    description whose rendering is more than its escaped text in one paragraph (backticks, emphasis, links, HTML)
+    keeps Panel's rendering.
+    """
+    import html
+    from functools import lru_cache
+
+    from bokeh.models import Tooltip
+    from panel.pane.markup import Markdown
+    from panel.widgets.base import Widget
+
+    @lru_cache(maxsize=512)
+    def plain(text: str) -> bool:
+        parser = Markdown._get_parser("markdown-it", (), Markdown.hard_line_break)
+        return parser.render(text).strip() == f"<p>{html.escape(text, quote=False)}</p>"
+
+    original = Widget._process_param_change
+    if getattr(original, "_gearviz_plain", False):
+        return
+
+    def process(self: Any, params: dict[str, Any]) -> dict[str, Any]:
+        text = params.get("description")
+        if isinstance(text, str) and text and plain(text):
+            params = {**params, "description": Tooltip(content=text, position="right", stylesheets=[TOOLTIP_STYLE],
+                                                        syncable=False)}
+        return original(self, params)
+
+    process._gearviz_plain = True  # type: ignore[attr-defined]
+    Widget._process_param_change = process  # type: ignore[method-assign]

@@ -31,6 +31,7 @@ from ._panel_compat import (
     leave_out_mathjax,
     local_styles_for_detached_models,
     one_model_walk,
+    plain_text_tooltips,
     serve_own_stylesheets,
 )
 from .downloads import features_csv, ranking_csv  # re-exported: the CSV downloads live in downloads.py
@@ -48,6 +49,8 @@ log = logging.getLogger("gearviz.ui")
 
 # The dashboard's Markdown holds no LaTeX: no MathJax bundle with its pages (gearviz/ui/_panel_compat.py).
 leave_out_mathjax()
+# A plain-text field description is its tooltip's text, not one more HTML model per field (_panel_compat.py).
+plain_text_tooltips()
 
 __all__ = ["encode_scenario", "decode_scenario", "session_state", "Dashboard", "build_dashboard", "serve", "features_csv",
            "ranking_csv", "HELP", "MAX_LINK_BYTES"]

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -194,18 +195,36 @@ def _show(parts: dict[str, Any], on: bool) -> None:
         parts["shown"] = on
 
 
+def _later(view: Any, attach: Callable[[], Any]) -> None:
+    """Put the record's axes on the view's figures only once a record is there (``attach()``): a page without one
+    (most of them) builds, sends and lays out none of their Bokeh models."""
+    view._measured, view._measured_attach = None, attach
+
+
+def _parts(view: Any, rec: MeasuredRecord | None) -> Any:
+    """The record's axes of ``view`` (attached now if there is a record and they are not yet), or ``None``."""
+    parts = getattr(view, "_measured", None)
+    attach = getattr(view, "_measured_attach", None)
+    if parts is None and rec is not None and attach is not None:
+        parts = view._measured = attach()
+    return parts
+
+
 def add_to_waveform(view: Any, fig: Any) -> None:
-    """In the waveform view's build: the record's trace ``wave:measured`` on ``fig``'s own right y axis."""
-    src = view.source(f"wave:{MEASURED}", ("angle", "w"))
-    view._measured = _attach(fig, "line", src, x="angle", y="w", line_width=1.8, line_alpha=0.9)
+    """In the waveform view's build: the record's trace ``wave:measured`` on ``fig``'s own right y axis (added to
+    ``fig`` when there is a record)."""
+    def attach() -> dict[str, Any]:
+        src = view.source(f"wave:{MEASURED}", ("angle", "w"))
+        return _attach(fig, "line", src, x="angle", y="w", line_width=1.8, line_alpha=0.9)
+    _later(view, attach)
 
 
 def refresh_waveform(view: Any, res: StudyResult) -> None:
     """In the waveform view's refresh: the record's trace of ``state.signal`` (or nothing without a record)."""
-    parts = getattr(view, "_measured", None)
+    rec: MeasuredRecord | None = view.state.measured
+    parts = _parts(view, rec)
     if parts is None:
         return
-    rec: MeasuredRecord | None = view.state.measured
     signal = view.state.signal
     if rec is None:
         view.put(f"wave:{MEASURED}", (None,), lambda: {"angle": [], "w": []})
@@ -227,21 +246,21 @@ def refresh_waveform(view: Any, res: StudyResult) -> None:
 # ---------------------------------------------------------------------------------------------------
 def add_to_spectrum(view: Any, full: Any, zoom: Any) -> None:
     """In the spectrum view's build: ``spec:measured`` on the full spectrum and ``zoom:measured`` on the zoom,
-    each on its own right y axis."""
-    view._measured = (
+    each on its own right y axis (added when there is a record)."""
+    _later(view, lambda: (
         _attach(full, "line", view.source(f"spec:{MEASURED}", ("f", "amp")), x="f", y="amp", line_width=1.5),
         _attach(zoom, "segment", view.source(f"zoom:{MEASURED}", ("x", "y0", "y1", "line")), x0="x", y0="y0",
-                x1="x", y1="y1", line_width=3, line_alpha=0.8))
+                x1="x", y1="y1", line_width=3, line_alpha=0.8)))
 
 
 def refresh_spectrum(view: Any, res: StudyResult, band: float, window: tuple[float, float], step: float) -> None:
     """In the spectrum view's refresh: the record's spectrum up to ``band`` and its lines in the zoom ``window``
     (drawn ``step``·0.45 right of their frequency, beside the model's dodged lines), in the view's unit."""
-    parts = getattr(view, "_measured", None)
+    rec: MeasuredRecord | None = view.state.measured
+    parts = _parts(view, rec)
     if parts is None:
         return
     full, zoom = parts
-    rec: MeasuredRecord | None = view.state.measured
     if rec is None:
         view.put(f"spec:{MEASURED}", (None,), lambda: {"f": [], "amp": []})
         view.put(f"zoom:{MEASURED}", (None,), lambda: {"x": [], "y0": [], "y1": [], "line": []})

@@ -92,7 +92,11 @@ def test_record_is_a_condition_of_the_models_views_in_process(tmp_path: Path) ->
     ranking = RankingView(st)
     p = MeasuredPanel(st)
     p.__panel__()
-    assert wave._sources["wave:measured"].data["w"] == [] and not wave._measured["axis"].visible
+    # no record: none of its axes, sources or renderers on the figures (a page without one builds none of them)
+    fig = wave._figs[0]
+    assert "wave:measured" not in wave._sources and wave._measured is None and "measured" not in fig.extra_y_ranges
+    assert "spec:measured" not in spec._sources and spec._measured is None
+    n_renderers = len(fig.renderers)
     assert p.load(_csv(tmp_path / "rig.csv").read_bytes(), "rig.csv")
     p._unit.value = "m/s²"
     assert p.run(), p.message
@@ -101,7 +105,7 @@ def test_record_is_a_condition_of_the_models_views_in_process(tmp_path: Path) ->
     # waveform: the record's RAW over its averaged revolution, on the right axis in its units
     _, deg, y = record_curve(rec.analysis, "raw")
     np.testing.assert_array_equal(wave._sources["wave:measured"].data["w"], y)
-    fig = wave._figs[0]
+    assert wave._figs[0] is fig and len(fig.renderers) == n_renderers + 1     # added to the figure on screen
     assert "measured" in fig.extra_y_ranges and wave._measured["renderer"].y_range_name == "measured"
     assert wave._measured["axis"].visible and wave._measured["axis"].axis_label == "measured acc, RAW (m/s²)"
     assert fig.extra_y_ranges["measured"].start < y.min() and fig.extra_y_ranges["measured"].end > y.max()
@@ -134,6 +138,8 @@ def test_record_is_a_condition_of_the_models_views_in_process(tmp_path: Path) ->
     p.remove()
     assert st.measured is None and wave._sources["wave:measured"].data["w"] == []
     assert spec._sources["spec:measured"].data["f"] == [] and not wave._measured["renderer"].visible
+    assert not wave._measured["axis"].visible and not spec._measured[0]["axis"].visible
+    assert "measured" not in [i.label.value for i in fig.legend[0].items if i.visible]
     assert "Measured record" not in ranking.definition.object
 
 

@@ -118,3 +118,20 @@ def test_a_detached_model_is_updated_with_this_servers_style_sheets(monkeypatch)
     md.object = "b"
     after = [s.url for s in md.get_root(None).stylesheets if isinstance(s, ImportedStyleSheet)]
     assert after and not any("cdn.holoviz.org" in u for u in after), after
+
+
+def test_a_plain_text_description_is_its_tooltips_text_and_markup_keeps_panels_rendering():
+    from bokeh.models import Tooltip
+    from bokeh.models.dom import HTML
+
+    from gearviz.ui._panel_compat import plain_text_tooltips
+
+    plain_text_tooltips()
+    plain_text_tooltips()                       # idempotent: wrapped once
+    doc = Document()
+    text = "Module m [mm], range [0.5, 20]; Code name: module_mm (1…Z1, f_m·h < f_s/2)"
+    tip = pn.widgets.TextInput(label="m", description=text).get_root(doc).description
+    assert isinstance(tip, Tooltip) and tip.content == text, tip.content
+    marked = pn.widgets.TextInput(label="b", description="The report of `gearviz reproduce`").get_root(doc).description
+    assert isinstance(marked.content, HTML) and "<code>gearviz reproduce</code>" in str(marked.content.html)
+    assert pn.widgets.TextInput(label="n").get_root(doc).description is None
