@@ -22,7 +22,7 @@ from collections.abc import Callable, Hashable, Sequence
 from typing import Any
 
 import panel as pn
-from bokeh.models import ColumnDataSource, DataRange1d, HoverTool, Model, PrintfTickFormatter, Range1d
+from bokeh.models import ColumnDataSource, DataRange1d, GlyphRenderer, HoverTool, Model, PrintfTickFormatter, Range1d
 from bokeh.plotting import figure
 from panel.io.document import unlocked
 
@@ -116,6 +116,20 @@ def angle_figure(state: SessionState, title: str, height: int, y_label: str | No
     return fig
 
 
+def derived_glyphs(figs: Sequence[Model]) -> None:
+    """Let the browser derive the non-selection and muted look of every glyph of ``figs`` (``"auto"``).
+
+    ``figure.line`` & co. build both as explicit copies of the glyph: two more Bokeh models per renderer to build,
+    send and walk with every page and every patch, for looks these views never show (no selection on their
+    sources; the legends hide, they do not mute). BokehJS makes the same defaults itself when one is needed.
+    """
+    for fig in figs:
+        for r in getattr(fig, "renderers", ()):
+            if isinstance(r, GlyphRenderer):
+                r.nonselection_glyph = "auto"
+                r.muted_glyph = "auto"
+
+
 def hover(renderers: Sequence[Model], tooltips: list[tuple[str, str]], mode: str = "mouse") -> HoverTool:
     """A hover tool for ``renderers`` (labels with units)."""
     return HoverTool(renderers=list(renderers), tooltips=tooltips, mode=mode)
@@ -130,6 +144,7 @@ class FigureView(pn.viewable.Viewer):
     """
 
     _watch: tuple[str, ...] = ("result",)
+    _derived_glyphs = True   # non-selection/muted glyphs left to the browser (False: a view whose sources are selected)
 
     def __init__(self, state: SessionState, **params: Any) -> None:
         super().__init__(**params)
@@ -221,6 +236,8 @@ class FigureView(pn.viewable.Viewer):
                 if key != self._key:
                     self._sources, self._last = {}, {}
                     figs = self._build(res)
+                    if self._derived_glyphs:
+                        derived_glyphs(figs)
                     self._refresh(res)
                     self._emphasise(res)
                     self._show(figs)

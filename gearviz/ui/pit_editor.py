@@ -99,6 +99,7 @@ class PitEditor(FigureView):
     tooth = param.Integer(default=3, bounds=(0, None), doc="Pinion tooth being edited (0-based; the page shows tooth + 1)")
 
     _watch = ("result",)
+    _derived_glyphs = False   # the point-draw tool selects pits: their non-selected look stays Bokeh's explicit one
 
     def __init__(self, state: SessionState, **params: Any) -> None:
         super().__init__(state, **params)

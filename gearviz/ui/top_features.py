@@ -2,24 +2,26 @@
 before it (issue 12 item 10), for the first tab, so a pit edit shows its effect on the ranking at once.
 
 Nothing is computed: the list is ``state.result.ranking`` (sorted by |PCC|, docs/model.md §8), compared with the
-ranking of the previous result. It is one Bokeh ``Div`` (Panel ``StaticText``) rewritten only when the result
-changes, and only when its text changes.
+ranking of the previous result. It is drawn as text on a small Bokeh canvas whose data are rewritten only when
+the result changes, and only when its text changes (see :class:`TopFeatures` for why not HTML).
 """
 
 from __future__ import annotations
 
-import html
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import panel as pn
+from bokeh.models import ColumnDataSource, HoverTool, Range1d
+from bokeh.plotting import figure
 
 from ..pipeline import StudyResult
 from ..ranking import FeatureScore
+from .figures import derived_glyphs
 from .state import SessionState
 
-__all__ = ["TopFeatures", "Move", "moves", "TOP_N"]
+__all__ = ["TopFeatures", "Move", "moves", "table_data", "hover_data", "TOP_N"]
 
 TOP_N = 5
 
@@ -67,39 +69,68 @@ def moves(now: Sequence[FeatureScore], before: Sequence[FeatureScore] | None, n:
     return out
 
 
-def _html(rows: list[Move], changed: bool) -> str:
-    head = ("<table class='gv-top-table' style='border-collapse:collapse;font-size:12.5px;width:100%'>"
-            "<tr style='color:#555;text-align:left'><th>#</th><th>feature</th><th style='text-align:right'>PCC</th>"
-            "<th style='text-align:right' title='change of rank and PCC since the result before this one'>"
-            "since last edit</th></tr>")
-    body = []
-    for m in rows:
-        mark = m.marker
-        colour = "#1a7f37" if mark.startswith("↑") or mark == "new" else "#b42318" if mark.startswith("↓") else "#555"
-        dp = m.pcc_change
-        dtext = "" if dp is None or abs(dp) < 5e-4 else f"{dp:+.3f}"
-        change = " ".join(t for t in (mark, dtext) if t) or "–"
-        body.append(f"<tr style='border-top:1px solid #e3e8ee'><td>{m.rank}</td><td><code>{html.escape(m.feature)}"
-                    f"</code></td><td style='text-align:right'>{m.pcc:+.3f}</td>"
-                    f"<td class='gv-top-change' style='text-align:right;color:{colour}'>{html.escape(change)}</td></tr>")
+#: x positions (data units of the 0–1 wide canvas) and alignment of the four columns
+COLUMNS = (("rank", 0.02, "left"), ("feature", 0.10, "left"), ("pcc", 0.66, "right"), ("change", 0.98, "right"))
+HEADER = {"rank": "#", "feature": "feature", "pcc": "PCC", "change": "since last edit"}
+UP, DOWN, SAME = "#1a7f37", "#b42318", "#555555"
+ROW_PX = 21
+HINT = "edit a pit or a parameter: the change of rank (↑/↓) and of PCC appears here"
+
+
+def _change(m: Move) -> tuple[str, str]:
+    """The "since last edit" text of a row and its colour."""
+    mark = m.marker
+    colour = UP if mark.startswith("↑") or mark == "new" else DOWN if mark.startswith("↓") else SAME
+    dp = m.pcc_change
+    dtext = "" if dp is None or abs(dp) < 5e-4 else f"{dp:+.3f}"
+    return " ".join(t for t in (mark, dtext) if t) or "–", colour
+
+
+def table_data(rows: list[Move], changed: bool, n: int = TOP_N) -> dict[str, list[Any]]:
+    """The canvas's text cells: one entry per (row, column), row 0 the header at the top (y = n + 1), then the
+    features, then (before the first edit, or when nothing could be scored) a hint across the row under them."""
+    out: dict[str, list[Any]] = {k: [] for k in ("x", "y", "text", "align", "colour", "weight")}
+
+    def cell(x: float, y: float, text: str, align: str, colour: str = "#222222", weight: str = "normal") -> None:
+        for k, v in zip(out, (x, y, text, align, colour, weight), strict=True):
+            out[k].append(v)
+    top = n + 1
+    for key, x, align in COLUMNS:
+        cell(x, top, HEADER[key], align, "#555555", "bold")
+    for i, m in enumerate(rows):
+        y = top - 1 - i
+        change, colour = _change(m)
+        pcc = "–" if m.pcc is None else f"{m.pcc:+.3f}"
+        for (key, x, align), text in zip(COLUMNS, (str(m.rank), m.feature, pcc, change), strict=True):
+            cell(x, y, text, align, colour if key == "change" else "#222222")
     if not rows:
-        body.append("<tr><td colspan='4'>no feature could be scored for this scenario</td></tr>")
-    note = "" if changed else ("<div style='color:#777;font-size:11.5px'>edit a pit or a parameter: the change of rank "
-                               "(↑/↓) and of PCC appears here</div>")
-    return head + "".join(body) + "</table>" + note
+        cell(0.02, top - 1, "no feature could be scored for this scenario", "left", "#555555")
+    elif not changed:
+        cell(0.02, top - 1 - len(rows), HINT, "left", "#777777")
+    return out
+
+
+def hover_data(rows: list[Move], n: int = TOP_N) -> dict[str, list[Any]]:
+    """One invisible band per feature row, carrying what the hover shows."""
+    return {"y": [n - i for i in range(len(rows))], "feature": [m.feature for m in rows],
+            "rank": [m.rank for m in rows], "pcc": [m.pcc for m in rows], "change": [_change(m)[0] for m in rows]}
 
 
 class TopFeatures:
-    """The compact "top features now" list of one session (``__panel__``: a title and one ``StaticText``)."""
+    """The compact "top features now" list of one session (``__panel__``: a title and a small canvas).
+
+    A canvas, not an HTML table: a new result only rewrites two data sources, which the browser repaints in that
+    plot alone. A changed text of an HTML pane makes Bokeh lay out the whole main area again (every figure of the
+    tab), which cost 50–80 ms of every edit in bench_ui (docs/notes.md).
+    """
 
     def __init__(self, state: SessionState, n: int = TOP_N) -> None:
         self.state = state
         self.n = n
-        self._before: tuple[FeatureScore, ...] | None = None
         self._shown: StudyResult | None = state.result
         self.rows: list[Move] = moves(state.result.ranking, None, n) if state.result is not None else []
-        self.text = pn.widgets.StaticText(value=_html(self.rows, False), css_classes=["gv-top-features"],
-                                          sizing_mode="stretch_width", margin=(0, 10))
+        self.cells = ColumnDataSource(table_data(self.rows, False, n), name="top:source")
+        self.bands = ColumnDataSource(hover_data(self.rows, n), name="top:hover")
         state.param.watch(self._on_result, ["result"])
 
     def _on_result(self, event: Any) -> None:
@@ -109,14 +140,33 @@ class TopFeatures:
         before = self._shown.ranking if self._shown is not None else None
         self._shown = res
         self.rows = moves(res.ranking, before, self.n)
-        text = _html(self.rows, before is not None)
-        if self.text.value != text:
-            self.text.value = text
+        cells = table_data(self.rows, before is not None, self.n)
+        if cells != self.cells.data:
+            self.cells.data = cells
+            self.bands.data = hover_data(self.rows, self.n)
+
+    def _figure(self) -> figure:
+        n = self.n
+        # no axes, grids or title: none of their models (a plain text table)
+        fig = figure(height=ROW_PX * (n + 2) + 8, sizing_mode="stretch_width", x_range=Range1d(0, 1),
+                     y_range=Range1d(-0.6, n + 1.5), tools="", toolbar_location=None, output_backend="canvas",
+                     x_axis_type=None, y_axis_type=None, title=None, min_border=0, outline_line_color=None,
+                     background_fill_alpha=0, border_fill_alpha=0, css_classes=["gv-top-features"], name="top")
+        bands = fig.hbar(y="y", left=0, right=1, height=0.96, source=self.bands, fill_alpha=0,
+                         line_color="#e3e8ee", line_alpha=1, hover_fill_color="#eef3f8", hover_fill_alpha=1)
+        fig.text("x", "y", text="text", text_align="align", text_color="colour", text_font_style="weight",
+                 text_baseline="middle", text_font_size="12.5px", source=self.cells)
+        derived_glyphs([fig])
+        fig.add_tools(HoverTool(renderers=[bands], tooltips=[("feature", "@feature"), ("rank now", "@rank"),
+                                                             ("PCC now", "@pcc{+0.000}"),
+                                                             ("since last edit", "@change")]))
+        return fig
 
     def __panel__(self) -> pn.viewable.Viewable:
         title = pn.widgets.StaticText(
             value=f"<b>Top {self.n} features now</b> <span style='color:#555;font-size:12px'>(|PCC| with the damage "
                   "label, docs/model.md §8; full table on the <i>Feature ranking</i> tab)</span>",
             margin=(0, 10), sizing_mode="stretch_width")
-        return pn.Column(title, self.text, css_classes=["gv-top"], sizing_mode="stretch_width",
+        return pn.Column(title, pn.pane.Bokeh(self._figure(), sizing_mode="stretch_width", margin=(0, 10)),
+                         css_classes=["gv-top"], sizing_mode="stretch_width",
                          styles={"background": "#fafbfc", "border": "1px solid #e3e8ee", "border-radius": "4px"})

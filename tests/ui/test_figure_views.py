@@ -28,9 +28,10 @@ def test_sources_are_named_and_hold_the_result():
     state = SessionState(scenario=Scenario())
     pits, stiff, wave, spec = _views(state)
     assert set(stiff._sources) == {f"kt:{n}" for n in NAMES} | {"eq10", "contact"}
-    # + the contact bands and the measured record (empty without a record)
-    assert {f"wave:{n}" for n in NAMES} | {"wavecontact", "wave:measured"} == set(wave._sources)
-    assert not _data(wave, "wave:measured")["w"]
+    # + the contact bands (the measured record's source only once there is a record: test_measured_panel.py)
+    assert {f"wave:{n}" for n in NAMES} | {"wavecontact"} == set(wave._sources)
+    # the line glyphs' non-selected and muted looks are left to the browser (no explicit copies)
+    assert all(r.nonselection_glyph == "auto" and r.muted_glyph == "auto" for f in wave._figs for r in f.renderers)
     assert stiff._sources["kt:severe"].name == "kt:severe:source"
     deg, k, _, _ = stiffness_curve(state.result.stiffness[3])
     np.testing.assert_array_equal(_data(stiff, "kt:severe")["k_t"], k)

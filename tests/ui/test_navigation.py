@@ -170,18 +170,32 @@ def test_tab_headers_by_keyboard(nav):
     no_traceback(pg)
 
 
+def _top_rows(pg) -> list[list[str]]:
+    """The rows of the "top features now" canvas under its header, as the cells' texts left to right."""
+    d = cds(pg, "top:source")
+    if not d or not d.get("text"):
+        return []
+    rows: dict[float, list[tuple[float, str]]] = {}
+    for x, y, t in zip(d["x"], d["y"], d["text"], strict=True):
+        rows.setdefault(y, []).append((x, t))
+    return [[t for _, t in sorted(cells)] for y, cells in sorted(rows.items(), reverse=True)][1:]
+
+
 def test_top_features_follow_a_pit_edit(nav):
     pg = nav
-    text = wait_until(lambda: deep_text(pg, ".gv-top-features"), 60, "the top features list")
-    assert text.count("RAW-") + text.count("RES-") + text.count("DIFF-") + text.count("FSB-") >= 5, text
-    before = text
+    rows = wait_until(lambda: _top_rows(pg), 60, "the top features list")
+    features = [r[1] for r in rows if len(r) == 4]
+    assert len(features) == 5 and all(f.split("-")[0] in ("RAW", "RES", "DIFF", "FSB") for f in features), rows
+    assert [r[0] for r in rows[:5]] == ["1", "2", "3", "4", "5"], rows
+    before = rows
     pg.locator(".gv-pit-condition select").select_option("slight")
     set_input(pg, ".gv-pit-tooth", "9")                                  # the page counts teeth from 1
     wait_until(lambda: cds(pg, "strip:source")["sel"][8] == 1, 20, "tooth 9 picked")
     pg.locator(".gv-pit-add button").click()
-    wait_until(lambda: deep_text(pg, ".gv-top-features") != before, 30, "the list to follow the pit edit")
-    after = deep_text(pg, ".gv-top-features")
+    wait_until(lambda: _top_rows(pg) != before, 30, "the list to follow the pit edit")
+    after = " ".join(r[3] for r in _top_rows(pg) if len(r) == 4)
     assert any(m in after for m in ("↑", "↓", "new", "+0.", "-0.")), after      # a change marker
+    assert pg.locator(".gv-top-features").count() >= 1                    # the canvas is on the page
     no_traceback(pg)
 
 
