@@ -170,6 +170,14 @@ def contact_bands(fig: Any, source: ColumnDataSource) -> Any:
     return bands
 
 
+def band_key(res: StudyResult, focus: str, height: int) -> tuple[Any, ...]:
+    """What :func:`band_columns` depends on: the emphasised condition, its geometry and which of its teeth carry
+    pits (a pit moved or resized on a pitted tooth leaves the bands as they are: nothing is re-sent)."""
+    i = emphasised(res, focus)
+    cond = res.scenario.conditions[i]
+    return i, cond.name, res.stiffness[i].geo, tuple(bool(p) for p in cond.layout.teeth), height
+
+
 def band_columns(res: StudyResult, focus: str, height: int) -> dict[str, Any]:
     """Columns of :func:`contact_bands`: the contact interval of every pitted tooth of the emphasised condition
     (``focus``, else the most damaged; :func:`~gearviz.ui.curves.emphasised`), tooth numbers 1-based.

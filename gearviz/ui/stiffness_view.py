@@ -21,6 +21,7 @@ from .lesson import (
     PINNED_DASH,
     Emphasis,
     band_columns,
+    band_key,
     compare_controls,
     contact_bands,
     lesson_options,
@@ -161,8 +162,7 @@ class StiffnessView(FigureView):
     def _emphasise(self, res: StudyResult) -> None:
         focus = self.state.focus
         self._emph.apply(focus)
-        self.put("contact", (focus, *(c.layout for c in res.scenario.conditions)),
-                 lambda: band_columns(res, focus, KT_HEIGHT - 90))
+        self.put("contact", band_key(res, focus, KT_HEIGHT - 90), lambda: band_columns(res, focus, KT_HEIGHT - 90))
 
     def _cells(self, res: StudyResult) -> dict[str, list]:
         """Eq. 10 cells: period, row, δ [%], its label and the label's ink (white on dark cells)."""

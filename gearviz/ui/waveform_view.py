@@ -16,7 +16,17 @@ from ..signals import SIGNAL_LABELS as _SIGNAL_LABELS
 from . import measured_overlay
 from .curves import SIGNAL_LABELS, condition_color, signal_curve, signal_difference
 from .figures import FigureView, angle_figure, hover, shared_data_range
-from .lesson import BAND_COLUMNS, PINNED_ALPHA, PINNED_DASH, Emphasis, band_columns, contact_bands, lesson_options, pinned_pairs
+from .lesson import (
+    BAND_COLUMNS,
+    PINNED_ALPHA,
+    PINNED_DASH,
+    Emphasis,
+    band_columns,
+    band_key,
+    contact_bands,
+    lesson_options,
+    pinned_pairs,
+)
 from .stiffness_view import difference_toggle, legend
 
 __all__ = ["WaveformView", "SIGNAL_BUTTONS"]
@@ -177,5 +187,4 @@ class WaveformView(FigureView):
         self._emph.apply(focus)
         key = "dwavecontact" if self._opts.difference else "wavecontact"
         height = self._height(len(self._figs) == 1, False) - (90 if len(self._figs) == 1 else 40)
-        self.put(key, (focus, *(c.layout for c in res.scenario.conditions)),
-                 lambda: band_columns(res, focus, height))
+        self.put(key, band_key(res, focus, height), lambda: band_columns(res, focus, height))

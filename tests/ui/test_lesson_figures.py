@@ -87,6 +87,20 @@ def test_the_pitted_teeth_of_the_emphasised_condition_are_banded_with_1_based_nu
     state.focus = "slight"                                          # teeth index 2, 3, 4
     assert [t.split()[1] for t in _data(wave, "wavecontact")["label"]] == ["3", "4", "5"]
     assert _data(wave, "wavecontact")["text"][0] == "tooth 3 in contact"
+    # a pit moved on a pitted tooth leaves the bands as they are (not re-sent); a pit on a new tooth adds its band
+    sent = _data(wave, "wavecontact"), _data(stiff, "contact")
+    sc = state.scenario
+    slight = sc.conditions[1]
+    pits = list(slight.layout.teeth[3])
+    pits[0] = Pit(u_mm=pits[0].u_mm + 0.01, z_mm=pits[0].z_mm, radius_mm=pits[0].radius_mm, depth_mm=pits[0].depth_mm)
+    moved = Condition(slight.name, slight.layout.with_tooth(3, pits))
+    state.submit(conditions=(sc.conditions[0], moved, *sc.conditions[2:]))
+    assert state.scenario.conditions[1] == moved
+    assert _data(wave, "wavecontact") is sent[0] and _data(stiff, "contact") is sent[1]
+    new = Condition(slight.name, moved.layout.with_tooth(12, [Pit(u_mm=4.5, z_mm=19.05, radius_mm=1.0, depth_mm=1.0)]))
+    state.submit(conditions=(sc.conditions[0], new, *sc.conditions[2:]))
+    assert [t.split()[1] for t in _data(wave, "wavecontact")["label"]] == ["3", "4", "5", "13"]
+    assert [t.split()[1] for t in _data(stiff, "contact")["label"]] == ["3", "4", "5", "13"]
     # the last tooth's interval wraps past 360°
     lay = Scenario().conditions[0].layout.with_tooth(18, [Pit(u_mm=4.5, z_mm=19.05)])
     assert [(t, round(a, 3), round(b, 3)) for t, a, b in contact_intervals(geo, lay)] == [
