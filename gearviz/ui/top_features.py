@@ -70,11 +70,12 @@ def moves(now: Sequence[FeatureScore], before: Sequence[FeatureScore] | None, n:
 
 
 #: x positions (data units of the 0–1 wide canvas) and alignment of the four columns
-COLUMNS = (("rank", 0.02, "left"), ("feature", 0.10, "left"), ("pcc", 0.66, "right"), ("change", 0.98, "right"))
-HEADER = {"rank": "#", "feature": "feature", "pcc": "PCC", "change": "since last edit"}
+COLUMNS = (("rank", 0.02, "left"), ("feature", 0.10, "left"), ("pcc", 0.58, "right"), ("change", 0.98, "right"))
+# short enough for the 270 px the list gets beside a narrow sidebar (the hover says it in full)
+HEADER = {"rank": "#", "feature": "feature", "pcc": "PCC", "change": "Δ since edit"}
 UP, DOWN, SAME = "#1a7f37", "#b42318", "#555555"
 ROW_PX = 21
-HINT = "edit a pit or a parameter: the change of rank (↑/↓) and of PCC appears here"
+HINT = "edit to see the moves (↑/↓, Δ PCC) here"
 
 
 def _change(m: Move) -> tuple[str, str]:

@@ -21,7 +21,7 @@ def test_cells_hold_rank_feature_pcc_and_move_with_its_colour():
     rows = [Move("RAW-F8", 1, 0.9912, 3, 0.9801), Move("RES-F2", 2, -0.9, 1, -0.95), Move("FSB-F1", 3, 0.8, None, None)]
     cells = table_data(rows, True, n=5)
     by_row = _rows(cells)
-    assert by_row[6] == ["#", "feature", "PCC", "since last edit"]
+    assert by_row[6] == ["#", "feature", "PCC", "Δ since edit"]
     assert by_row[5] == ["1", "RAW-F8", "+0.991", "↑2 +0.011"]
     assert by_row[4] == ["2", "RES-F2", "-0.900", "↓1 +0.050"]
     assert by_row[3] == ["3", "FSB-F1", "+0.800", "new"]
