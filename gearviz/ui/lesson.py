@@ -28,7 +28,7 @@ from .figures import hover
 from .state import SessionState
 
 __all__ = ["LessonOptions", "lesson_options", "Emphasis", "FADED", "PINNED_ALPHA", "PINNED_DASH", "pinned_pairs",
-           "compare_controls", "contact_bands", "band_columns", "BAND_COLUMNS"]
+           "compare_controls", "contact_bands", "band_columns", "band_key", "put_bands", "BAND_COLUMNS"]
 
 FADED = 0.2
 """Alpha factor of the conditions other than the focused one."""
@@ -176,6 +176,12 @@ def band_key(res: StudyResult, focus: str, height: int) -> tuple[Any, ...]:
     i = emphasised(res, focus)
     cond = res.scenario.conditions[i]
     return i, cond.name, res.stiffness[i].geo, tuple(bool(p) for p in cond.layout.teeth), height
+
+
+def put_bands(view: Any, name: str, res: StudyResult, focus: str, height: int) -> None:
+    """Write the bands of ``res`` into ``view``'s source ``name`` (a :class:`~gearviz.ui.figures.FigureView`), unless
+    what they show (:func:`band_key`) is what the source holds already."""
+    view.put(name, band_key(res, focus, height), lambda: band_columns(res, focus, height))
 
 
 def band_columns(res: StudyResult, focus: str, height: int) -> dict[str, Any]:

@@ -20,12 +20,11 @@ from .lesson import (
     PINNED_ALPHA,
     PINNED_DASH,
     Emphasis,
-    band_columns,
-    band_key,
     compare_controls,
     contact_bands,
     lesson_options,
     pinned_pairs,
+    put_bands,
 )
 
 __all__ = ["StiffnessView", "KT_LABEL", "DKT_LABEL", "PERIOD_LABEL", "legend"]
@@ -162,7 +161,7 @@ class StiffnessView(FigureView):
     def _emphasise(self, res: StudyResult) -> None:
         focus = self.state.focus
         self._emph.apply(focus)
-        self.put("contact", band_key(res, focus, KT_HEIGHT - 90), lambda: band_columns(res, focus, KT_HEIGHT - 90))
+        put_bands(self, "contact", res, focus, KT_HEIGHT - 90)
 
     def _cells(self, res: StudyResult) -> dict[str, list]:
         """Eq. 10 cells: period, row, δ [%], its label and the label's ink (white on dark cells)."""

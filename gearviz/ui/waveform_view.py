@@ -21,11 +21,10 @@ from .lesson import (
     PINNED_ALPHA,
     PINNED_DASH,
     Emphasis,
-    band_columns,
-    band_key,
     contact_bands,
     lesson_options,
     pinned_pairs,
+    put_bands,
 )
 from .stiffness_view import difference_toggle, legend
 
@@ -187,4 +186,4 @@ class WaveformView(FigureView):
         self._emph.apply(focus)
         key = "dwavecontact" if self._opts.difference else "wavecontact"
         height = self._height(len(self._figs) == 1, False) - (90 if len(self._figs) == 1 else 40)
-        self.put(key, band_key(res, focus, height), lambda: band_columns(res, focus, height))
+        put_bands(self, key, res, focus, height)
