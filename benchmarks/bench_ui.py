@@ -15,6 +15,17 @@
 3. **pit edit**: a pit dragged to a new height (the point-draw tool's data change, as a drag sends it) until
    the stiffness curve of that condition has changed (target ≤ 0.5 s median).
 
+Each change is timed two ways:
+
+* **painted** (the figure to compare): on the page's own clock, from the Enter key (``keydown``) or the drag's data
+  change to the end of the first frame painted after the awaited sources and the status line have all received the
+  new result (a ``requestAnimationFrame`` armed once the last of them changed, then a task after that frame). This
+  is what the user sees, however the server splits the result into messages.
+* **data seen** (the figure of earlier rounds): from the Python side, until a 20 ms poll in the page finds the new
+  data. The poll runs between the page's tasks, so it depends on how the update is split: a result sent as one
+  message is applied and painted in one task before the poll can run, a result sent as several messages lets the
+  poll see the first data before the rest is received or painted. Kept for comparison with docs/notes.md.
+
 Server-side compute time of each change (``updated in … ms`` in the status line) is printed beside it.
 Each server is killed by its PID.
 """
@@ -38,6 +49,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = "/usr/bin/chromium"
 POLL_MS = 20   # page-side polling interval of the wait conditions (rAF polling of them slows a busy page)
 CONDITIONS = ("perfect", "slight", "moderate", "severe")
+WAIT_EDIT = ["wave:severe:source"]   # ζ and SNR: the last condition's waveform (and the status line)
 FIRST_TAB = (["strip:source", "flank:source", "eq10:source"] + [f"kt:{n}:source" for n in CONDITIONS]
              + [f"wave:{n}:source" for n in CONDITIONS])
 
@@ -52,6 +64,33 @@ STATUS = """() => { const find = (root) => { const e = root.querySelector('.gv-s
     for (const c of n.childNodes) t += c.nodeType === 3 ? c.textContent
       : (c.nodeType === 1 && c.nodeName !== 'STYLE' ? deep(c) : ''); return t; };
   return deep(e); }"""
+
+
+# Page-clock latency: ``arm`` listens (once) for the named sources' data and, optionally, for a status text; when
+# all have changed it waits for the next frame and records its end. ``t0`` is set by the Enter key or by the drag.
+PAINT = NEWEST + """ return (a) => { const [names, text] = a; const d = Bokeh.documents[0];
+  const g = window.__gv || (window.__gv = { gen: 0 });
+  if (!g.keys) { g.keys = true; document.addEventListener('keydown', (e) => {
+    if (e.key === 'Enter') g.t0 = performance.now(); }, true); }
+  const gen = ++g.gen; g.done = null; g.t0 = null; const left = new Set(names); if (text) left.add('status');
+  const fire = (n) => { if (g.gen !== gen || !left.delete(n) || left.size) return;
+    requestAnimationFrame(() => setTimeout(() => { if (g.gen === gen) g.done = performance.now(); }, 0)); };
+  for (const n of names) { const s = newest(n); s.connect(s.properties.data.change, () => fire(n)); }
+  if (text) { const st = [...d.all_models].find((m) => m.css_classes && m.css_classes.includes('gv-status'));
+    const check = () => { if (String(st.text).includes(text)) fire('status'); };
+    st.connect(st.change, check); } }"""
+
+
+def arm_paint(pg, names: list[str], status_text: str | None = None) -> None:
+    """Arm the page-clock measurement of the next change (see :data:`PAINT`)."""
+    pg.evaluate(_fn(PAINT), [names, status_text])
+
+
+def painted(pg) -> float:
+    """Seconds on the page's clock from the change (``t0``) to the end of the frame painted after it."""
+    pg.wait_for_function("() => window.__gv && window.__gv.done !== null && window.__gv.t0 !== null",
+                         polling=POLL_MS, timeout=60_000)
+    return pg.evaluate("() => (window.__gv.done - window.__gv.t0) / 1000")
 
 
 def _free_port() -> int:
@@ -176,17 +215,19 @@ def main() -> None:
             for k in range(args.repeat):
                 z = f"{0.08 + 0.01 * k:.2f}"
                 old = column(pg, "wave:severe:source", "w")
+                arm_paint(pg, WAIT_EDIT, f"ζ = {float(z):g}")
                 t0 = typed(pg, ".gv-zeta", z)
                 wait_changed(pg, "wave:severe:source", "w", old)
                 status = wait_status(pg, f"ζ = {float(z):g}")
-                damping.append((time.perf_counter() - t0, server_ms(status)))
+                damping.append((time.perf_counter() - t0, server_ms(status), painted(pg)))
             for k in range(args.repeat):
                 v = 20 - k
                 old = column(pg, "wave:severe:source", "w")
+                arm_paint(pg, WAIT_EDIT, f"SNR {v:g} dB")
                 t0 = typed(pg, ".gv-snr-db", str(v))
                 wait_changed(pg, "wave:severe:source", "w", old)
                 status = wait_status(pg, f"SNR {v:g} dB")
-                snr.append((time.perf_counter() - t0, server_ms(status)))
+                snr.append((time.perf_counter() - t0, server_ms(status), painted(pg)))
             typed(pg, ".gv-snr-db", "")
             wait_status(pg, "no noise")
             # a pit on tooth 11 of 'slight' (the page counts from 1: the core's tooth 10), then dragged to new heights
@@ -200,20 +241,23 @@ def main() -> None:
             for k in range(args.repeat):
                 u = 3.4 + 0.12 * k
                 old = column(pg, "kt:slight:source", "k_t")
+                arm_paint(pg, ["kt:slight:source"])
                 t0 = time.perf_counter()
                 pg.evaluate("(u) => { " + NEWEST + " const s = newest('flank:source'); const d = {...s.data};"
-                            " d.u_mm = [u]; s.data = d; }", u)
+                            " d.u_mm = [u]; window.__gv.t0 = performance.now(); s.data = d; }", u)
                 wait_changed(pg, "kt:slight:source", "k_t", old)
-                pits.append((time.perf_counter() - t0, "?"))
+                pits.append((time.perf_counter() - t0, "?", painted(pg)))
         finally:
             stop_server(proc)
             log.close()
             browser.close()
 
     for name, xs, target in (("damping change", damping, 0.5), ("SNR change", snr, 0.5), ("pit edit", pits, 0.5)):
-        t = [x for x, _ in xs]
-        print(f"{name:15s} median {statistics.median(t):.3f} s (target ≤ {target} s); "
-              f"samples {', '.join(f'{x:.2f}' for x in t)}; server ms {', '.join(s for _, s in xs)}")
+        t = [x for x, _, _ in xs]
+        p = [x for _, _, x in xs]
+        print(f"{name:15s} painted median {statistics.median(p):.3f} s (target ≤ {target} s; samples "
+              f"{', '.join(f'{x:.2f}' for x in p)}); data seen median {statistics.median(t):.3f} s (samples "
+              f"{', '.join(f'{x:.2f}' for x in t)}); server ms {', '.join(s for _, s, _ in xs)}")
 
 
 if __name__ == "__main__":
