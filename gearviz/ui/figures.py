@@ -18,11 +18,21 @@ from __future__ import annotations
 import logging
 import math
 import weakref
-from collections.abc import Callable, Hashable, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 from typing import Any
 
+import numpy as np
 import panel as pn
-from bokeh.models import ColumnDataSource, DataRange1d, GlyphRenderer, HoverTool, Model, PrintfTickFormatter, Range1d
+from bokeh.models import (
+    ColumnDataSource,
+    CustomJS,
+    DataRange1d,
+    GlyphRenderer,
+    HoverTool,
+    Model,
+    PrintfTickFormatter,
+    Range1d,
+)
 from bokeh.plotting import figure
 from panel.io.document import unlocked
 
@@ -31,8 +41,8 @@ from .state import SessionState
 
 log = logging.getLogger("gearviz.ui")
 
-__all__ = ["FigureView", "angle_range", "shared_range", "shared_data_range", "angle_figure", "plain_figure", "hover", "padded",
-           "set_range", "ANGLE_LABEL", "ANGLE_BORDERS"]
+__all__ = ["FigureView", "changed_columns", "angle_range", "shared_range", "shared_data_range", "follow_window", "angle_figure",
+           "plain_figure", "hover", "padded", "set_range", "ANGLE_LABEL", "ANGLE_BORDERS"]
 
 ANGLE_LABEL = "pinion angle (deg)"
 ANGLE_BORDERS = {"min_border_left": 80, "min_border_right": 120}
@@ -40,6 +50,7 @@ ANGLE_BORDERS = {"min_border_left": 80, "min_border_right": 120}
 TOOLS = "xpan,xwheel_zoom,xbox_zoom,reset,save"
 
 _SHARED_RANGES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_WINDOWS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()   # state → (callback, {owner: figures})
 
 
 def shared_range(state: SessionState, key: str) -> Range1d:
@@ -58,15 +69,54 @@ def shared_data_range(state: SessionState, key: str) -> DataRange1d:
     """A y range shared by the figures of one session that show the same quantity, fitted by the browser to the
     data of its ``renderers`` inside the visible x window.
 
-    Give the figures ``window_axis="x"`` (Bokeh's windowed auto-ranging): a zoom or pan of the shared angle axis
-    then rescales y to what is on screen, in the browser without a server round trip; reset returns to the whole
-    revolution. ``only_visible``: a condition hidden from the legend no longer counts. Named ``<key>:y``.
+    Register the figures with :func:`follow_window`: a zoom or pan of the shared angle axis then rescales y to what
+    is on screen, in the browser without a server round trip; reset returns to the whole revolution.
+    ``only_visible``: a condition hidden from the legend no longer counts. Named ``<key>:y``.
     """
     per = _SHARED_RANGES.setdefault(state, {})
     name = f"{key}:y"
     if name not in per:
         per[name] = DataRange1d(range_padding=0.06, only_visible=True, name=name)
     return per[name]
+
+
+# Bokeh's windowed auto-ranging (``window_axis="x"``) refits every auto-ranged renderer of a plot and re-checks the
+# plot's layout (a DOM measurement) on *every* paint of it, a data update or a hover alike; over the whole revolution
+# it gives exactly the plain fit (the window holds every point). So it is on only while the angle axis is zoomed in.
+# Switching back waits two frames: the first paint at the full view still refits to the whole revolution.
+_WINDOW_JS = """
+const full = (r) => r.start <= lo + 1e-9 && r.end >= hi - 1e-9;
+const set = (axis) => { for (const f of figs) if (f.window_axis !== axis) f.window_axis = axis; };
+if (!full(cb_obj)) set("x");
+else requestAnimationFrame(() => requestAnimationFrame(() => { if (full(cb_obj)) set("none"); }));
+"""
+
+
+def _zoomed(rng: Range1d) -> bool:
+    lo, hi = rng.bounds
+    return not (rng.start <= lo + 1e-9 and rng.end >= hi - 1e-9)
+
+
+def follow_window(state: SessionState, owner: str, figs: Sequence[Model]) -> None:
+    """Let the y ranges (:func:`shared_data_range`) of ``figs`` follow the visible window of the session's angle axis.
+
+    Bokeh's windowed auto-ranging (``window_axis="x"``), switched on in the browser while the angle axis is zoomed
+    in and off over the whole revolution, where it would refit the same bounds on every paint. ``owner`` names the
+    view: its figures replace the ones it registered before (one callback per session on the angle range).
+    """
+    rng = angle_range(state)
+    axis = "x" if _zoomed(rng) else "none"
+    for f in figs:
+        f.window_axis = axis
+    if state not in _WINDOWS:
+        lo, hi = rng.bounds
+        cb = CustomJS(args={"figs": [], "lo": lo, "hi": hi}, code=_WINDOW_JS)
+        rng.js_on_change("start", cb)
+        rng.js_on_change("end", cb)
+        _WINDOWS[state] = (cb, {})
+    cb, owners = _WINDOWS[state]
+    owners[owner] = list(figs)
+    cb.args = {**cb.args, "figs": [f for group in owners.values() for f in group]}
 
 
 def angle_range(state: SessionState) -> Range1d:
@@ -185,6 +235,9 @@ class FigureView(pn.viewable.Viewer):
     def put(self, name: str, key: tuple[Any, ...], compute: Callable[[], dict[str, Any]]) -> bool:
         """Write ``compute()`` into source ``name`` unless ``key`` equals the key of its current data.
 
+        Only the columns whose values changed are sent (:func:`changed_columns`): a new damping ratio re-sends the
+        waveforms' values, not their angle grid and tooth numbers.
+
         ``key`` holds what the data are made of (objects compared by identity and kept alive with the key,
         so an identity is never reused while it is compared). Returns whether anything was written.
         """
@@ -195,7 +248,11 @@ class FigureView(pn.viewable.Viewer):
         src = self._sources[name]
         self._writing = True
         try:
-            src.data = data
+            changed = changed_columns(src.data, data)
+            if changed is None:
+                src.data = data
+            elif changed:
+                src.data.update(changed)
         finally:
             self._writing = False
         self._last[name] = key
@@ -270,6 +327,28 @@ class FigureView(pn.viewable.Viewer):
     def __panel__(self) -> pn.viewable.Viewable:
         self._first_show()
         return pn.Column(*self._controls, self._message, self._holder, sizing_mode="stretch_width")
+
+
+def changed_columns(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The columns of ``new`` whose values differ from ``old``'s, or ``None`` when only a whole new data dict will do
+    (other column names, or a column of another length: a partial update would leave columns of unequal length).
+
+    Equal means the same length, kind of values (numbers, strings, …) and elements (``NaN`` never equals).
+    """
+    if set(old) != set(new):
+        return None
+    out = {}
+    for c, v in new.items():
+        if len(old[c]) != len(v):
+            return None
+        try:
+            a, b = np.asarray(old[c]), np.asarray(v)
+        except ValueError:          # ragged (lists of lists): sent as it is
+            out[c] = v
+            continue
+        if a.shape != b.shape or a.dtype.kind != b.dtype.kind or not np.array_equal(a, b):
+            out[c] = v
+    return out
 
 
 def _eq(a: Any, b: Any) -> bool:

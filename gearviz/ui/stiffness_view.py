@@ -14,7 +14,7 @@ from bokeh.palettes import Reds256
 
 from ..pipeline import StudyResult
 from .curves import condition_color, reduction, stiffness_curve, stiffness_difference, teeth_text
-from .figures import FigureView, angle_figure, hover, plain_figure, shared_data_range
+from .figures import FigureView, angle_figure, follow_window, hover, plain_figure, shared_data_range
 from .lesson import (
     BAND_COLUMNS,
     PINNED_ALPHA,
@@ -80,8 +80,7 @@ class StiffnessView(FigureView):
         y_range = shared_data_range(self.state, key)
         title = (f"Stiffness difference ΔK from '{names[0]}' over one pinion revolution" if diff
                  else "Mesh stiffness k_t over one pinion revolution")
-        fig = angle_figure(self.state, title, KT_HEIGHT, DKT_LABEL if diff else KT_LABEL, z=z, y_range=y_range,
-                           window_axis="x")
+        fig = angle_figure(self.state, title, KT_HEIGHT, DKT_LABEL if diff else KT_LABEL, z=z, y_range=y_range)
         d, dbl = math.degrees(geo.mesh_angle), math.degrees(geo.double_pair_angle)
         x0 = np.arange(z) * d
         zones = fig.vstrip(x0=x0, x1=x0 + dbl, fill_color="#9ecae1", fill_alpha=0.3, line_alpha=0, level="underlay")
@@ -106,6 +105,7 @@ class StiffnessView(FigureView):
             r.glyph.line_alpha = PINNED_ALPHA
             lines.append(r)
         y_range.renderers = lines
+        follow_window(self.state, "stiffness", [fig])
         legend(fig, [*items, LegendItem(label="shaded: two tooth pairs in contact", renderers=[zones]), *pins,
                      LegendItem(label="pitted tooth in contact", renderers=[bands])])
         self._fig = fig

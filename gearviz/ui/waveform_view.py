@@ -15,7 +15,7 @@ from ..pipeline import StudyResult
 from ..signals import SIGNAL_LABELS as _SIGNAL_LABELS
 from . import measured_overlay
 from .curves import SIGNAL_LABELS, condition_color, signal_curve, signal_difference
-from .figures import FigureView, angle_figure, hover, shared_data_range
+from .figures import FigureView, angle_figure, follow_window, hover, shared_data_range
 from .lesson import (
     BAND_COLUMNS,
     PINNED_ALPHA,
@@ -91,7 +91,7 @@ class WaveformView(FigureView):
             last = i == shown[-1]   # one x label under the stack of small multiples
             if fig is None or not overlaid:
                 fig = angle_figure(self.state, cond.name, self._height(overlaid, last), None,
-                                   x_label=overlaid or last, z=z, y_range=y_range, window_axis="x")
+                                   x_label=overlaid or last, z=z, y_range=y_range)
                 if not overlaid:
                     fig.yaxis.ticker.desired_num_ticks = 4
                 bands = contact_bands(fig, band_src)
@@ -112,6 +112,7 @@ class WaveformView(FigureView):
                 items[i].append(LegendItem(label=f"pinned: {cond.name}", renderers=[self._emph.add(cond.name, p, PINNED_ALPHA)]))
                 lines.append(p)
         y_range.renderers = lines
+        follow_window(self.state, "waveform", self._figs)
         if overlaid:
             band_item = [LegendItem(label="pitted tooth in contact", renderers=[bands])]
             legend(self._figs[0], [it for i in shown for it in items[i][:1]] + band_item

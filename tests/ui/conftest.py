@@ -117,3 +117,33 @@ def page_factory(browser):
     yield make
     for ctx in contexts:
         ctx.close()
+
+
+class SourceWrites:
+    """Which named data sources of some views were written, and which of their columns (a partial write sends
+    only the changed columns; a whole new data dict counts as every column)."""
+
+    def __init__(self, *views) -> None:
+        self.columns: dict[str, set[str]] = {}
+        for view in views:
+            for name, src in view._sources.items():
+                src.on_change("data", self._recorder(name, src))
+
+    def _recorder(self, name: str, src):
+        def record(attr, old, new) -> None:
+            cols = {c for c in new if c not in old or old[c] is not new[c]}
+            self.columns.setdefault(name, set()).update(cols)
+        return record
+
+    @property
+    def names(self) -> set[str]:
+        return set(self.columns)
+
+    def clear(self) -> None:
+        self.columns.clear()
+
+
+@pytest.fixture
+def source_writes():
+    """``source_writes(*views)``: a :class:`SourceWrites` recorder attached to the views' current sources."""
+    return SourceWrites

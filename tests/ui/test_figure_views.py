@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from gearviz.pipeline import Scenario
-from gearviz.ui.figures import angle_range
+from gearviz.ui.figures import angle_range, changed_columns
 from gearviz.ui.pit_editor import PitEditor
 from gearviz.ui.state import SessionState
 from gearviz.ui.views import SpectrumView, StiffnessView, WaveformView, stiffness_curve
@@ -42,29 +44,32 @@ def test_sources_are_named_and_hold_the_result():
     assert {f"spec:{n}" for n in NAMES} <= set(spec._sources)
 
 
-def test_a_damping_change_rewrites_the_waveforms_but_not_the_stiffness():
+def test_a_damping_change_rewrites_the_waveforms_but_not_the_stiffness(source_writes):
     state = SessionState(scenario=Scenario())
     pits, stiff, wave, _ = _views(state)
-    kt = {n: _data(stiff, f"kt:{n}") for n in NAMES}
     waves = {n: _data(wave, f"wave:{n}")["w"] for n in NAMES}
-    strip = _data(pits, "strip")
+    angles = {n: np.array(_data(wave, f"wave:{n}")["angle"]) for n in NAMES}
+    writes = source_writes(pits, stiff, wave)
     assert state.submit(zeta=0.12)
+    # k_t, the Eq. 10 table, the strip and the bands do not depend on ζ: not resent; of the waveforms only the
+    # values are (their angle grid and tooth numbers are the same)
+    assert writes.columns == {f"wave:{n}": {"w"} for n in NAMES}
     for n in NAMES:
-        assert _data(stiff, f"kt:{n}") is kt[n], f"k_t of {n} does not depend on ζ and must not be resent"
         assert not np.array_equal(_data(wave, f"wave:{n}")["w"], waves[n])
-    assert _data(pits, "strip") is strip
+        np.testing.assert_array_equal(_data(wave, f"wave:{n}")["angle"], angles[n])
 
 
-def test_a_pit_edit_rewrites_only_its_condition_and_a_refused_one_nothing():
+def test_a_pit_edit_rewrites_only_its_condition_and_a_refused_one_nothing(source_writes):
     state = SessionState(scenario=Scenario())
     pits, stiff, _, _ = _views(state)
     pits.condition, pits.tooth = "slight", 10
-    kt = {n: _data(stiff, f"kt:{n}") for n in NAMES}
+    kt = np.array(_data(stiff, "kt:slight")["k_t"])
     src = pits._sources["flank"]
+    writes = source_writes(stiff)
     src.data = {"z_mm": [10.0], "u_mm": [4.0], "radius_mm": [1.0], "depth_mm": [1.0]}   # what a tap sends
     assert state.result.scenario.conditions[1].layout.teeth[10]
-    assert _data(stiff, "kt:slight") is not kt["slight"]
-    assert all(_data(stiff, f"kt:{n}") is kt[n] for n in ("perfect", "moderate", "severe"))
+    assert "k_t" in writes.columns["kt:slight"] and not np.array_equal(_data(stiff, "kt:slight")["k_t"], kt)
+    assert not writes.names & {f"kt:{n}" for n in ("perfect", "moderate", "severe")}
     good = state.scenario
     src.data = {"z_mm": [10.0], "u_mm": [40.0], "radius_mm": [1.0], "depth_mm": [1.0]}  # dragged off the flank
     assert state.scenario is good and "'slight', tooth 11, pit 1" in pits._alert.object   # the page counts from 1
@@ -115,3 +120,28 @@ def test_a_view_never_shown_does_no_work_until_it_is_shown():
     assert spec._key is None and not spec._sources
     spec.__panel__()
     assert {f"spec:{n}" for n in NAMES} <= set(spec._sources)
+
+
+_COLUMN = st.lists(st.floats(allow_nan=True, allow_infinity=True, width=32), min_size=0, max_size=6)
+
+
+@settings(max_examples=200, deadline=None)
+@given(old=st.fixed_dictionaries({"a": _COLUMN, "b": _COLUMN}), edits=st.lists(st.tuples(st.sampled_from("ab"), _COLUMN)),
+       strings=st.booleans())
+def test_changed_columns_send_exactly_what_differs(old, edits, strings):
+    """Applying the changed columns to the old data gives the new data; an unsent column equals the old one; a
+    length or name change asks for a whole new data dict."""
+    new = dict(old)
+    for c, v in edits:
+        new[c] = [str(x) for x in v] if strings else v
+    changed = changed_columns(old, new)
+    if changed is None:
+        assert any(len(old[c]) != len(new[c]) for c in new)
+        return
+    merged = {**old, **changed}
+    for c in new:
+        a, b = np.asarray(merged[c]), np.asarray(new[c])
+        assert a.dtype.kind == b.dtype.kind and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+        if c not in changed:
+            assert np.array_equal(np.asarray(old[c]), b)        # (NaN never counts as equal: a NaN column is sent)
+    assert changed_columns({"a": [1.0]}, {"a": [1.0], "c": [2.0]}) is None       # other names: whole new data

@@ -11,6 +11,7 @@ from gearviz.geometry import derive
 from gearviz.pipeline import Condition, Scenario, default_conditions
 from gearviz.pitting import Pit
 from gearviz.ui.curves import contact_intervals, signal_curve, stiffness_curve
+from gearviz.ui.figures import angle_range
 from gearviz.ui.lesson import FADED, PINNED_ALPHA, lesson_options, pinned_pairs
 from gearviz.ui.state import SessionState
 from gearviz.ui.views import SpectrumView, StiffnessView, WaveformView
@@ -65,16 +66,26 @@ def test_the_difference_mode_shows_each_condition_minus_the_reference_and_costs_
     assert wave._figs[0].yaxis[0].axis_label == "Δ RAW (nm)" and "from 'perfect'" in wave._figs[0].title.text
     assert stiff._fig.yaxis[0].axis_label.endswith("(MN/m)")
     assert _data(wave, "dwave:one pit")["tooth"][np.searchsorted(a1, 0.5 * (lo + hi))] == TOOTH + 1   # 1-based
-    # the y ranges fit the data in the visible x window, in the browser: windowed auto-ranging of the shared range
-    assert all(f.window_axis == "x" and f.y_range.name == "dwave:y" for f in wave._figs)
+    # the y ranges fit the data in the visible x window, in the browser: windowed auto-ranging, switched on by a
+    # callback of the shared angle range while it is zoomed in (off over the whole revolution, where it changes nothing)
+    assert all(f.window_axis == "none" and f.y_range.name == "dwave:y" for f in wave._figs)
+    rng = angle_range(state)
+    (cb,) = {c for cbs in rng.js_property_callbacks.values() for c in cbs}
+    assert set(rng.js_property_callbacks) == {"change:start", "change:end"}
+    assert set(cb.args["figs"]) == {*wave._figs, stiff._fig}
     assert {r.name for r in wave._figs[0].y_range.renderers} == {"dwave:one pit", "dwave:no pit"}
     wave.arrangement = "one per condition"
     assert [f.title.text for f in wave._figs] == ["one pit − perfect: Δ RAW", "no pit − perfect: Δ RAW"]
+    assert set(cb.args["figs"]) == {*wave._figs, stiff._fig}          # the rebuilt figures replace the old ones
+    rng.update(start=100.0, end=200.0)                                 # a zoom the browser sent: new figures window
+    wave.arrangement = "overlaid"
+    assert all(f.window_axis == "x" for f in wave._figs)
+    rng.update(start=0.0, end=360.0)
     lesson_options(state).difference = False
     assert "wave:perfect" in wave._sources and "kt:perfect" in stiff._sources
 
 
-def test_the_pitted_teeth_of_the_emphasised_condition_are_banded_with_1_based_numbers():
+def test_the_pitted_teeth_of_the_emphasised_condition_are_banded_with_1_based_numbers(source_writes):
     state = SessionState(scenario=Scenario())
     stiff, wave, _ = _views(state)
     geo = state.result.stiffness[0].geo
@@ -88,7 +99,7 @@ def test_the_pitted_teeth_of_the_emphasised_condition_are_banded_with_1_based_nu
     assert [t.split()[1] for t in _data(wave, "wavecontact")["label"]] == ["3", "4", "5"]
     assert _data(wave, "wavecontact")["text"][0] == "tooth 3 in contact"
     # a pit moved on a pitted tooth leaves the bands as they are (not re-sent); a pit on a new tooth adds its band
-    sent = _data(wave, "wavecontact"), _data(stiff, "contact")
+    writes = source_writes(wave, stiff)
     sc = state.scenario
     slight = sc.conditions[1]
     pits = list(slight.layout.teeth[3])
@@ -96,7 +107,7 @@ def test_the_pitted_teeth_of_the_emphasised_condition_are_banded_with_1_based_nu
     moved = Condition(slight.name, slight.layout.with_tooth(3, pits))
     state.submit(conditions=(sc.conditions[0], moved, *sc.conditions[2:]))
     assert state.scenario.conditions[1] == moved
-    assert _data(wave, "wavecontact") is sent[0] and _data(stiff, "contact") is sent[1]
+    assert "wave:slight" in writes.names and not writes.names & {"wavecontact", "contact"}
     new = Condition(slight.name, moved.layout.with_tooth(12, [Pit(u_mm=4.5, z_mm=19.05, radius_mm=1.0, depth_mm=1.0)]))
     state.submit(conditions=(sc.conditions[0], new, *sc.conditions[2:]))
     assert [t.split()[1] for t in _data(wave, "wavecontact")["label"]] == ["3", "4", "5", "13"]
@@ -107,15 +118,15 @@ def test_the_pitted_teeth_of_the_emphasised_condition_are_banded_with_1_based_nu
         (19, round(18 * d, 3), 360.0), (19, 0.0, round(18 * d + c - 360, 3))]
 
 
-def test_focus_fades_the_other_conditions_by_glyph_alpha_only():
+def test_focus_fades_the_other_conditions_by_glyph_alpha_only(source_writes):
     state = SessionState(scenario=Scenario())
     stiff, wave, spec = _views(state)
-    data = {n: _data(wave, f"wave:{n}") for n in NAMES}
+    writes = source_writes(stiff, wave, spec)
     state.focus = "moderate"
     for fig, prefix in ((stiff._fig, "kt"), (wave._figs[0], "wave"), (spec._full, "spec"), (spec._zoomfig, "zoom")):
         alphas = {n: _renderer(fig, f"{prefix}:{n}").glyph.line_alpha for n in NAMES}
         assert alphas == {"perfect": FADED, "slight": FADED, "moderate": 1.0, "severe": FADED}, (prefix, alphas)
-    assert all(_data(wave, f"wave:{n}") is data[n] for n in NAMES)      # no data resent
+    assert writes.names == {"contact", "wavecontact"}    # no curve data resent; the bands show moderate's teeth
     state.focus = ""
     assert {_renderer(wave._figs[0], f"wave:{n}").glyph.line_alpha for n in NAMES} == {1.0}
     state.focus = "no such condition"                                # all alike

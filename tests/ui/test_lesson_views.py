@@ -80,6 +80,10 @@ def lesson_url():
         log.close()
 
 
+WINDOW_AXES = """(name) => [...Bokeh.documents[0].all_models].filter((m) => m.window_axis !== undefined && m.y_range
+  && m.y_range.name === name).map((m) => m.window_axis)"""
+
+
 def y_range(pg, key: str) -> tuple[float, float] | None:
     r = pg.evaluate(RANGE, f"{key}:y")
     return tuple(r) if r and all(v is not None and math.isfinite(v) for v in r) else None
@@ -151,6 +155,11 @@ def test_difference_view_of_one_pit_zoom_pin_and_focus(page_factory, lesson_url)
     set_angle(pg, lo - 3.0, hi + 3.0)
     near = wait_until(lambda: (r := y_range(pg, "dwave")) and r[1] - r[0] > 0.8 * data_span and r, 30, "y at the pit")
     assert near[0] <= -peak + 1e-9 or near[1] >= peak - 1e-9
+    assert set(pg.evaluate(WINDOW_AXES, "dwave:y")) == {"x"}            # windowed auto-ranging while zoomed in
+    set_angle(pg, 0.0, 360.0)   # back to the whole revolution: y fits every point again, windowing off
+    wait_until(lambda: set(pg.evaluate(WINDOW_AXES, "dwave:y")) == {"none"}, 30, "windowing off at the full view")
+    back = y_range(pg, "dwave")
+    assert back and abs((back[1] - back[0]) - (span[1] - span[0])) <= 1e-6 * (span[1] - span[0]), (back, span)
     pg.set_viewport_size({"width": 1400, "height": 2400})
     pg.wait_for_timeout(1200)
     DOCS.mkdir(exist_ok=True)
