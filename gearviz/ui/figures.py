@@ -41,8 +41,8 @@ from .state import SessionState
 
 log = logging.getLogger("gearviz.ui")
 
-__all__ = ["FigureView", "changed_columns", "angle_range", "shared_range", "shared_data_range", "follow_window", "angle_figure",
-           "plain_figure", "hover", "padded", "set_range", "ANGLE_LABEL", "ANGLE_BORDERS"]
+__all__ = ["FigureView", "changed_columns", "write_columns", "angle_range", "shared_range", "shared_data_range",
+           "follow_window", "angle_figure", "plain_figure", "hover", "padded", "set_range", "ANGLE_LABEL", "ANGLE_BORDERS"]
 
 ANGLE_LABEL = "pinion angle (deg)"
 ANGLE_BORDERS = {"min_border_left": 80, "min_border_right": 120}
@@ -248,11 +248,7 @@ class FigureView(pn.viewable.Viewer):
         src = self._sources[name]
         self._writing = True
         try:
-            changed = changed_columns(src.data, data)
-            if changed is None:
-                src.data = data
-            elif changed:
-                src.data.update(changed)
+            write_columns(src, data)
         finally:
             self._writing = False
         self._last[name] = key
@@ -327,6 +323,17 @@ class FigureView(pn.viewable.Viewer):
     def __panel__(self) -> pn.viewable.Viewable:
         self._first_show()
         return pn.Column(*self._controls, self._message, self._holder, sizing_mode="stretch_width")
+
+
+def write_columns(src: ColumnDataSource, data: dict[str, Any]) -> bool:
+    """Write ``data`` into ``src``: only the columns that changed (:func:`changed_columns`), or the whole dict when a
+    column's length or the column names changed. Returns whether anything was written."""
+    changed = changed_columns(src.data, data)
+    if changed is None:
+        src.data = data
+    elif changed:
+        src.data.update(changed)
+    return changed is None or bool(changed)
 
 
 def changed_columns(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any] | None:

@@ -18,7 +18,7 @@ from bokeh.plotting import figure
 
 from ..pipeline import StudyResult
 from ..ranking import FeatureScore
-from .figures import derived_glyphs
+from .figures import derived_glyphs, write_columns
 from .state import SessionState
 
 __all__ = ["TopFeatures", "Move", "moves", "table_data", "hover_data", "TOP_N"]
@@ -141,10 +141,9 @@ class TopFeatures:
         before = self._shown.ranking if self._shown is not None else None
         self._shown = res
         self.rows = moves(res.ranking, before, self.n)
-        cells = table_data(self.rows, before is not None, self.n)
-        if cells != self.cells.data:
-            self.cells.data = cells
-            self.bands.data = hover_data(self.rows, self.n)
+        # only changed columns: the cells' positions, alignment and weights mostly stay
+        write_columns(self.cells, table_data(self.rows, before is not None, self.n))
+        write_columns(self.bands, hover_data(self.rows, self.n))
 
     def _figure(self) -> figure:
         n = self.n
