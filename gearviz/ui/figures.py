@@ -239,7 +239,8 @@ class FigureView(pn.viewable.Viewer):
         waveforms' values, not their angle grid and tooth numbers.
 
         ``key`` holds what the data are made of (objects compared by identity and kept alive with the key,
-        so an identity is never reused while it is compared). Returns whether anything was written.
+        so an identity is never reused while it is compared). Returns whether anything was sent (False as well when
+        every column equals what the source holds).
         """
         old = self._last.get(name)
         if old is not None and len(old) == len(key) and all(a is b or _eq(a, b) for a, b in zip(old, key, strict=True)):
@@ -248,11 +249,11 @@ class FigureView(pn.viewable.Viewer):
         src = self._sources[name]
         self._writing = True
         try:
-            write_columns(src, data)
+            wrote = write_columns(src, data)
         finally:
             self._writing = False
         self._last[name] = key
-        return True
+        return wrote
 
     def invalidate(self, name: str) -> None:
         """Forget the key of source ``name`` (its next :meth:`put` writes)."""

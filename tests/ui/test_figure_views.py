@@ -57,6 +57,10 @@ def test_a_damping_change_rewrites_the_waveforms_but_not_the_stiffness(source_wr
     for n in NAMES:
         assert not np.array_equal(_data(wave, f"wave:{n}")["w"], waves[n])
         np.testing.assert_array_equal(_data(wave, f"wave:{n}")["angle"], angles[n])
+    # a new key with the same content sends nothing
+    writes.clear()
+    same = {c: np.array(v) for c, v in _data(wave, "wave:severe").items()}
+    assert wave.put("wave:severe", ("another key",), lambda: same) is False and not writes.names
 
 
 def test_a_pit_edit_rewrites_only_its_condition_and_a_refused_one_nothing(source_writes):
