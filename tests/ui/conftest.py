@@ -127,9 +127,9 @@ class SourceWrites:
         self.columns: dict[str, set[str]] = {}
         for view in views:
             for name, src in view._sources.items():
-                src.on_change("data", self._recorder(name, src))
+                src.on_change("data", self._recorder(name))
 
-    def _recorder(self, name: str, src):
+    def _recorder(self, name: str):
         def record(attr, old, new) -> None:
             cols = {c for c in new if c not in old or old[c] is not new[c]}
             self.columns.setdefault(name, set()).update(cols)
