@@ -15,11 +15,11 @@ __all__ = ["undo_redo_buttons"]
 
 def undo_redo_buttons(state: SessionState) -> tuple[pn.widgets.Button, pn.widgets.Button]:
     """The undo and redo buttons of ``state``, following ``state.can_undo`` / ``state.can_redo``."""
-    kw: dict[str, Any] = {"button_type": "light", "button_style": "outline", "width": 86, "margin": (10, 4)}
+    kw: dict[str, Any] = {"color": "light", "variant": "outline", "width": 86, "margin": (10, 4)}
     # their tooltips are the buttons' native titles (set by gearviz/ui/page_shim.py): a Bokeh tooltip popover of
     # one button covers its neighbour
-    undo = pn.widgets.Button(name="↶ undo", disabled=not state.can_undo, css_classes=["gv-undo"], **kw)
-    redo = pn.widgets.Button(name="↷ redo", disabled=not state.can_redo, css_classes=["gv-redo"], **kw)
+    undo = pn.widgets.Button(label="↶ undo", disabled=not state.can_undo, css_classes=["gv-undo"], **kw)
+    redo = pn.widgets.Button(label="↷ redo", disabled=not state.can_redo, css_classes=["gv-redo"], **kw)
     undo.on_click(lambda _: state.undo())
     redo.on_click(lambda _: state.redo())
 

@@ -30,7 +30,7 @@ class PropagationPlayer:
         self.editor = editor
         self._names = self._condition_names()
         self.widget = pn.widgets.DiscretePlayer(
-            name="step through the propagation", options=[ALL, *self._names],
+            label="step through the propagation", options=[ALL, *self._names],
             value=state.focus if state.focus in self._names else ALL, interval=interval_ms, loop_policy="once",
             show_loop_controls=False, visible_buttons=["first", "previous", "pause", "play", "next", "last"],
             show_value=True, value_align="start", css_classes=["gv-player"], width=280, margin=(0, 10))
