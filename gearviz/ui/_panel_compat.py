@@ -6,7 +6,9 @@ loudly when Panel changes them).
 * :func:`one_model_walk` — one model-graph walk for all of a page's roots (``Document.models.freeze``);
 * :func:`serve_own_stylesheets` — Panel's style sheets from this server, not its CDN (``patch_model_css``);
 * :func:`accept_one_connection_per_wakeup` — Tornado's accept batch (a module global);
-* :func:`plain_text_tooltips` — a widget's ``description`` as a plain-text tooltip (a method wrapped).
+* :func:`plain_text_tooltips` — a widget's ``description`` as a plain-text tooltip (a method wrapped);
+* :func:`serialise_without_reading_defaults` — Bokeh's serialiser no longer computes the default values it leaves
+  out (a method replaced, same output).
 
 gearviz keeps its own objects beside Panel's, never as attributes set on them: a session's page and its
 components are a :class:`gearviz.ui.layout.Dashboard`.
@@ -22,7 +24,8 @@ import panel.io.resources as _pn_resources
 from panel.io.resources import CDN_DIST, LOCAL_DIST, patch_model_css
 
 __all__ = ["OfflineVanilla", "leave_out_mathjax", "PANEL_USE_MATHJAX", "one_model_walk", "serve_own_stylesheets",
-           "accept_one_connection_per_wakeup", "local_styles_for_detached_models", "plain_text_tooltips"]
+           "accept_one_connection_per_wakeup", "local_styles_for_detached_models", "plain_text_tooltips",
+           "serialise_without_reading_defaults", "BOKEH_QUERY_PROPERTIES"]
 
 
 class OfflineVanilla(pn.template.VanillaTemplate):
@@ -156,3 +159,63 @@ def plain_text_tooltips() -> None:
 
     process._gearviz_plain = True  # type: ignore[attr-defined]
     Widget._process_param_change = process  # type: ignore[method-assign]
+
+
+#: Bokeh's own ``HasProps.query_properties_with_values`` (for the test that the replacement returns what it returns).
+BOKEH_QUERY_PROPERTIES = None
+
+
+def serialise_without_reading_defaults() -> None:
+    """Stop Bokeh from computing, for every model it serialises, the default of every property it then leaves out.
+
+    Serialising a model asks ``HasProps.query_properties_with_values(..., include_defaults=False)`` for the values to
+    send: the properties set on the model, its mutable ("unstable") defaults and its theme's values. Bokeh 3 reads
+    *every* property first (computing and validating each default) and only then drops those not selected (its
+    own "TODO": it reads them to learn whether a required property is unset). That was 65–75 % of serialising a
+    dashboard page (docs/notes.md, "Round 3, fourth session"). The replacement skips a property that is not selected
+    and has a default, before reading it; a property without a default is read as before, so an unset required
+    property still raises. Every other call (``include_defaults=True``) is Bokeh's own. Same result for every
+    model (tested against Bokeh's function on every model of a page).
+    """
+    global BOKEH_QUERY_PROPERTIES
+    from bokeh.core.has_props import HasProps
+    from bokeh.core.property.descriptors import UnsetValueError
+    from bokeh.core.property.singletons import Undefined
+    from bokeh.core.property.wrappers import PropertyValueContainer
+
+    original = HasProps.query_properties_with_values
+    if getattr(original, "_gearviz_skip_defaults", False):
+        return
+    BOKEH_QUERY_PROPERTIES = original
+
+    def query_properties_with_values(self: Any, query: Any, *, include_defaults: bool = True,
+                                     include_undefined: bool = False) -> dict[str, Any]:
+        if include_defaults:
+            return original(self, query, include_defaults=True, include_undefined=include_undefined)
+        themed = self.themed_values()
+        themed_keys = set(themed) if themed is not None else set()
+        selected = set(self._property_values) | set(self._unstable_default_values) | themed_keys
+        result: dict[str, Any] = {}
+        for key in self.properties(_with_props=True):
+            descriptor = self.lookup(key)
+            if not query(descriptor):
+                continue
+            if key not in selected and descriptor.property._default is not Undefined:
+                continue                      # a default Bokeh would compute and then leave out
+            try:
+                value = descriptor.get_value(self)
+            except UnsetValueError:
+                if not include_undefined:
+                    raise
+                value = Undefined
+            else:
+                if key not in selected:
+                    continue
+                if (key not in themed_keys and isinstance(value, PropertyValueContainer)
+                        and key in self._unstable_default_values):
+                    continue                  # an unmodified mutable default
+            result[key] = value
+        return result
+
+    query_properties_with_values._gearviz_skip_defaults = True  # type: ignore[attr-defined]
+    HasProps.query_properties_with_values = query_properties_with_values  # type: ignore[method-assign]

@@ -32,6 +32,7 @@ from ._panel_compat import (
     local_styles_for_detached_models,
     one_model_walk,
     plain_text_tooltips,
+    serialise_without_reading_defaults,
     serve_own_stylesheets,
 )
 from .downloads import features_csv, ranking_csv  # re-exported: the CSV downloads live in downloads.py
@@ -51,6 +52,8 @@ log = logging.getLogger("gearviz.ui")
 leave_out_mathjax()
 # A plain-text field description is its tooltip's text, not one more HTML model per field (_panel_compat.py).
 plain_text_tooltips()
+# Bokeh serialises a page without computing the defaults it leaves out (same document; _panel_compat.py).
+serialise_without_reading_defaults()
 
 __all__ = ["encode_scenario", "decode_scenario", "session_state", "Dashboard", "build_dashboard", "serve", "features_csv",
            "ranking_csv", "HELP", "MAX_LINK_BYTES"]

@@ -13,6 +13,7 @@ from gearviz.ui._panel_compat import (
     cdn_prefix,
     leave_out_mathjax,
     one_model_walk,
+    serialise_without_reading_defaults,
     serve_own_stylesheets,
 )
 
@@ -135,3 +136,61 @@ def test_a_plain_text_description_is_its_tooltips_text_and_markup_keeps_panels_r
     marked = pn.widgets.TextInput(label="b", description="The report of `gearviz reproduce`").get_root(doc).description
     assert isinstance(marked.content, HTML) and "<code>gearviz reproduce</code>" in str(marked.content.html)
     assert pn.widgets.TextInput(label="n").get_root(doc).description is None
+
+
+def _references(d):
+    return d.serialized and d.has_ref
+
+
+def _serialised(d):
+    return d.serialized
+
+
+def test_serialising_without_reading_defaults_returns_what_bokeh_returns_for_every_model_of_a_page():
+    from bokeh.core.has_props import HasProps
+    from bokeh.themes import Theme
+
+    import gearviz.ui._panel_compat as compat
+    from gearviz.ui.layout import build_dashboard, session_state
+
+    serialise_without_reading_defaults()
+    serialise_without_reading_defaults()                       # a second call does not wrap the first
+    bokeh_own = compat.BOKEH_QUERY_PROPERTIES
+    assert bokeh_own is not None and not getattr(bokeh_own, "_gearviz_skip_defaults", False)
+    assert getattr(HasProps.query_properties_with_values, "_gearviz_skip_defaults", False)
+    doc = Document()
+    with pn.io.server.set_curdoc(doc):
+        page = build_dashboard(session_state(None))
+        with one_model_walk(doc):
+            page.template.server_doc(doc)
+    # a theme gives every model theme values, which are sent like set values
+    doc.theme = Theme(json={"attrs": {"Plot": {"min_border": 7}, "Title": {"text_font_size": "15px"}}})
+    models = list(doc.models)
+    assert len(models) > 300
+    for m in models:
+        for query in (_serialised, _references):
+            for undefined in (False, True):
+                want = bokeh_own(m, query, include_defaults=False, include_undefined=undefined)
+                got = m.query_properties_with_values(query, include_defaults=False, include_undefined=undefined)
+                assert got.keys() == want.keys(), m
+                assert all(got[k] is want[k] or got[k] == want[k] for k in want), m
+        assert m.properties_with_values(include_defaults=True) == bokeh_own(m, _serialised, include_defaults=True)
+    themed = [m for m in models if m.themed_values()]
+    assert themed and all("min_border" in m.query_properties_with_values(_serialised, include_defaults=False)
+                          for m in themed if "min_border" in m.themed_values())
+    # fewer property reads: only what is sent is read (the point of the replacement)
+    fig = next(m for m in models if type(m).__name__ == "figure")
+    assert len(m.properties(_with_props=True)) > len(fig.query_properties_with_values(_serialised, include_defaults=False))
+
+
+def test_a_required_property_left_unset_still_fails_serialisation():
+    import pytest
+    from bokeh.core.property.descriptors import UnsetValueError
+    from bokeh.core.property.singletons import Undefined
+
+    serialise_without_reading_defaults()
+    sheet = ImportedStyleSheet()                                 # url is required and has no default
+    with pytest.raises(UnsetValueError):
+        sheet.query_properties_with_values(_serialised, include_defaults=False)
+    assert sheet.query_properties_with_values(_serialised, include_defaults=False,
+                                              include_undefined=True)["url"] is Undefined
