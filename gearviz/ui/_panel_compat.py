@@ -8,7 +8,9 @@ loudly when Panel changes them).
 * :func:`accept_one_connection_per_wakeup` — Tornado's accept batch (a module global);
 * :func:`plain_text_tooltips` — a widget's ``description`` as a plain-text tooltip (a method wrapped);
 * :func:`serialise_without_reading_defaults` — Bokeh's serialiser no longer computes the default values it leaves
-  out (a method replaced, same output).
+  out (a method replaced, same output);
+* :func:`walk_models_without_reading_defaults` — Bokeh's model-graph walk no longer computes defaults that hold no
+  model (a module function replaced, same models).
 
 gearviz keeps its own objects beside Panel's, never as attributes set on them: a session's page and its
 components are a :class:`gearviz.ui.layout.Dashboard`.
@@ -16,6 +18,7 @@ components are a :class:`gearviz.ui.layout.Dashboard`.
 
 from __future__ import annotations
 
+import functools
 from contextlib import AbstractContextManager
 from typing import Any
 
@@ -25,7 +28,8 @@ from panel.io.resources import CDN_DIST, LOCAL_DIST, patch_model_css
 
 __all__ = ["OfflineVanilla", "leave_out_mathjax", "PANEL_USE_MATHJAX", "one_model_walk", "serve_own_stylesheets",
            "accept_one_connection_per_wakeup", "local_styles_for_detached_models", "plain_text_tooltips",
-           "serialise_without_reading_defaults", "BOKEH_QUERY_PROPERTIES"]
+           "serialise_without_reading_defaults", "BOKEH_QUERY_PROPERTIES", "walk_models_without_reading_defaults",
+           "BOKEH_VISIT_REFERENCES"]
 
 
 class OfflineVanilla(pn.template.VanillaTemplate):
@@ -219,3 +223,66 @@ def serialise_without_reading_defaults() -> None:
 
     query_properties_with_values._gearviz_skip_defaults = True  # type: ignore[attr-defined]
     HasProps.query_properties_with_values = query_properties_with_values  # type: ignore[method-assign]
+
+
+#: Bokeh's own ``bokeh.model.util.visit_immediate_value_references`` (for the test that the walk finds the same models).
+BOKEH_VISIT_REFERENCES = None
+
+
+def _holds_a_model(value: Any) -> bool:
+    from bokeh.core.has_props import HasProps
+    if isinstance(value, HasProps):
+        return True
+    if isinstance(value, (list, tuple, set, frozenset)):
+        return any(_holds_a_model(v) for v in value)
+    if isinstance(value, dict):
+        return any(_holds_a_model(k) or _holds_a_model(v) for k, v in value.items())
+    return False
+
+
+def walk_models_without_reading_defaults() -> None:
+    """Stop Bokeh's model-graph walk from computing the defaults of properties that are not set and hold no model.
+
+    To find the models of a document (every root added, every patch with new models), Bokeh visits each model's
+    properties that may refer to models (``bokeh.model.util.visit_immediate_value_references``) by reading them:
+    an unset one computes and validates its default (``None``, an empty tuple, a number) each time. That was a
+    quarter of adding a page to its document (docs/notes.md, "Round 3, fourth session"). The replacement reads the
+    values the model holds (set values and its mutable defaults) and skips an unset property whose default is
+    immutable and holds no model — per class, decided once. A model with theme values is walked by Bokeh's own
+    function. Same models found (tested against Bokeh's walk on a page with every tab built).
+    """
+    global BOKEH_VISIT_REFERENCES
+
+    from bokeh.core.has_props import HasProps
+    from bokeh.model import util
+
+    original = util.visit_immediate_value_references
+    if getattr(original, "_gearviz_skip_defaults", False):
+        return
+    BOKEH_VISIT_REFERENCES = original
+    visit_value = util.visit_value_and_its_immediate_references
+
+    @functools.cache
+    def must_read(cls: type) -> frozenset[str]:
+        """The reference properties of ``cls`` whose unset value may hold a model (read as Bokeh does)."""
+        out = set()
+        for name, prop in cls.properties_with_refs().items():
+            if prop._may_have_unstable_default() or _holds_a_model(prop._default):
+                out.add(name)
+        return frozenset(out)
+
+    def visit_immediate_value_references(value: Any, visitor: Any) -> None:
+        if not isinstance(value, HasProps) or value.themed_values() is not None:
+            original(value, visitor)
+            return
+        held, unstable, read = value._property_values, value._unstable_default_values, must_read(type(value))
+        for attr in value.properties_with_refs():
+            if attr in held:
+                visit_value(held[attr], visitor)
+            elif attr in unstable:
+                visit_value(unstable[attr], visitor)
+            elif attr in read:
+                visit_value(getattr(value, attr), visitor)
+
+    visit_immediate_value_references._gearviz_skip_defaults = True  # type: ignore[attr-defined]
+    util.visit_immediate_value_references = visit_immediate_value_references

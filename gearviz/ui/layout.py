@@ -34,6 +34,7 @@ from ._panel_compat import (
     plain_text_tooltips,
     serialise_without_reading_defaults,
     serve_own_stylesheets,
+    walk_models_without_reading_defaults,
 )
 from .downloads import features_csv, ranking_csv  # re-exported: the CSV downloads live in downloads.py
 from .history_controls import undo_redo_buttons
@@ -52,8 +53,9 @@ log = logging.getLogger("gearviz.ui")
 leave_out_mathjax()
 # A plain-text field description is its tooltip's text, not one more HTML model per field (_panel_compat.py).
 plain_text_tooltips()
-# Bokeh serialises a page without computing the defaults it leaves out (same document; _panel_compat.py).
+# Bokeh serialises and walks a page without computing the defaults it leaves out (same document; _panel_compat.py).
 serialise_without_reading_defaults()
+walk_models_without_reading_defaults()
 
 __all__ = ["encode_scenario", "decode_scenario", "session_state", "Dashboard", "build_dashboard", "serve", "features_csv",
            "ranking_csv", "HELP", "MAX_LINK_BYTES"]

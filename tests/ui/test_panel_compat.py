@@ -15,6 +15,7 @@ from gearviz.ui._panel_compat import (
     one_model_walk,
     serialise_without_reading_defaults,
     serve_own_stylesheets,
+    walk_models_without_reading_defaults,
 )
 
 
@@ -180,7 +181,7 @@ def test_serialising_without_reading_defaults_returns_what_bokeh_returns_for_eve
                           for m in themed if "min_border" in m.themed_values())
     # fewer property reads: only what is sent is read (the point of the replacement)
     fig = next(m for m in models if type(m).__name__ == "figure")
-    assert len(m.properties(_with_props=True)) > len(fig.query_properties_with_values(_serialised, include_defaults=False))
+    assert len(fig.properties(_with_props=True)) > len(fig.query_properties_with_values(_serialised, include_defaults=False))
 
 
 def test_a_required_property_left_unset_still_fails_serialisation():
@@ -194,3 +195,39 @@ def test_a_required_property_left_unset_still_fails_serialisation():
         sheet.query_properties_with_values(_serialised, include_defaults=False)
     assert sheet.query_properties_with_values(_serialised, include_defaults=False,
                                               include_undefined=True)["url"] is Undefined
+
+
+def test_the_model_walk_without_reading_defaults_finds_the_models_bokehs_walk_finds(monkeypatch):
+    from bokeh.model import util
+    from bokeh.models import Plot
+
+    import gearviz.ui._panel_compat as compat
+    from gearviz.ui.layout import build_dashboard, session_state
+
+    walk_models_without_reading_defaults()
+    walk_models_without_reading_defaults()                     # a second call does not wrap the first
+    ours, bokeh_own = util.visit_immediate_value_references, compat.BOKEH_VISIT_REFERENCES
+    assert getattr(ours, "_gearviz_skip_defaults", False) and not getattr(bokeh_own, "_gearviz_skip_defaults", False)
+    doc = Document()
+    kinds = set()
+    with pn.io.server.set_curdoc(doc):
+        page = build_dashboard(session_state(None))
+        with one_model_walk(doc):
+            page.template.server_doc(doc)
+        for i in range(len(page.tabs.objects)):                 # each tab shown (and built) in turn
+            page.tabs.active = i
+            monkeypatch.setattr(util, "visit_immediate_value_references", ours)
+            found = {m.id: type(m).__name__ for m in util.collect_models(*doc.roots)}
+            monkeypatch.setattr(util, "visit_immediate_value_references", bokeh_own)
+            want = {m.id: type(m).__name__ for m in util.collect_models(*doc.roots)}
+            assert len(want) > 150 and found == want, page.tabs.objects[i].name
+            kinds |= set(want.values())
+    assert {"DataTabulator", "figure", "TextInput", "CustomJS", "PointDrawTool"} <= kinds
+    # model by model too
+    monkeypatch.setattr(util, "visit_immediate_value_references", ours)
+    plot = next(m for m in doc.models if isinstance(m, Plot))
+    for model in (plot, plot.toolbar, *plot.renderers):
+        seen: dict[str, list[str]] = {"ours": [], "bokeh": []}
+        ours(model, seen["ours"].append)
+        bokeh_own(model, seen["bokeh"].append)
+        assert sorted(m.id for m in seen["ours"]) == sorted(m.id for m in seen["bokeh"]) and seen["bokeh"]
