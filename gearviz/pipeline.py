@@ -43,7 +43,16 @@ from .geometry import GearPair, PairGeometry, derive
 from .params import check_param
 from .pitting import LEVELS, PAPER_FLANK_AREA_MM2, PitLayout, pitted_area_fraction, preset_layout, validate_layout
 from .ranking import FeatureScore, check_labels, rank_features
-from .signals import SIGNAL_KEYS, SIGNAL_LABELS, SNR_RANGE_DB, SignalSet, make_signals, noise_reference_var
+from .signals import (
+    SIGNAL_KEYS,
+    SIGNAL_LABELS,
+    SNR_RANGE_DB,
+    SignalSet,
+    make_signals,
+    noise_reference_var,
+    unit_noise,
+    with_noise,
+)
 from .stiffness import MeshStiffness, mean_healthy_stiffness, mesh_stiffness
 
 __all__ = ["Condition", "Scenario", "Pipeline", "StudyResult", "FeatureScore", "shared_pipeline",
@@ -382,12 +391,19 @@ class Pipeline:
         variance the SNR refers to (``None``: this condition's own RAW; see :data:`NOISE_REFERENCES`).
         """
         key = self._signal_key(geo, layout, dyn, snr_db, seed, n_harmonics, sideband_orders, noise_ref_var)
+        s = 0 if seed is None else seed
 
         def compute() -> SignalSet:
             r = self.record(geo, layout, dyn)
-            return make_signals(r.t, r.theta, r.y1, n_rev=r.n_rev, Z1=geo.pinion.Z, snr_db=snr_db,
-                                seed=0 if seed is None else seed, n_harmonics=n_harmonics,
-                                sideband_orders=sideband_orders, noise_ref_var=noise_ref_var)
+            if snr_db is None:
+                return make_signals(r.t, r.theta, r.y1, n_rev=r.n_rev, Z1=geo.pinion.Z, seed=s,
+                                    n_harmonics=n_harmonics, sideband_orders=sideband_orders)
+            # the clean set and the seed's unit noise are cached: a new SNR (or noise reference) only adds them
+            clean = self.signals(geo, layout, dyn, None, None, n_harmonics, sideband_orders)
+            noise = self.sigs.get_or_compute(
+                ("unit noise", self._record_key(geo, layout, dyn), s, n_harmonics, sideband_orders),
+                lambda: unit_noise(r.theta, r.n_rev, geo.pinion.Z, s, n_harmonics, sideband_orders))
+            return with_noise(clean, noise, snr_db, noise_ref_var)
         return self.sigs.get_or_compute(key, compute)
 
     # --- the same stages for condition ``i`` of a scenario --------------------------------------------

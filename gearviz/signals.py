@@ -41,14 +41,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
-import scipy.fft
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicSpline
 
 from .errors import InputError, check_int, check_range
+from .order_domain import Decomposition, _as_signal, _readonly, decompose, order_resample
 from .spectra import amplitude_spectrum, envelope, envelope_from_rfft, one_sided_scale, order_spectrum
 
 __all__ = [
@@ -66,6 +65,9 @@ __all__ = [
     "one_sided_scale",
     "add_noise",
     "noise_reference_var",
+    "UnitNoise",
+    "unit_noise",
+    "with_noise",
     "make_signals",
 ]
 
@@ -75,226 +77,6 @@ SIGNAL_KEYS: tuple[str, ...] = ("raw", "res", "diff", "fsb")
 SIGNAL_LABELS: dict[str, str] = {k: k.upper() for k in SIGNAL_KEYS}
 
 _TWO_PI = 2.0 * math.pi
-
-
-# --------------------------------------------------------------------------------------------------
-# validation helpers
-# --------------------------------------------------------------------------------------------------
-def _as_signal(field: str, x: ArrayLike, min_len: int = 2) -> NDArray[np.float64]:
-    """A finite 1-D float array of at least ``min_len`` samples, or :class:`InputError`."""
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(field, "must be a 1-D array of numbers") from None
-    if a.ndim != 1:
-        raise InputError(field, f"must be 1-D, got shape {a.shape}")
-    if a.size < min_len:
-        raise InputError(field, f"needs at least {min_len} samples, got {a.size}")
-    if not np.all(np.isfinite(a)):
-        raise InputError(field, "must contain finite numbers only (no NaN or inf)")
-    return a
-
-
-def _readonly(a: NDArray) -> NDArray:
-    a = np.ascontiguousarray(a)
-    a.setflags(write=False)
-    return a
-
-
-# --------------------------------------------------------------------------------------------------
-# order resampling
-# --------------------------------------------------------------------------------------------------
-def _fast_points_per_rev(n_samples: int, n_rev: int) -> int:
-    """Smallest 5-smooth ``P ≥ round(n_samples/n_rev)`` (and ≥ 4): a fast FFT length per revolution.
-
-    When ``n_rev`` is 5-smooth (1, 2, 3, 4, 5, 6, 8, …) the whole record ``n_rev·P`` is a fast length too; for
-    other ``n_rev`` (7, 11, …) no ``P`` can make it one, and a 5-smooth ``P`` is the best there is.
-    """
-    return int(scipy.fft.next_fast_len(max(4, int(round(n_samples / n_rev))), real=True))
-
-
-def order_resample(theta: ArrayLike, y: ArrayLike, n_rev: int, points_per_rev: int | None = None,
-                   *, method: str = "cubic") -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Resample a record to a uniform grid over exactly ``n_rev`` shaft revolutions (docs/model.md §6).
-
-    Parameters
-    ----------
-    theta
-        Shaft (pinion) angle of each sample [rad], strictly increasing. It must cover ``n_rev`` whole
-        revolutions starting at ``theta[0]``: either periodically (the last sample less than two sample
-        steps before ``theta[0] + 2π·n_rev``) or including the end point (samples up to at most a sample
-        step past it are dropped, the record being one period of a steady state).
-    y
-        Signal value at each sample (same length as ``theta``).
-    n_rev
-        Number of whole revolutions covered, integer ≥ 1.
-    points_per_rev
-        Grid points per revolution ``P`` (≥ 4). Default: the number of samples per revolution, rounded,
-        then raised to the nearest value that makes ``M = n_rev·P`` a 5-smooth FFT length (for 4 revolutions
-        at 100 kHz, 3331 → 3375 points, +1.3 %): a prime factor such as 3331 makes every FFT of the record
-        (decomposition, spectra, Hilbert envelope) several times slower.
-    method
-        ``"cubic"`` (default): periodic cubic spline through the samples; ``"linear"``: periodic
-        linear interpolation. Both wrap: the value at ``theta[0] + 2π·n_rev`` is ``y[0]``.
-
-    Returns
-    -------
-    angle_grid, y_angle
-        ``angle_grid[k] = theta[0] + 2π·n_rev·k/M`` for ``k = 0 … M−1`` with ``M = n_rev·P`` (the end
-        point excluded: the grid is periodic), and the interpolated signal. Shaft order ``q`` falls on
-        bin ``n_rev·q`` of ``numpy.fft.rfft(y_angle)``.
-    """
-    n_rev = check_int("n_rev", n_rev, 1)
-    th = _as_signal("theta", theta, min_len=4)
-    yy = _as_signal("y", y, min_len=4)
-    if th.size != yy.size:
-        raise InputError("y", f"length {yy.size} does not match theta's length {th.size}")
-    steps = np.diff(th)
-    if not np.all(steps > 0):
-        raise InputError("theta", "must be strictly increasing")
-    if method not in ("cubic", "linear"):
-        raise InputError("method", f"must be 'cubic' or 'linear', got {method!r}")
-    full = _TWO_PI * n_rev
-    end = th[0] + full
-    max_step = float(steps.max())
-    tol = 1e-9 * full
-    if th[-1] > end + max_step + tol:
-        raise InputError("theta", f"covers {(th[-1] - th[0]) / _TWO_PI:.4g} revolutions; expected exactly "
-                                  f"n_rev = {n_rev} (at most one sample step more)")
-    keep = th < end - tol
-    th_k, y_k = th[keep], yy[keep]
-    if end - th_k[-1] > 2.0 * max_step + tol:
-        raise InputError("theta", f"covers {(th[-1] - th[0]) / _TWO_PI:.4g} revolutions; expected exactly "
-                                  f"n_rev = {n_rev} (at most two sample steps less)")
-    if points_per_rev is None:
-        points_per_rev = _fast_points_per_rev(th_k.size, n_rev)
-    ppr = check_int("points_per_rev", points_per_rev, 4)
-    m = n_rev * ppr
-    grid = th[0] + full * (np.arange(m, dtype=float) / m)
-    if method == "linear":
-        y_ang = np.interp(grid, th_k, y_k, period=full)
-    else:
-        spline = CubicSpline(np.append(th_k, end), np.append(y_k, y_k[0]), bc_type="periodic")
-        y_ang = spline(grid)
-    return grid, np.asarray(y_ang, dtype=float)
-
-
-# --------------------------------------------------------------------------------------------------
-# decomposition
-# --------------------------------------------------------------------------------------------------
-@dataclass(frozen=True, eq=False)
-class Decomposition:
-    """RAW/RES/DIFF/FSB of one angle-domain record (docs/model.md §6); arrays are read-only.
-
-    Attributes
-    ----------
-    raw, mesh, res, diff, fsb
-        Signals on the angle grid: ``raw = mesh + res`` and ``res = diff + fsb`` to round-off.
-    mesh_mask, sideband_mask
-        Boolean masks over the ``rfft`` bins ``0 … M//2`` that were assigned to the mesh harmonics and to
-        their sidebands.
-    mesh_orders, sideband_orders
-        The shaft orders removed: ``Z1·h`` and ``Z1·h ± k`` (those below or at the Nyquist order).
-    n_rev, Z1, n_harmonics, n_sidebands
-        Settings used (``n_harmonics`` resolved to a number when ``None`` was asked).
-    """
-
-    raw: NDArray[np.float64]
-    mesh: NDArray[np.float64]
-    res: NDArray[np.float64]
-    diff: NDArray[np.float64]
-    fsb: NDArray[np.float64]
-    mesh_mask: NDArray[np.bool_]
-    sideband_mask: NDArray[np.bool_]
-    mesh_orders: NDArray[np.int64]
-    sideband_orders: NDArray[np.int64]
-    n_rev: int
-    Z1: int
-    n_harmonics: int
-    n_sidebands: int
-
-    @property
-    def nyquist_order(self) -> float:
-        """Highest shaft order on the grid, ``(M//2)/n_rev``."""
-        return (self.raw.size // 2) / self.n_rev
-
-
-def _resolve_orders(m: int, n_rev: int, Z1: int, n_harmonics: int | None, sideband_orders: int
-                    ) -> tuple[int, int, int]:
-    """Validate the decomposition options against a grid of ``m`` points; return (Z1, n_h, n_sb)."""
-    Z1 = check_int("Z1", Z1, 3)
-    k_max = (Z1 - 1) // 2  # largest integer strictly below Z1/2
-    sideband_orders = check_int("sideband_orders", sideband_orders, 1, k_max)
-    nyq = (m // 2) / n_rev
-    if Z1 + sideband_orders >= nyq:
-        raise InputError("points_per_rev", f"the grid's Nyquist order {nyq:g} must exceed Z1 + sideband_orders "
-                                           f"= {Z1 + sideband_orders}: use more points per revolution")
-    h_max_explicit = int(math.floor((nyq - sideband_orders) / Z1))
-    if Z1 * h_max_explicit + sideband_orders >= nyq:  # strictly below the Nyquist order
-        h_max_explicit -= 1
-    if n_harmonics is None:
-        n_h = int(math.floor(nyq / Z1))  # every mesh harmonic up to the Nyquist order
-    else:
-        n_h = check_int("n_harmonics", n_harmonics, 1, h_max_explicit)
-    return Z1, n_h, sideband_orders
-
-
-def decompose(y_angle: ArrayLike, n_rev: int, Z1: int = 19, n_harmonics: int | None = None,
-              sideband_orders: int = 1) -> Decomposition:
-    """Split an angle-domain record into RAW, RES, DIFF and FSB by zeroing FFT bins (docs/model.md §6).
-
-    Parameters
-    ----------
-    y_angle
-        Record on a uniform angle grid over exactly ``n_rev`` revolutions (see :func:`order_resample`);
-        shaft order ``q`` is bin ``n_rev·q``.
-    n_rev
-        Number of revolutions on the grid, integer ≥ 1.
-    Z1
-        Pinion teeth: the mesh order (integer ≥ 3).
-    n_harmonics
-        Number of mesh harmonics ``h = 1 … n_harmonics`` removed from RAW to form RES; ``None`` (default)
-        removes all up to the Nyquist order. Explicit values must satisfy
-        ``Z1·n_harmonics + sideband_orders < Nyquist order``.
-    sideband_orders
-        Sidebands ``Z1·h ± k`` for ``k = 1 … sideband_orders`` go to FSB (default 1: the first-order
-        sidebands of docs/model.md §6); integer in ``[1, Z1/2)``.
-
-    Returns
-    -------
-    Decomposition
-        With ``raw = y − mean(y)`` (bin 0 zeroed), ``res = raw − mesh``, ``diff = res − fsb``, all computed
-        as ``irfft`` of disjoint bin sets so the identities hold to round-off.
-    """
-    n_rev = check_int("n_rev", n_rev, 1)
-    y = _as_signal("y_angle", y_angle, min_len=8)
-    m = y.size
-    Z1, n_h, n_sb = _resolve_orders(m, n_rev, Z1, n_harmonics, sideband_orders)
-    n_bins = m // 2 + 1
-    mesh_orders = Z1 * np.arange(1, n_h + 1, dtype=np.int64)
-    ks = np.arange(1, n_sb + 1, dtype=np.int64)
-    sb = np.concatenate([mesh_orders[:, None] - ks[None, ::-1], mesh_orders[:, None] + ks[None, :]], axis=1)
-    sb_orders = np.sort(sb.ravel())
-    sb_orders = sb_orders[n_rev * sb_orders < n_bins]
-    mesh_mask = np.zeros(n_bins, dtype=bool)
-    mesh_mask[n_rev * mesh_orders[n_rev * mesh_orders < n_bins]] = True
-    sb_mask = np.zeros(n_bins, dtype=bool)
-    sb_mask[n_rev * sb_orders] = True
-
-    spec = scipy.fft.rfft(y)
-    spec[0] = 0.0  # RAW: mean removed
-    raw = scipy.fft.irfft(spec, n=m)
-    mesh = scipy.fft.irfft(np.where(mesh_mask, spec, 0.0), n=m)
-    res_spec = np.where(mesh_mask, 0.0, spec)
-    res = scipy.fft.irfft(res_spec, n=m)
-    fsb = scipy.fft.irfft(np.where(sb_mask, res_spec, 0.0), n=m)
-    diff = scipy.fft.irfft(np.where(sb_mask, 0.0, res_spec), n=m)
-    return Decomposition(
-        raw=_readonly(raw), mesh=_readonly(mesh), res=_readonly(res), diff=_readonly(diff), fsb=_readonly(fsb),
-        mesh_mask=_readonly(mesh_mask), sideband_mask=_readonly(sb_mask),
-        mesh_orders=_readonly(mesh_orders[n_rev * mesh_orders < n_bins]), sideband_orders=_readonly(sb_orders),
-        n_rev=n_rev, Z1=Z1, n_harmonics=n_h, n_sidebands=n_sb,
-    )
 
 
 # --------------------------------------------------------------------------------------------------
@@ -342,9 +124,17 @@ def add_noise(y: ArrayLike, snr_db: float | None, seed: int = 0, reference_var: 
     if snr is None:
         return a.copy()
     power = float(np.var(a)) if reference_var is None else reference_var
-    sigma = math.sqrt(power / 10.0 ** (snr / 10.0))
-    rng = np.random.default_rng(seed)
-    return a + sigma * rng.standard_normal(a.size)
+    return a + _noise_sigma(power, snr) * _unit_normal(seed, a.size)
+
+
+def _noise_sigma(power: float, snr: float) -> float:
+    """Noise amplitude for an SNR [dB] over a signal power [unit²]: ``sqrt(power / 10^(SNR/10))``."""
+    return math.sqrt(power / 10.0 ** (snr / 10.0))
+
+
+def _unit_normal(seed: int, n: int) -> NDArray[np.float64]:
+    """``n`` samples of the seed's white Gaussian noise of unit variance (:func:`numpy.random.default_rng`)."""
+    return np.random.default_rng(seed).standard_normal(n)
 
 
 def noise_reference_var(y1: ArrayLike) -> float:
@@ -425,6 +215,51 @@ class SignalSet(Mapping):
         return len(SIGNAL_KEYS)
 
 
+@dataclass(frozen=True, eq=False)
+class UnitNoise:
+    """One seed's white noise of unit variance on a record's time samples (``y_time``) and resampled and
+    decomposed like the record (``decomposition``). Every step after the noise is added is linear (resampling,
+    FFT bin masks), so a noisy :class:`SignalSet` is the clean one plus σ times this (:func:`with_noise`)."""
+
+    seed: int
+    y_time: NDArray[np.float64]
+    decomposition: Decomposition
+
+
+def unit_noise(theta: ArrayLike, n_rev: int, Z1: int, seed: int, n_harmonics: int | None = None,
+               sideband_orders: int = 1, *, points_per_rev: int | None = None, method: str = "cubic") -> UnitNoise:
+    """The :class:`UnitNoise` of ``seed`` on the record with pinion angles ``theta`` (options as :func:`make_signals`)."""
+    th = _as_signal("theta", theta, min_len=4)
+    n = _unit_normal(_check_seed(seed), th.size)
+    _, y_ang = order_resample(th, n, n_rev, points_per_rev, method=method)
+    return UnitNoise(seed=int(seed), y_time=_readonly(n), decomposition=decompose(y_ang, n_rev, Z1, n_harmonics,
+                                                                                    sideband_orders))
+
+
+def with_noise(clean: SignalSet, noise: UnitNoise, snr_db: float, reference_var: float | None = None) -> SignalSet:
+    """``clean`` (made without noise) with the noise of ``noise`` at ``snr_db`` [dB] (docs/model.md §6).
+
+    The noise power is ``var(RAW)/10^(SNR/10)`` with RAW the clean mean-removed time record (or
+    ``reference_var/10^(SNR/10)``), as :func:`add_noise`; every signal is ``clean + σ·noise`` (to round-off what
+    resampling and decomposing the noisy record gives).
+    """
+    snr = _check_snr(snr_db)
+    if snr is None:
+        raise InputError("snr_db", "must be a number of dB (use the clean SignalSet for no noise)")
+    if clean.snr_db is not None:
+        raise InputError("clean", "must be a SignalSet made without noise")
+    c, u = clean.decomposition, noise.decomposition
+    if (noise.y_time.size != clean.y_time.size or u.raw.size != c.raw.size or u.n_rev != c.n_rev or u.Z1 != c.Z1
+            or u.n_harmonics != c.n_harmonics or u.n_sidebands != c.n_sidebands):
+        raise InputError("noise", "was made for another record or other decomposition options")
+    if reference_var is not None:
+        reference_var = check_range("reference_var", reference_var, 0.0, None)
+    sigma = _noise_sigma(float(np.var(clean.y_time)) if reference_var is None else reference_var, snr)
+    parts = {k: _readonly(getattr(c, k) + sigma * getattr(u, k)) for k in ("raw", "mesh", "res", "diff", "fsb")}
+    return replace(clean, decomposition=replace(c, **parts), y_time=_readonly(clean.y_time + sigma * noise.y_time),
+                   snr_db=snr, seed=noise.seed)
+
+
 def make_signals(t: ArrayLike, theta: ArrayLike, y1: ArrayLike, n_rev: int = 4, Z1: int = 19,
                  snr_db: float | None = None, seed: int = 0, n_harmonics: int | None = None,
                  sideband_orders: int = 1, *, points_per_rev: int | None = None,
@@ -432,7 +267,9 @@ def make_signals(t: ArrayLike, theta: ArrayLike, y1: ArrayLike, n_rev: int = 4, 
     """RAW, RES, DIFF and FSB of a simulated steady-state record (docs/model.md §6).
 
     Steps: remove the mean of ``y1``; add noise (:func:`add_noise`, power ``var(RAW)/10^(SNR/10)``);
-    resample to the angle grid (:func:`order_resample`); decompose (:func:`decompose`).
+    resample to the angle grid (:func:`order_resample`); decompose (:func:`decompose`). Both last steps are
+    linear, so the noise is resampled and decomposed on its own and added (:func:`unit_noise`,
+    :func:`with_noise`): a cache of the clean set and of each seed's unit noise makes a new SNR cost a sum.
 
     Parameters
     ----------
@@ -477,7 +314,7 @@ def make_signals(t: ArrayLike, theta: ArrayLike, y1: ArrayLike, n_rev: int = 4, 
     seed = _check_seed(seed)
 
     offset = float(np.mean(yy))
-    y_time = add_noise(yy - offset, snr, seed, reference_var=noise_ref_var)
+    y_time = yy - offset
     angle, y_ang = order_resample(th, y_time, n_rev, points_per_rev, method=method)
     dec = decompose(y_ang, n_rev, Z1, n_harmonics, sideband_orders)
 
@@ -487,8 +324,13 @@ def make_signals(t: ArrayLike, theta: ArrayLike, y1: ArrayLike, n_rev: int = 4, 
     ppr = angle.size // n_rev
     fs_eq = ppr * shaft_freq
     time = tt[0] + np.arange(angle.size, dtype=float) / fs_eq
-    return SignalSet(
+    clean = SignalSet(
         angle=_readonly(angle), time=_readonly(time), fs=fs_eq, decomposition=dec, y_time=_readonly(y_time),
         t=_readonly(tt.copy()), offset=offset, shaft_freq=shaft_freq, mesh_freq=dec.Z1 * shaft_freq,
-        n_rev=n_rev, Z1=dec.Z1, snr_db=snr, seed=seed,
+        n_rev=n_rev, Z1=dec.Z1, snr_db=None, seed=seed,
     )
+    if snr is None:
+        return clean
+    noise = unit_noise(th, n_rev, dec.Z1, seed, n_harmonics, sideband_orders, points_per_rev=points_per_rev,
+                       method=method)
+    return with_noise(clean, noise, snr, noise_ref_var)

@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from gearviz.errors import MAX_JSON_DEPTH, InputError, check_int, check_range, parse_json
+from gearviz.order_domain import _fast_points_per_rev
 from gearviz.pipeline import MAX_CONDITIONS, Pipeline, Scenario
 from gearviz.pitting import MAX_PITS_PER_TOOTH, PitLayout
 from gearviz.ranking import rank_features
-from gearviz.signals import _fast_points_per_rev
 from gearviz.ui.layout import decode_scenario, encode_scenario
 
 
