@@ -230,10 +230,11 @@ def unit_noise(theta: ArrayLike, n_rev: int, Z1: int, seed: int, n_harmonics: in
                sideband_orders: int = 1, *, points_per_rev: int | None = None, method: str = "cubic") -> UnitNoise:
     """The :class:`UnitNoise` of ``seed`` on the record with pinion angles ``theta`` (options as :func:`make_signals`)."""
     th = _as_signal("theta", theta, min_len=4)
-    n = _unit_normal(_check_seed(seed), th.size)
+    seed = _check_seed(seed)
+    n = _unit_normal(seed, th.size)
     _, y_ang = order_resample(th, n, n_rev, points_per_rev, method=method)
-    return UnitNoise(seed=int(seed), y_time=_readonly(n), decomposition=decompose(y_ang, n_rev, Z1, n_harmonics,
-                                                                                    sideband_orders))
+    return UnitNoise(seed=seed, y_time=_readonly(n), decomposition=decompose(y_ang, n_rev, Z1, n_harmonics,
+                                                                               sideband_orders))
 
 
 def with_noise(clean: SignalSet, noise: UnitNoise, snr_db: float, reference_var: float | None = None) -> SignalSet:
