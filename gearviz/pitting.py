@@ -311,7 +311,8 @@ def carry_layout(layout: PitLayout, old: PairGeometry, new: PairGeometry, n: int
 
     A preset layout (§3 of docs/model.md, most damaged tooth ``n``) is rebuilt for the new geometry, its rows
     following the new pitch line and face width; any other layout keeps its pits, teeth beyond the new Z1 dropped and
-    new teeth healthy (the result is validated when its scenario is built).
+    new teeth healthy (the result is validated when its scenario is built). A layout with pits on teeth the new
+    pinion does not have is refused (:class:`InputError` on ``Z1``), never cut silently.
     """
     if old == new:
         return layout
@@ -322,5 +323,11 @@ def carry_layout(layout: PitLayout, old: PairGeometry, new: PairGeometry, n: int
         except InputError:
             break
     z1 = new.pinion.Z
+    lost = [j + 1 for j, pits in enumerate(layout.teeth[z1:], start=z1) if pits]
+    if lost:
+        shown = ", ".join(map(str, lost[:5])) + (" …" if len(lost) > 5 else "")
+        raise InputError("Z1", f"condition '{layout.name}' has pits on tooth {shown}, which a pinion of Z1 = {z1} does "
+                               f"not have: remove those pits or reset the condition to a preset first, or keep Z1 ≥ "
+                               f"{lost[-1]}")
     teeth = tuple(layout.teeth[:z1]) + tuple(() for _ in range(max(0, z1 - layout.Z1)))
     return PitLayout(teeth=teeth, name=layout.name)

@@ -22,7 +22,7 @@ import param
 
 from ..dynamics import DynamicsConfig
 from ..errors import InputError, range_text
-from ..geometry import GearPair
+from ..geometry import GearPair, derive
 from ..pipeline import MAX_SEEDS, Condition, Scenario
 from ..pitting import LEVELS, PitLayout, carry_layout, preset_layout
 from ..signals import SIGNAL_LABELS, SNR_RANGE_DB
@@ -256,7 +256,9 @@ class ScenarioPanel(pn.viewable.Viewer):
             return
         pair[name] = v
         sc = self.state.scenario
-        new_geo = sc.replace(pair=pair).geometry()      # an impossible pair is refused here, with the reason
+        # the new geometry alone (an impossible pair is refused here, with the reason); the scenario is built only
+        # once its layouts are carried over to the new tooth count
+        new_geo = derive(**pair)
         n = self._preset_tooth()
         conds = tuple(Condition(c.name, carry_layout(c.layout, sc.geometry(), new_geo, n), c.label)
                       for c in sc.conditions)

@@ -440,7 +440,7 @@ def test_a_record_too_long_to_allocate_is_refused_naming_the_field():
 
 
 def test_snapshot_fields_come_from_the_schema():
-    """One schema (issue 10, point 2): DynamicsParams has exactly DynamicsConfig's parameters (same defaults,
+    """One schema: DynamicsParams has exactly DynamicsConfig's parameters (same defaults,
     the inertias resolved for the paper's pair) plus the pair's radii and tooth counts, so the two cannot drift."""
     import dataclasses
 
@@ -454,7 +454,11 @@ def test_snapshot_fields_come_from_the_schema():
     for n in names:
         if n in config and DynamicsConfig.param[n].default is not None:
             assert getattr(defaults, n) == DynamicsConfig.param[n].default, n
-        assert getattr(defaults, n) == pytest.approx(getattr(snap, n), rel=1e-12), n
+        got, want = getattr(defaults, n), getattr(snap, n)
+        if isinstance(want, (int, float)) and not isinstance(want, bool):
+            assert got == pytest.approx(want, rel=1e-12), n
+        else:                                   # strings and flags: equal, not approximately equal
+            assert got == want, n
     assert defaults.replace(zeta=0.1).zeta == 0.1 and hash(defaults) == hash(DynamicsParams())
 
 

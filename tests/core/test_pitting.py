@@ -114,6 +114,8 @@ def test_carry_layout_rebuilds_presets_and_keeps_other_pits():
     wider = carry_layout(own, old, new)
     assert wider.Z1 == 23 and wider.teeth[2] == (pit,) and wider.teeth[18] == (pit,) and not any(wider.teeth[19:])
     fewer = derive(Z1=17)
-    narrow = carry_layout(own, old, fewer)
+    with pytest.raises(InputError, match=r"Z1: condition '.*' has pits on tooth 19, which a pinion of Z1 = 17"):
+        carry_layout(own, old, fewer)        # tooth 19 (1-based) would be lost: refused, never cut silently
+    narrow = carry_layout(own.with_tooth(18, ()), old, fewer)
     assert narrow.Z1 == 17 and narrow.teeth[2] == (pit,) and sum(len(t) for t in narrow.teeth) == 1
     assert carry_layout(own, old, old) is own
