@@ -17,6 +17,7 @@ from pathlib import Path
 
 import holoviews as hv
 import numpy as np
+from bokeh.document import Document
 from bokeh.embed import file_html
 from bokeh.layouts import column
 from bokeh.models import Div
@@ -173,12 +174,16 @@ def report_html(res: StudyResult, table2: Mapping[str, Mapping[str, Sequence[flo
             ["condition", "part", *map(str, range(1, periods + 1))],
             [[lvl, part, *vals] for lvl, parts in table2.items() for part, vals in parts.items()])))
     blocks: list = [intro]
+    # a document of the report's own (the renderer in its server mode attaches the plots to the document given):
+    # hv.render attaches them to the process's current document, which on a server can be a closed session's,
+    # already destroyed (the render then fails on its theme)
+    own_doc, renderer = Document(), hv.renderer("bokeh").instance(mode="server")
     for heading, fig in figures(res, damping, noise):
         blocks.append(Div(text=f"<h2>{html.escape(heading)}</h2>", width=_W))
         fig = fig.opts(*opts)
         if heading in ("Damping effect", "Noise effect"):
             fig = fig.opts(hv.opts.Overlay(height=460, legend_position="right"))
-        blocks.append(hv.render(fig, backend="bokeh"))
+        blocks.append(renderer.get_plot(fig, doc=own_doc).state)
     ranked = [r for r in res.ranking if r.pcc is not None]
     blocks.append(Div(width=_W, text=(   # each Div renders in its own shadow root: it needs its own style sheet
         _CSS + f"<h2>Ranking ({html.escape(noise_text)}, top 30 by |PCC|)</h2>" + _table(
@@ -188,7 +193,9 @@ def report_html(res: StudyResult, table2: Mapping[str, Mapping[str, Sequence[flo
             ["feature", "worst |PCC|", *noise.keys], [[r["feature"], r["worst_abs_pcc"], *r["pcc"].values()] for r in stable])
         + "<h2>Recommended features (damping-insensitive and stable)</h2><p>"
         + html.escape(", ".join(recommended) or "none") + "</p>")))
-    doc = file_html(column(*blocks), resources=INLINE, title="gearviz report")
+    page = column(*blocks)
+    own_doc.add_root(page)      # the page is the whole of its document: file_html uses it as it is, with its theme
+    doc = file_html(page, resources=INLINE, title="gearviz report", theme=None)
     # importing HoloViews/Panel registers Panel's bokeh extensions, whose shims and style sheets INLINE still
     # links as files or CDN URLs; the report uses only Bokeh's own models (inlined), so drop every link and keep
     # the page self-contained and offline
