@@ -17,6 +17,7 @@ from bokeh.models import Button as BokehButton
 from bokeh.models.dom import HTML
 
 from ..errors import InputError, check_range, range_text
+from .text import PlainText
 
 __all__ = ["UI_LIMITS", "FIELD_ERROR_STYLE", "FieldMessage", "parse_number", "parse_field", "check_bounds", "set_value", "fmt",
            "param_range_text", "remove_button"]
@@ -123,7 +124,7 @@ class FieldMessage:
     """
 
     def __init__(self) -> None:
-        self.text = pn.widgets.StaticText(value="", css_classes=["gv-field-error"], styles=FIELD_ERROR_STYLE,
+        self.text = PlainText(value="", css_classes=["gv-field-error"], styles=FIELD_ERROR_STYLE,
                                           margin=(0, 10, 4, 10), sizing_mode="stretch_width")
         self._anchors: dict[int, tuple[Any, Any, Any]] = {}
         self._home: Any = None

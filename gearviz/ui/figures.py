@@ -38,6 +38,7 @@ from panel.io.document import unlocked
 
 from ..pipeline import StudyResult
 from .state import SessionState
+from .text import md
 
 log = logging.getLogger("gearviz.ui")
 
@@ -303,7 +304,7 @@ class FigureView(pn.viewable.Viewer):
         except Exception as e:  # noqa: BLE001 - a view must never put a traceback on the page
             log.exception("%s failed", type(self).__name__)
             self._key = None
-            self._message.object = (f"This view could not be drawn ({type(e).__name__}: {e}); "
+            self._message.object = (f"This view could not be drawn ({type(e).__name__}: {md(e)}); "
                                     "the rest of the page is unaffected.")
             self._message.visible = True
 

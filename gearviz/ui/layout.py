@@ -43,6 +43,7 @@ from .pit_editor import PitEditor
 from .player import PropagationPlayer
 from .scenario import ScenarioPanel
 from .state import SessionState
+from .text import PlainText, md
 from .top_features import TopFeatures
 from .url_state import apply_view, parse_view, sync_view
 from .views import SpectrumView, StiffnessView, WaveformView
@@ -171,7 +172,7 @@ def _report_controls(state: SessionState) -> list[pn.viewable.Viewable]:
                                           "Eq. 10 table, ranking, damping and noise studies; one offline HTML file")
     save = pn.widgets.FileDownload(filename="gearviz_report.html", label="save report", color="success",
                                    sizing_mode="stretch_width", embed=False, visible=False, css_classes=["gv-report-save"])
-    note = pn.widgets.StaticText(value="", css_classes=["gv-report-note"], styles={"font-size": "12px"},
+    note = PlainText(value="", css_classes=["gv-report-note"], styles={"font-size": "12px"},
                                  sizing_mode="stretch_width")
 
     def on_build(_: Any) -> None:
@@ -242,7 +243,7 @@ def _safe(make: Callable[[], Any] | None, what: str) -> pn.viewable.Viewable:
         return pn.panel(make())
     except Exception as e:  # noqa: BLE001 - one broken view must not take the page down
         log.exception("%s view failed", what)
-        return pn.pane.Alert(f"The {what} view could not be built ({type(e).__name__}: {e}).", alert_type="warning")
+        return pn.pane.Alert(f"The {what} view could not be built ({type(e).__name__}: {md(e)}).", alert_type="warning")
 
 
 def _status_text(state: SessionState) -> str:
@@ -325,7 +326,7 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     # recompute the whole document's model graph (docs/notes.md). Updated once per accepted/refused change,
     # not per pipeline stage (a synchronous change is over before the browser could show the stages).
     # in the header: a root of its own, so a new status text re-lays out the header only, not the main area
-    status_line = pn.widgets.StaticText(value=_status_text(state), css_classes=["gv-status"], margin=(12, 10),
+    status_line = PlainText(value=_status_text(state), css_classes=["gv-status"], margin=(12, 10),
                                         sizing_mode="stretch_width", styles={"color": "white", "font-size": "13px"})
 
     def on_status(*_: Any) -> None:
@@ -338,7 +339,7 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     scenario.loading_targets = lambda: [*pits.panes, *stiff.panes, *wave.panes, *spec.panes]
     # Refusals are shown in place (scenario panel, pit editor); this alert only carries a problem with the link
     # the session was opened with, until the next accepted change.
-    alert = pn.pane.Alert(f"**Link not used:** {state.error}" if state.error else "", alert_type="warning",
+    alert = pn.pane.Alert(f"**Link not used:** {md(state.error)}" if state.error else "", alert_type="warning",
                           visible=bool(state.error), css_classes=["gv-error"], sizing_mode="stretch_width")
 
     def on_error(event: Any) -> None:
@@ -375,7 +376,7 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
                                   SpectrumView.param.harmonic.bounds)
     apply_view(values, tabs=tabs, state=state, editor=pits, spectrum=spec)
     sync_view(tabs=tabs, state=state, editor=pits, spectrum=spec, now=bool(problems))
-    view_note = pn.pane.Alert("**Part of the link not used:** " + "; ".join(problems) + ".", alert_type="warning",
+    view_note = pn.pane.Alert("**Part of the link not used:** " + "; ".join(map(md, problems)) + ".", alert_type="warning",
                               visible=bool(problems), css_classes=["gv-link-view"], sizing_mode="stretch_width")
     if problems:
         def hide_view_note(*_: Any) -> None:

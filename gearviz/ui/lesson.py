@@ -26,6 +26,7 @@ from ..pipeline import StudyResult
 from .curves import contact_intervals, emphasised
 from .figures import hover
 from .state import SessionState
+from .text import PlainText
 
 __all__ = ["LessonOptions", "lesson_options", "Emphasis", "FADED", "PINNED_ALPHA", "PINNED_DASH", "pinned_pairs",
            "compare_controls", "contact_bands", "band_columns", "band_key", "put_bands", "BAND_COLUMNS"]
@@ -131,7 +132,7 @@ def compare_controls(state: SessionState) -> pn.Row:
                                         "beside the live one")
     clear = pn.widgets.Button(label="clear baseline", width=120, css_classes=["gv-unpin"],
                               disabled=state.baseline is None)
-    note = pn.widgets.StaticText(value="", css_classes=["gv-pin-note"], sizing_mode="stretch_width",
+    note = PlainText(value="", css_classes=["gv-pin-note"], sizing_mode="stretch_width",
                                  styles={"font-size": "12px", "color": "#555555"})
 
     def on_pin(_: Any) -> None:

@@ -34,6 +34,7 @@ from bokeh.models import Legend, LegendItem, LinearAxis, Range1d
 from ..signals import SIGNAL_LABELS as _SIGNAL_LABELS
 from ..signals import amplitude_spectrum, order_spectrum
 from .figures import hover, padded, set_range
+from .text import tip
 
 if TYPE_CHECKING:
     from ..ordertrack import Analysis
@@ -234,7 +235,7 @@ def refresh_waveform(view: Any, res: StudyResult) -> None:
     view.put(f"wave:{MEASURED}", (rec, signal), lambda: {"angle": deg, "w": y})
     set_range(parts["range"], padded(float(y.min()), float(y.max())))
     parts["axis"].axis_label = f"{MEASURED} {rec.channel}, {label} ({rec.unit})"
-    tips = [("condition", f"{MEASURED} ({rec.name}, channel {rec.channel})"),
+    tips = [("condition", f"{MEASURED} ({tip(rec.name)}, channel {tip(rec.channel)})"),
             ("angle from the first pulse", "@angle{0.00} deg"), (label, f"@w{{0.0000e}} {rec.unit}")]
     if parts["hover"].tooltips != tips:
         parts["hover"].tooltips = tips
@@ -282,7 +283,7 @@ def refresh_spectrum(view: Any, res: StudyResult, band: float, window: tuple[flo
     xu = "Hz" if unit == "Hz" else "order"
     for parts_, field_ in ((full, "@f"), (zoom, "@line")):
         parts_["axis"].axis_label = f"{MEASURED} {rec.channel}, {label} amplitude ({rec.unit})"
-        tips = [("condition", f"{MEASURED} ({rec.name}, channel {rec.channel})"),
+        tips = [("condition", f"{MEASURED} ({tip(rec.name)}, channel {tip(rec.channel)})"),
                 ("frequency" if unit == "Hz" else "shaft order", f"{field_}{{0.00}} {xu}"),
                 (f"{label} amplitude", f"@{'amp' if field_ == '@f' else 'y1'}{{0.0000e}} {rec.unit}")]
         if parts_["hover"].tooltips != tips:

@@ -39,6 +39,7 @@ from ..ranking import normalised_trend
 from ..signals import amplitude_spectrum, order_spectrum
 from .figures import angle_figure, hover, padded, plain_figure, set_range
 from .measured_overlay import MEASURED_COLOR, TOP, MeasuredRecord, estimate
+from .text import md
 from .views import SIGNAL_LABELS, condition_color
 
 log = logging.getLogger("gearviz.ui")
@@ -108,7 +109,7 @@ class MeasuredPanel(pn.viewable.Viewer):
     # --- input ----------------------------------------------------------------------------------------
     def _refuse(self, text: str) -> None:
         self.message = text
-        self._alert.object = text
+        self._alert.object = md(text)
         self._alert.visible = True
 
     def load(self, data: bytes, filename: str) -> bool:
@@ -145,8 +146,8 @@ class MeasuredPanel(pn.viewable.Viewer):
         self._tach.value = next((n for n in names if n.lower().startswith("tach")), NO_TACH)
         self._unit.value = "m" if "y1" in names and "angle" in names else ""   # a `gearviz simulate` record is in m
         self._go.disabled = False
-        self._info.object = (f"**{filename}**: {rec.n} samples at {rec.fs:.6g} Hz ({rec.duration:.3g} s), channels "
-                             + ", ".join(f"`{n}`" for n in names))
+        self._info.object = (f"**{md(filename)}**: {rec.n} samples at {rec.fs:.6g} Hz ({rec.duration:.3g} s), channels "
+                             + ", ".join(f"<code>{md(n)}</code>" for n in names))
         return True
 
     def _on_upload(self, *_: Any) -> None:
@@ -312,7 +313,8 @@ class MeasuredPanel(pn.viewable.Viewer):
         pos = estimate(rec, res) if isinstance(rec, MeasuredRecord) and rec.analysis is a else None
         tr = a.tracking
         self._info.object = (
-            f"**{a.record.name}**, channel `{a.channel}`: {tr.n_rev} whole revolutions at {tr.shaft_freq:.5g} Hz mean "
+            f"**{md(a.record.name)}**, channel <code>{md(a.channel)}</code>: {tr.n_rev} whole revolutions at "
+            f"{tr.shaft_freq:.5g} Hz mean "
             f"({tr.speed_min:.5g}–{tr.speed_max:.5g} Hz), tracked by {tr.method}"
             + (", time-synchronous average" if a.tsa else "") + ". Its values of the model's best-ranked scale-free "
             f"features: {', '.join(f'{n} = {v:.4g}' for n, v in zip(names, vals, strict=True))}. "

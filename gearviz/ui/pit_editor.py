@@ -27,69 +27,29 @@ from collections.abc import Hashable, Sequence
 from typing import Any
 
 import numpy as np
-import pandas as pd
 import panel as pn
 import param
 from bokeh import events
 from bokeh.models import BasicTicker, ColorBar, DataRange1d, LinearColorMapper, PointDrawTool, Range1d
 from bokeh.palettes import Reds256
 
+from ..errors import InputError
 from ..pipeline import Condition, StudyResult
 from ..pitting import PAPER_FLANK_AREA_MM2, Pit, pitted_area_fraction
 from .figures import FigureView, angle_figure, hover, plain_figure
 from .messages import humanise, tooth_name
+from .pit_rows import NEW_PIT, PIT_COLUMNS, PIT_TITLES, _pits_from_columns, edited_pit, free_spot, pits_frame, pits_table
 from .scenario import set_value
 from .state import SessionState
+from .text import PlainText, md
 
 log = logging.getLogger("gearviz.ui")
 
-__all__ = ["PitEditor", "pits_frame", "free_spot"]
+__all__ = ["PitEditor", "pits_frame", "free_spot"]   # the table helpers live in pit_rows
 
-PIT_COLUMNS = ("u_mm", "z_mm", "radius_mm", "depth_mm")
-PIT_TITLES = {"u_mm": "u [mm]", "z_mm": "z [mm]", "radius_mm": "r [mm]", "depth_mm": "δ [mm]"}
 COPY_PROMPT, COPY_ALL = "choose a tooth…", "every other tooth"
-NEW_PIT = {"radius_mm": 1.0, "depth_mm": 1.0}
-"""Radius and depth of a pit added by a tap or by "add pit" [mm] (the presets' size, docs/model.md §3)."""
 STRIP_TOP = 60.0
 """Pitted-area percentage at the dark end of the tooth strip's colour scale."""
-
-
-def pits_frame(pits: Sequence[Pit]) -> pd.DataFrame:
-    """The pits of one tooth as a table (one row per pit, columns :data:`PIT_COLUMNS`)."""
-    return pd.DataFrame({c: [float(getattr(p, c)) for p in pits] for c in PIT_COLUMNS}, columns=list(PIT_COLUMNS))
-
-
-def free_spot(pits: Sequence[Pit], u_mm: float, face_width_mm: float, radius_mm: float = 1.0) -> tuple[float, float]:
-    """A position (u, z) for a new pit of ``radius_mm`` on the line ``u_mm`` that overlaps none of ``pits``.
-
-    Mid-face first, then outwards across the face width (nearest to the middle first), then one pit diameter
-    above and below; falls back to the face centre (where the validation will explain the overlap).
-    """
-    mid = face_width_mm / 2
-    zs = np.arange(radius_mm, face_width_mm - radius_mm + 1e-9, 0.25)
-    zs = np.concatenate([[mid], zs[np.argsort(np.abs(zs - mid), kind="stable")]])
-    for du in (0.0, 2 * radius_mm, -2 * radius_mm):
-        u = u_mm + du
-        for z in zs:
-            if all(math.hypot(p.u_mm - u, p.z_mm - z) >= p.radius_mm + radius_mm for p in pits):
-                return float(u), float(z)
-    return float(u_mm), mid
-
-
-def _pits_from_columns(data: dict[str, Sequence[float]], x: str = "z_mm", y: str = "u_mm") -> tuple[Pit, ...]:
-    zs, us = list(data.get(x, [])), list(data.get(y, []))
-    n = len(zs)
-    rs = list(data.get("radius_mm", [1.0] * n))
-    ds = list(data.get("depth_mm", [1.0] * n))
-
-    def num(v: Any, default: float) -> float:
-        try:
-            f = float(v)
-        except (TypeError, ValueError):
-            return default
-        return f if math.isfinite(f) else default
-    return tuple(Pit(u_mm=num(us[i], float("nan")), z_mm=num(zs[i], float("nan")), radius_mm=num(rs[i], 1.0),
-                     depth_mm=num(ds[i], 1.0)) for i in range(n))
 
 
 class PitEditor(FigureView):
@@ -126,13 +86,13 @@ class PitEditor(FigureView):
                                                    "other tooth) by a copy of this tooth's pits")
         self._copy.param.watch(self._on_copy, "value")
         # StaticText, not Markdown: a Markdown update makes Bokeh recompute the whole document (slow, docs/notes.md)
-        self._info = pn.widgets.StaticText(value="", margin=(0, 10), sizing_mode="stretch_width")
+        self._info = PlainText(value="", margin=(0, 10), sizing_mode="stretch_width")
         self._alert = pn.pane.Alert("", alert_type="danger", visible=False, sizing_mode="stretch_width",
                                     css_classes=["gv-pit-error"])
         self._table = pn.widgets.Tabulator(
-            pits_frame(()), show_index=False, selectable="checkbox", width=520, height=200,
+            pits_table(()), show_index=False, selectable="checkbox", width=520, height=200,
             titles=PIT_TITLES, layout="fit_columns", css_classes=["gv-pit-table"],
-            editors={c: {"type": "number", "step": 0.1, "verticalNavigation": "table"} for c in PIT_COLUMNS},
+            editors={c: {"type": "input", "verticalNavigation": "table"} for c in PIT_COLUMNS},
             formatters={c: {"type": "money", "precision": 3, "symbol": ""} for c in PIT_COLUMNS})
         self._table.on_edit(self._on_table_edit)
         self._cond_select.param.watch(self._on_pick, "value")
@@ -277,7 +237,7 @@ class PitEditor(FigureView):
                 self._copy.options = options
             set_value(self._copy, COPY_PROMPT)
             pits = self._current_pits()
-            frame = pits_frame(pits)
+            frame = pits_table(pits)
             if not frame.equals(self._table.value):
                 self._table.value = frame
             self._table.selection = [i for i in self._table.selection if i < len(frame)]
@@ -362,7 +322,7 @@ class PitEditor(FigureView):
     def _refuse(self, message: str) -> None:
         """Say why (in the page's words: the condition's name, teeth and pits 1-based), show the accepted layout."""
         text = humanise(message, [c.name for c in self.state.scenario.conditions])
-        self._alert.object = f"**Pit edit refused**: {text}. The last valid layout is shown."
+        self._alert.object = f"**Pit edit refused**: {md(text)}. The last valid layout is shown."
         self._alert.visible = True
         self._revert()
 
@@ -413,7 +373,13 @@ class PitEditor(FigureView):
         if self._syncing:
             return
         log.debug("pit table edit %s", event)
-        self._submit_pits(_pits_from_columns({c: list(self._table.value[c]) for c in PIT_COLUMNS}))
+        try:
+            pits = edited_pit(self._current_pits(), int(event.row), str(event.column), event.value)
+        except InputError as e:
+            self.state.error = f"conditions[{self._cond_index()}].layout.tooth[{self.tooth}].{e.field}: {e.message}"
+            self._refuse(self.state.error)
+            return
+        self._submit_pits(pits)
 
     def _on_add(self, *_: Any) -> None:
         geo = self.state.scenario.geometry()

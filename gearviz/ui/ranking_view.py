@@ -36,6 +36,7 @@ from .ranking_table import (
     trend_frame,
 )
 from .state import SessionState
+from .text import md
 
 log = logging.getLogger("gearviz.ui")
 
@@ -298,5 +299,5 @@ class RankingView(pn.viewable.Viewer):
                 if comparable(feat, rec) else
                 f"its {feat} = {v:.4g}{unit} is not drawn: {feat} has units and the record is in {rec.unit}, "
                 "the model in metres; choose a scale-free feature (F12–F18, F22, F27, F29, …)")
-        return ["", f"**Measured record** {rec.name} (channel `{rec.channel}`): {what}. "
+        return ["", f"**Measured record** {md(rec.name)} (channel <code>{md(rec.channel)}</code>): {what}. "
                     + estimate(rec, res).text() + " The green band is that range, normalised like the damage label."]

@@ -32,6 +32,7 @@ from .fields import param_range_text as _range_text
 from .fields import parse_field as _parse_field
 from .messages import field_label, humanise
 from .state import SessionState
+from .text import PlainText, md
 
 log = logging.getLogger("gearviz.ui")
 
@@ -195,7 +196,7 @@ class ScenarioPanel(pn.viewable.Viewer):
     def _show_error(self, widget: Any = None) -> None:
         """The refusal in the page's words: one line at the top, and the same under the field that caused it."""
         text = humanise(self.state.error, [c.name for c in self.state.scenario.conditions])
-        self._alert.object = f"**Change refused** — {text}. The last valid scenario is kept."
+        self._alert.object = f"**Change refused** — {md(text)}. The last valid scenario is kept."
         self._alert.visible = True
         self._field_msg.show(widget, text)
 
@@ -379,7 +380,7 @@ class ScenarioPanel(pn.viewable.Viewer):
             self._name_inputs.append(name)
             preset.param.watch(self._callback(lambda v, i=i: self._reset(i, v), row), "value")
             remove.on_click(self._callback(lambda _, i=i: self._remove(i), row))
-            tag = pn.widgets.StaticText(value="", margin=(8, 2), styles={"font-size": "11px"})   # filled by sync()
+            tag = PlainText(value="", margin=(8, 2), styles={"font-size": "11px"})   # filled by sync()
             self._tags.append(tag)
             row.append(tag)
             self._field_msg.anchor(row, self._conditions)

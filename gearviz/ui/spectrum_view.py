@@ -17,6 +17,7 @@ from .curves import SIGNAL_LABELS, condition_color, spectrum
 from .figures import FigureView, hover, plain_figure, set_range
 from .lesson import PINNED_ALPHA, PINNED_DASH, Emphasis, compare_controls, pinned_pairs
 from .stiffness_view import legend
+from .text import tip
 
 __all__ = ["SpectrumView"]
 
@@ -203,7 +204,7 @@ class SpectrumView(FigureView):
                 fig.yaxis[0].axis_label = label
         measured_overlay.refresh_spectrum(self, res, band, (lo, hi), float(specs[0][0][1] - specs[0][0][0]))
         for tool, name, field in self._hovers:
-            tips = [("condition", name), (f"{'frequency' if unit == 'Hz' else 'shaft order'}", f"{field} {xu}"),
+            tips = [("condition", tip(name)), (f"{'frequency' if unit == 'Hz' else 'shaft order'}", f"{field} {xu}"),
                     (label, "@amp_full{0.0000}" if field == "@f{0.00}" else "@y1{0.0000}")]
             if tool.tooltips != tips:
                 tool.tooltips = tips

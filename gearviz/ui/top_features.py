@@ -108,6 +108,10 @@ def table_data(rows: list[Move], changed: bool, n: int = TOP_N) -> dict[str, lis
         cell(0.02, top - 1, "no feature could be scored for this scenario", "left", "#555555")
     elif not changed:
         cell(0.02, top - 1 - len(rows), HINT, "left", "#777777")
+    # always the same number of cells (empty ones below the canvas): a source whose length changes makes BokehJS
+    # restyle the text glyph against the new length before it has read the new text ("undefined" font errors)
+    while len(out["text"]) < len(COLUMNS) * (n + 1) + 1:
+        cell(0.02, -10.0, "", "left")
     return out
 
 

@@ -27,6 +27,7 @@ from .lesson import (
     put_bands,
 )
 from .stiffness_view import difference_toggle, legend
+from .text import tip
 
 __all__ = ["WaveformView", "SIGNAL_BUTTONS"]
 
@@ -146,14 +147,14 @@ class WaveformView(FigureView):
                     deg, y = signal_difference(res, i, sig)
                     return {"angle": deg, "w": y, "tooth": np.minimum((deg // (360.0 / z)).astype(int), z - 1) + 1}
                 self.put(f"dwave:{cond.name}", (self._source(res, i), self._source(res, 0), sig), columns)
-                tips = [("condition", cond.name), ("pinion angle", "@angle{0.00} deg"),
-                        (f"Δ {label} vs '{ref}'", "@w{0.0000} nm"), ("tooth entered last", "@tooth")]
+                tips = [("condition", tip(cond.name)), ("pinion angle", "@angle{0.00} deg"),
+                        (f"Δ {label} vs '{tip(ref)}'", "@w{0.0000} nm"), ("tooth entered last", "@tooth")]
             else:
                 def columns(i: int = i) -> dict[str, Any]:
                     deg, y = signal_curve(res, i, sig)
                     return {"angle": deg, "w": y, "tooth": np.minimum((deg // (360.0 / z)).astype(int), z - 1) + 1}
                 self.put(f"wave:{cond.name}", (self._source(res, i), sig), columns)
-                tips = [("condition", cond.name), ("pinion angle", "@angle{0.00} deg"), (f"{label}", "@w{0.0000} nm"),
+                tips = [("condition", tip(cond.name)), ("pinion angle", "@angle{0.00} deg"), (f"{label}", "@w{0.0000} nm"),
                         ("tooth entered last", "@tooth")]
             if self._hovers[cond.name].tooltips != tips:
                 self._hovers[cond.name].tooltips = tips

@@ -29,7 +29,12 @@ def test_cells_hold_rank_feature_pcc_and_move_with_its_colour():
     assert colour["↑2 +0.011"] == UP and colour["↓1 +0.050"] == DOWN and colour["new"] == UP
     assert HINT not in cells["text"]
     assert HINT in table_data(rows, False, n=5)["text"]                    # before the first edit: the hint
-    assert table_data([], True)["text"][-1].startswith("no feature could be scored")
+    assert "no feature could be scored for this scenario" in table_data([], True)["text"]
+    # the same number of cells whatever is shown: BokehJS restyles a text glyph whose source changes length
+    # against the new length before it reads the new text
+    sizes = {len(v) for d in (cells, table_data(rows, False, 5), table_data([], True, 5), table_data(rows[:1], True, 5))
+             for v in d.values()}
+    assert sizes == {4 * 6 + 1}
     assert hover_data(rows, 5)["y"] == [5, 4, 3] and hover_data(rows, 5)["change"][0] == "↑2 +0.011"
 
 
