@@ -134,7 +134,7 @@ def test_sidebar_fields_and_rename(page, app_url):
         box.fill(PAYLOADS[k])
         box.press("Enter")
         options = page.locator(".gv-pit-condition select option")
-        wait_until(lambda k=k: PAYLOADS[k] in options.all_inner_texts(), 20, "the renamed condition in the editor")
+        wait_until(lambda k=k, o=options: PAYLOADS[k] in o.all_inner_texts(), 20, "the renamed condition in the editor")
         page.locator(".gv-pit-condition select").first.select_option(index=1)
         shown(page, PAYLOADS[k], ".gv-view-pits")
         inert(page)
