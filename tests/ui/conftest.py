@@ -1,67 +1,43 @@
-"""Browser-test fixtures: Debian's Chromium driven by Playwright, servers on 127.0.0.1 killed by PID."""
+"""Browser-test fixtures: Debian's Chromium driven by Playwright, servers on 127.0.0.1 killed by PID. The helpers
+themselves live in ``helpers.py``; outputs go to ``helpers.OUTPUT`` (``build/test-output/``)."""
 
 from __future__ import annotations
 
 import os
-import signal
-import socket
-import subprocess
-import sys
-import time
-import urllib.request
-from pathlib import Path
 
 import pytest
+from helpers import CHROMIUM, ROOT, PanelServer, free_port, new_page, wait_for_liveness
 
-ROOT = Path(__file__).resolve().parents[2]
-CHROMIUM = "/usr/bin/chromium"
+__all__ = ["ROOT", "_free_port", "_new_page", "wait_for_liveness"]
 
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+# the names these had here before helpers.py (kept for modules that still import them from conftest)
+_free_port = free_port
+_new_page = new_page
 
 
-def wait_for_liveness(port: int, alive=lambda: True, timeout: float = 60.0, what: str = "the panel server") -> None:
-    """Poll ``/liveness`` on loopback until it answers; fail if ``alive()`` turns False or after ``timeout``."""
-    deadline = time.time() + timeout
-    while True:
-        try:
-            urllib.request.urlopen(f"http://127.0.0.1:{port}/liveness", timeout=2)
-            return
-        except Exception:
-            if not alive() or time.time() > deadline:
-                raise RuntimeError(f"{what} did not start") from None
-            time.sleep(0.2)
+def pytest_configure(config) -> None:
+    config.addinivalue_line("markers", "screenshots: writes images of docs/ (under the same names) to the test "
+                                       "output directory; tools/screenshots.py runs these and refreshes docs/")
 
 
 @pytest.fixture(scope="session")
 def liveness():
-    """:func:`wait_for_liveness`, for test modules that start their own server."""
+    """:func:`helpers.wait_for_liveness`, for test modules that start their own server."""
     return wait_for_liveness
 
 
 @pytest.fixture(scope="session")
 def app_url():
-    """`panel serve app.py` on loopback; yields the app URL; the server is killed by PID afterwards."""
-    port = _free_port()
-    log = open(ROOT / "test-results-serve.log", "w")  # noqa: SIM115
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "panel", "serve", "app.py", "--address", "127.0.0.1", "--port", str(port),
-         "--allow-websocket-origin", f"127.0.0.1:{port}", "--liveness"],
-        cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-    url = f"http://127.0.0.1:{port}/app"
+    """The README's classroom command (``tools/readme_flags.py``: ``--num-procs``, ``--setup`` …) on loopback, plus
+    the port, the websocket origin and ``--liveness``; yields the app URL; the server is killed by PID afterwards.
+    Its output: ``serve.log`` in the test output directory."""
+    server = PanelServer(log="serve.log")
+    server.log.write_text("")
     try:
-        wait_for_liveness(port, alive=lambda: proc.poll() is None, what="panel serve (see test-results-serve.log)")
-        yield url
+        server.start()
+        yield server.url
     finally:
-        os.killpg(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-        log.close()
+        server.stop()
 
 
 @pytest.fixture(scope="session")
@@ -78,29 +54,9 @@ def browser():
         b.close()
 
 
-def _new_page(browser, viewport=None):
-    """A page in a fresh browser context (own cookies, own Bokeh session) that cannot leave the loopback."""
-    ctx = browser.new_context(viewport=viewport or {"width": 1400, "height": 1000})
-
-    def _route(route):
-        host = route.request.url.split("/")[2].split(":")[0]
-        if host in ("127.0.0.1", "localhost"):
-            return route.continue_()
-        pg.blocked.append(route.request.url)
-        return route.abort()  # no web fonts or CDNs: the machine is offline
-
-    ctx.route("**/*", _route)
-    pg = ctx.new_page()
-    errors: list[str] = []
-    pg.on("pageerror", lambda e: errors.append(str(e)))
-    pg.js_errors = errors
-    pg.blocked = []
-    return ctx, pg
-
-
 @pytest.fixture
 def page(browser):
-    ctx, pg = _new_page(browser)
+    ctx, pg = new_page(browser)
     yield pg
     ctx.close()
 
@@ -111,7 +67,7 @@ def page_factory(browser):
     contexts = []
 
     def make(viewport=None):
-        ctx, pg = _new_page(browser, viewport)
+        ctx, pg = new_page(browser, viewport)
         contexts.append(ctx)
         return pg
     yield make
