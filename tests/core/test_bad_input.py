@@ -1,5 +1,6 @@
-"""Regression tests of issue 9: every bad input found by fuzzing is an InputError naming the user's field,
-never a hang, a memory blow-up or another exception."""
+"""Regression tests: every bad input found by fuzzing is an InputError naming the user's field, never a hang, a memory
+blow-up or another exception. A pytest timeout stands against a hang; how fast the refusals are is measured by
+``benchmarks/bench_refusals.py``."""
 
 from __future__ import annotations
 
@@ -64,9 +65,8 @@ def _residue(q: int, _: int) -> bool:
 def test_a_link_with_a_billion_teeth_is_refused_at_once():
     sc = json.loads(Scenario().to_json())
     sc["conditions"][1]["layout"]["Z1"] = 1e9
-    t = time.perf_counter()
     e = _field(decode_scenario, _link(sc))
-    assert time.perf_counter() - t < 1 and e.field == "s" and "Z1" in e.message and "[8, 200]" in e.message
+    assert e.field == "s" and "Z1" in e.message and "[8, 200]" in e.message
     sc["conditions"][1]["layout"]["Z1"] = 10**9
     assert "Z1" in _field(decode_scenario, _link(sc)).message
 
@@ -192,9 +192,8 @@ def test_pcc_of_huge_feature_values_is_finite_and_right():
 @pytest.mark.timeout(20)
 @pytest.mark.parametrize("dyn", [{"n_rev": 1000, "fs": 1.5e6}, {"f_load": 1.0, "fs": 1e7}])
 def test_huge_records_are_refused_before_any_work(dyn):
-    t = time.perf_counter()
     e = _field(Scenario, dynamics=dyn)
-    assert time.perf_counter() - t < 2 and e.field == "f_load" and "samples" in e.message
+    assert e.field == "f_load" and "samples" in e.message
 
 
 def test_total_work_is_bounded_naming_the_limit():
@@ -210,10 +209,9 @@ def test_thousands_of_pits_on_one_tooth_are_refused_quickly():
 
     pits = tuple(Pit(4.0, 0.01 + 0.003 * i, 0.001, 0.01) for i in range(12000))
     bad = lay.with_tooth(3, pits)
-    t = time.perf_counter()
     conds = Scenario().conditions
     e = _field(Scenario, conditions=(conds[0], conds[1].__class__("big", bad), conds[2]))
-    assert time.perf_counter() - t < 2 and e.field == "big.tooth[3]" and str(MAX_PITS_PER_TOOTH) in e.message
+    assert e.field == "big.tooth[3]" and str(MAX_PITS_PER_TOOTH) in e.message
 
 
 # 8. messages --------------------------------------------------------------------------------------------

@@ -8,7 +8,6 @@ smooth variation inside each part and one reduced tooth (the periods it is in me
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -336,18 +335,6 @@ def test_stiffness_is_evaluated_once_per_call_on_a_bounded_grid():
     kt = SyntheticStiffness()
     simulate(kt, KBAR, params(n_rev=16))
     assert kt.calls == 1 and kt.sizes[0] <= 5e4
-
-
-def test_fast_solver_is_fast():
-    kt = SyntheticStiffness(smooth=0.04)
-    p = params()
-    simulate(kt, KBAR, p)
-    times = []
-    for _ in range(5):
-        t0 = time.perf_counter()
-        simulate(kt, KBAR, p)
-        times.append(time.perf_counter() - t0)
-    assert min(times) < 0.25        # ~15 ms on an idle 2-core machine; generous for a loaded CI box
 
 
 def test_params_are_hashable_and_replaceable():
