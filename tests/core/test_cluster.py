@@ -1,4 +1,4 @@
-"""The Dask path past one machine (issue 11): studies on a given scheduler, one task per scenario shared by every
+"""The Dask path past one machine: studies on a given scheduler, one task per scenario shared by every
 server process, a worker killed mid-study retried, an unreachable or stuck cluster a clear message."""
 
 from __future__ import annotations
@@ -18,8 +18,24 @@ from gearviz.studies import run_rankings
 distributed = pytest.importorskip("dask.distributed")
 
 
+def _wait_until(fn, timeout: float, what: str):
+    """Poll ``fn()`` until it returns a truthy value (returned); fail after ``timeout`` seconds naming ``what``."""
+    end = time.monotonic() + timeout
+    while not (v := fn()):
+        if time.monotonic() > end:
+            raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
+        time.sleep(0.05)
+    return v
+
+
 def _count_task_runs(dask_scheduler=None):
     return sum(1 for ts in dask_scheduler.tasks.values() if ts.key.startswith("gearviz-ranking-"))
+
+
+def _processing_workers(dask_scheduler=None):
+    """The addresses of the workers computing one of the study's tasks now."""
+    return sorted({ts.processing_on.address for ts in dask_scheduler.tasks.values()
+                   if ts.key.startswith("gearviz-ranking-") and ts.processing_on is not None})
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +69,7 @@ def test_two_server_processes_asking_for_the_same_study_share_one_task_per_scena
         threads = [threading.Thread(target=ask, args=(n,)) for n in ("a", "b")]
         for t in threads:
             t.start()
-        while any(t.is_alive() for t in threads):
+        while any(t.is_alive() for t in threads):   # sampled while the two ask (the count of the scheduler's tasks)
             seen.append(watcher.run_on_scheduler(_count_task_runs))
             time.sleep(0.05)
         for t in threads:
@@ -74,10 +90,10 @@ def test_a_worker_killed_mid_study_is_retried_on_another(cluster):
 
     t = threading.Thread(target=ask)
     t.start()
-    time.sleep(1.0)
     with distributed.Client(cluster.scheduler_address) as c:
-        pids = c.run(os.getpid)
-    os.kill(next(iter(pids.values())), signal.SIGKILL)
+        busy = _wait_until(lambda: c.run_on_scheduler(_processing_workers), 120, "a worker computing the study")
+        pids = c.run(os.getpid, workers=busy[:1])
+    os.kill(next(iter(pids.values())), signal.SIGKILL)   # mid-study: that worker holds one of its tasks
     t.join(240)
     assert not t.is_alive()
     assert "ok" in result, result.get("error")
@@ -95,12 +111,12 @@ def test_scheduler_from_the_environment(monkeypatch):
     assert e.value.field == "scheduler"
 
 
+@pytest.mark.timeout(10)
 @pytest.mark.parametrize("bad", ["bogus", "tcp://", "http://x", 5, "a b:1"])
 def test_bad_scheduler_names_are_refused_at_once(bad):
-    t = time.perf_counter()
+    """Refused before any connection is tried (how fast: ``benchmarks/bench_refusals.py``)."""
     with pytest.raises(InputError):
         check_scheduler(bad)
-    assert time.perf_counter() - t < 0.1
 
 
 def test_dashboard_studies_run_on_the_cluster_named_by_the_environment(cluster, monkeypatch):
