@@ -1,43 +1,17 @@
-"""Undo/redo of a session's scenarios (issue 12 item 11), in process: what enters the history, what undo and redo
-submit, the bound, and that a coalesced drag makes one entry. The session's loop is played by a queue drained here."""
+"""Undo/redo of a session's scenarios, in process: what enters the history, what undo and redo submit, the bound, and
+that a coalesced drag makes one entry. The session's loop is played by a queue drained here (``helpers.Loop``); the
+pipeline's runs wait at a gate the test opens, so edits pile up behind a computation whatever the machine's speed."""
 
 from __future__ import annotations
 
-import queue
-import time
-
 import pytest
+from helpers import Loop, gated_pipeline
 
 from gearviz.pipeline import Pipeline, Scenario
 from gearviz.ui.history import History
 from gearviz.ui.state import SessionState
 
-
-class Loop:
-    def __init__(self) -> None:
-        self.q: queue.Queue = queue.Queue()
-
-    def schedule(self, fn) -> None:
-        self.q.put(fn)
-
-    def run(self, until, timeout: float = 60.0) -> None:
-        end = time.monotonic() + timeout
-        while not until():
-            try:
-                self.q.get(timeout=max(0.0, end - time.monotonic()))()
-            except queue.Empty:
-                raise AssertionError("the session's work did not finish in time") from None
-
-
-class SlowPipeline(Pipeline):
-    def __init__(self) -> None:
-        super().__init__()
-        self.runs: list[float] = []
-
-    def run(self, sc, progress=None):
-        self.runs.append(sc.zeta)
-        time.sleep(0.15)
-        return super().run(sc, progress)
+SlowPipeline = gated_pipeline(Pipeline)
 
 
 def test_history_list_semantics():
@@ -102,8 +76,10 @@ def test_coalesced_edits_make_one_entry():
     pipe.runs.clear()
     loop = Loop()
     state.attach(loop.schedule)
+    pipe.hold()
     for z in (0.20, 0.21, 0.22, 0.23, 0.24):      # a drag: five submits while the first computes
         assert state.submit(zeta=z)
+    pipe.release()
     loop.run(lambda: not state.busy and state.result.scenario.zeta == 0.24)
     assert len(pipe.runs) == 2                   # the first and the latest
     # history: the default, 0.20 was never shown (superseded), 0.24 → one entry for the drag
@@ -122,8 +98,10 @@ def test_undo_superseded_by_an_edit_keeps_a_consistent_history():
     state.attach(loop.schedule)
     state.submit(zeta=0.3)
     loop.run(lambda: not state.busy)
+    pipe.hold()
     assert state.undo()                          # back to the default …
     state.submit(zeta=0.4)                       # … superseded before it was shown
+    pipe.release()
     loop.run(lambda: not state.busy and state.result.scenario.zeta == 0.4)
     assert not state.can_redo
     assert state.undo()

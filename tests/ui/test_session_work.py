@@ -1,51 +1,19 @@
-"""A session's work on a shared server (issue 11): edits coalesce, results land on the session's loop, closing a
-session cancels what it has waiting, long work runs in its own bounded pool. The session's loop is played here by
-a queue that this test thread drains, as Bokeh's ``add_next_tick_callback`` would."""
+"""A session's work on a shared server: edits coalesce, results land on the session's loop, closing a session cancels
+what it has waiting, long work runs in its own bounded pool. The session's loop is played here by a queue that this
+test thread drains, as Bokeh's ``add_next_tick_callback`` would (``helpers.Loop``); the pipeline's runs wait at a gate
+the test opens, so edits pile up behind a computation whatever the machine's speed."""
 
 from __future__ import annotations
 
-import queue
 import threading
-import time
 
 import pytest
+from helpers import Loop, gated_pipeline, wait_until
 
 from gearviz.pipeline import Pipeline, Scenario
 from gearviz.ui.state import SessionState
 
-
-class Loop:
-    """A stand-in for a session's event loop: ``schedule`` is thread-safe, ``run`` runs what was scheduled."""
-
-    def __init__(self) -> None:
-        self.q: queue.Queue = queue.Queue()
-        self.thread = threading.get_ident()
-
-    def schedule(self, fn) -> None:
-        self.q.put(fn)
-
-    def run(self, until, timeout: float = 60.0) -> None:
-        end = time.monotonic() + timeout
-        while not until():
-            try:
-                fn = self.q.get(timeout=max(0.0, end - time.monotonic()))
-            except queue.Empty:
-                raise AssertionError("the session's work did not finish in time") from None
-            assert threading.get_ident() == self.thread
-            fn()
-
-
-class CountingPipeline(Pipeline):
-    def __init__(self) -> None:
-        super().__init__()
-        self.runs: list[float] = []
-        self.threads: set[str] = set()
-
-    def run(self, sc, progress=None):
-        self.runs.append(sc.zeta)
-        self.threads.add(threading.current_thread().name)
-        time.sleep(0.2)                       # a computation long enough for the edits to pile up behind it
-        return super().run(sc, progress)
+CountingPipeline = gated_pipeline(Pipeline)
 
 
 @pytest.fixture
@@ -64,11 +32,13 @@ def test_ten_rapid_edits_cost_at_most_two_computations_and_the_last_is_shown(ses
     values = [round(0.02 + 0.01 * i, 3) for i in range(10)]
     shown = []
     state.param.watch(lambda e: shown.append(e.new.scenario.zeta), "result")
+    pipe.hold()                                           # the first edit computes while the nine others arrive
     for z in values:
         assert state.submit(zeta=z)
     assert state.scenario.zeta == values[-1]              # the accepted scenario is the latest at once
+    pipe.release()
     loop.run(until=lambda: not state.busy)
-    assert len(pipe.runs) <= 2 and pipe.runs[-1] == values[-1]
+    assert pipe.runs == [values[0], values[-1]]
     assert state.result.scenario.zeta == values[-1] and shown[-1] == values[-1]
     assert all(t.startswith("gearviz-edit") for t in pipe.threads)   # off the session's loop
     assert state.computations == 1 + len(pipe.runs)          # the first page's evaluation + these
@@ -95,13 +65,14 @@ def test_a_refusal_found_during_the_evaluation_restores_the_last_result(session)
 def test_closing_a_session_cancels_its_waiting_edits_and_applies_nothing(session):
     state, pipe, loop = session
     before = state.result
+    pipe.hold()
     for z in (0.03, 0.04, 0.05, 0.06):
         state.submit(zeta=z)
     state.close()
-    time.sleep(0.6)
-    while not loop.q.empty():
-        loop.q.get()()
-    assert pipe.runs == [0.03] and state.result is before
+    pipe.release()
+    loop.run_next()          # the end of the one computation under way: nothing is shown, nothing else starts
+    loop.drain()
+    assert pipe.runs == [0.03] and state.result is before and loop.q.empty()
 
 
 def test_studies_run_in_their_own_pool_and_a_new_scenario_cancels_them(session, monkeypatch):
@@ -115,10 +86,9 @@ def test_studies_run_in_their_own_pool_and_a_new_scenario_cancels_them(session, 
     def slow_studies(self, sc, token):
         seen.append(threading.current_thread().name)
         started.set()
-        for _ in range(50):
-            time.sleep(0.02)
-            if token is not self._study_token:
-                raise st.Cancelled()
+        if len(seen) == 1:     # the first study lasts until it is cancelled (checked between steps, as the real one)
+            wait_until(lambda: token is not self._study_token, 30, "the study's cancellation", interval=0.02)
+            raise st.Cancelled()
         return tables
 
     monkeypatch.setattr(st.SessionState, "_studies", slow_studies)
