@@ -2,7 +2,8 @@
 
 Read back from the page itself: the plotted data come from the Bokeh document (``Bokeh.documents[0]``, the
 sources are named ``kt:<condition>:source``, ``wave:<condition>:source``, …), texts from the rendered DOM
-(shadow roots included). Screenshots of every view go to ``docs/screenshot_*.png``.
+(shadow roots included). Screenshots of every view go to the test output directory (``helpers.OUTPUT``) under the
+names of ``docs/screenshot_*.png`` (``tools/screenshots.py`` refreshes those).
 
 Tests 01–05, 07 and 08 share one page (a session, opened once: a page load takes ~4–6 s on the 2-core CI
 machine) and run in order: render → damping → pit → invalid pit → studies → isolation → odd values.
@@ -12,11 +13,26 @@ from __future__ import annotations
 
 import html
 import math
-import time
 import urllib.parse
 from pathlib import Path
 
 import pytest
+from helpers import (
+    LOAD_TIMEOUT,
+    cds,
+    changed,
+    click_tab,
+    deep_text,
+    figure_titles,
+    no_traceback,
+    open_dashboard,
+    output,
+    set_input,
+    settle,
+    wait_sources,
+    wait_stable,
+    wait_until,
+)
 
 from gearviz.geometry import derive
 from gearviz.pipeline import Condition, Scenario, default_conditions
@@ -25,83 +41,7 @@ from gearviz.ui.layout import decode_scenario, encode_scenario
 
 pytestmark = pytest.mark.ui
 
-DOCS = Path(__file__).resolve().parents[2] / "docs"
-LOAD_TIMEOUT = 90_000
 NAMES = ("perfect", "slight", "moderate", "severe")
-
-# the data of the newest source with that name (BokehJS keeps replaced models in its registry for a while)
-CDS = """(name) => { const d = Bokeh.documents[0]; if (!d) return null;
-  const num = (m) => parseInt(String(m.id).replace(/\\D/g, ''), 10) || 0;
-  const all = Array.from(d._all_models.values()).filter((m) => m.name === name && m.data);
-  if (!all.length) return null; const s = all.reduce((a, b) => (num(b) > num(a) ? b : a));
-  const o = {}; for (const [k, v] of Object.entries(s.data)) o[k] = Array.from(v); return o; }"""
-
-# text of the first element matching a CSS selector anywhere (shadow roots included), or of the whole page
-DEEP_TEXT = """(sel) => {
-  const deep = (n) => { let t = ''; if (n.shadowRoot) t += deep(n.shadowRoot);
-    for (const c of n.childNodes) t += c.nodeType === 3 ? c.textContent
-      : (c.nodeType === 1 && c.nodeName !== 'STYLE' && c.nodeName !== 'SCRIPT' ? deep(c) : '');
-    return t; };
-  const find = (root) => { const e = root.querySelector(sel); if (e) return e;
-    for (const el of root.querySelectorAll('*')) if (el.shadowRoot) { const r = find(el.shadowRoot); if (r) return r; }
-    return null; };
-  if (!sel) return deep(document.body);
-  const e = find(document); return e ? deep(e) : null; }"""
-
-
-# --------------------------------------------------------------------------------------------------
-# helpers
-# --------------------------------------------------------------------------------------------------
-def cds(pg, name: str) -> dict | None:
-    return pg.evaluate(CDS, name)
-
-
-def deep_text(pg, selector: str | None = None) -> str:
-    return pg.evaluate(DEEP_TEXT, selector) or ""
-
-
-def wait_until(fn, timeout: float = 30.0, what: str = "condition"):
-    t0 = time.time()
-    while True:
-        v = fn()
-        if v:
-            return v
-        if time.time() - t0 > timeout:
-            raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
-        time.sleep(0.1)
-
-
-def wait_sources(pg, names, timeout: float = 60.0) -> None:
-    wait_until(lambda: all((d := cds(pg, n)) and any(len(v) for v in d.values()) for n in names), timeout,
-               f"data sources {names}")
-
-
-def open_dashboard(pg, url: str) -> None:
-    pg.goto(url, timeout=LOAD_TIMEOUT)
-    pg.locator("canvas").first.wait_for(timeout=LOAD_TIMEOUT)
-    wait_sources(pg, ["strip:source", "eq10:source"])
-
-
-def set_input(pg, css: str, value: str) -> None:
-    box = pg.locator(f"{css} input").first
-    box.fill(value)
-    box.press("Enter")
-
-
-def click_tab(pg, name: str) -> None:
-    pg.get_by_text(name, exact=True).first.click()
-
-
-def no_traceback(pg) -> None:
-    """No traceback on the page, no script error, and no request off the loopback host so far (every tab and
-    button a test has used: an offline classroom must get everything from the server)."""
-    assert "Traceback" not in deep_text(pg), "a server traceback reached the page"
-    assert not pg.js_errors, pg.js_errors
-    assert not getattr(pg, "blocked", []), f"the page requested hosts other than the loopback: {pg.blocked}"
-
-
-def changed(a: list, b: list, tol: float = 1e-12) -> list[int]:
-    return [i for i, (x, y) in enumerate(zip(a, b, strict=True)) if abs(x - y) > tol * max(1.0, abs(y))]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -114,9 +54,9 @@ def dash(page_factory, app_url):
     return pg
 
 
+@pytest.mark.screenshots
 def test_01_page_renders_every_view_with_data(dash):
     pg = dash
-    DOCS.mkdir(exist_ok=True)
     names = (["strip:source", "flank:source", "eq10:source"] + [f"kt:{n}:source" for n in NAMES]
              + [f"wave:{n}:source" for n in NAMES])
     wait_sources(pg, names)
@@ -125,35 +65,35 @@ def test_01_page_renders_every_view_with_data(dash):
     assert 1.0 < min(k) < 1.2 and 1.8 < max(k) < 1.9, "healthy k_t should span ~1.12–1.86 GN/m (docs/model.md §10)"
     assert len(cds(pg, "flank:source")["u_mm"]) == 36          # severe tooth n: two rows of 18
     assert not pg.blocked, f"the page requested hosts other than the loopback: {pg.blocked}"
-    pg.wait_for_timeout(500)
-    pg.screenshot(path=str(DOCS / "screenshot_dashboard.png"))
+    settle(pg)
+    pg.screenshot(path=str(output("screenshot_dashboard.png")))
     for view in ("pits", "stiffness", "waveform"):
-        pg.locator(f".gv-view-{view}").first.screenshot(path=str(DOCS / f"screenshot_{view}.png"))
+        pg.locator(f".gv-view-{view}").first.screenshot(path=str(output(f"screenshot_{view}.png")))
     # the waveforms as one figure per condition (same sources, same shared ranges), and back
     assert [t for t in figure_titles(pg) if t.startswith("Vibration RAW of every condition")]
     pg.locator(".gv-wave-arrangement").get_by_text("one per condition").click()
     wait_until(lambda: {f"{n}: RAW" for n in NAMES} <= set(figure_titles(pg)), 20, "one waveform figure per condition")
     wait_sources(pg, [f"wave:{n}:source" for n in NAMES])
-    pg.wait_for_timeout(500)
-    pg.locator(".gv-view-waveform").first.screenshot(path=str(DOCS / "screenshot_waveform_multiples.png"))
+    settle(pg)
+    pg.locator(".gv-view-waveform").first.screenshot(path=str(output("screenshot_waveform_multiples.png")))
     pg.locator(".gv-wave-arrangement").get_by_text("overlaid").click()
     wait_until(lambda: not {f"{n}: RAW" for n in NAMES} & set(figure_titles(pg)), 20, "the overlaid waveforms")
     pg.set_viewport_size({"width": 1400, "height": 1700})   # the whole sidebar
-    pg.wait_for_timeout(800)
-    pg.locator(".gv-view-scenario").first.screenshot(path=str(DOCS / "screenshot_scenario.png"))
+    settle(pg)
+    pg.locator(".gv-view-scenario").first.screenshot(path=str(output("screenshot_scenario.png")))
     pg.set_viewport_size({"width": 1400, "height": 1000})
 
     click_tab(pg, "Spectrum")
     wait_sources(pg, [f"spec:{n}:source" for n in NAMES] + [f"zoom:{n}:source" for n in NAMES])
     f = cds(pg, "spec:perfect:source")
     assert max(f["amp_full"]) > 0 and len(f["amp_full"]) > 1000
-    pg.wait_for_timeout(500)
-    pg.locator(".gv-view-spectrum").first.screenshot(path=str(DOCS / "screenshot_spectrum.png"))
+    settle(pg)
+    pg.locator(".gv-view-spectrum").first.screenshot(path=str(output("screenshot_spectrum.png")))
 
     click_tab(pg, "Feature ranking")
     wait_until(lambda: pg.locator(".gv-ranking .tabulator-row").count() > 5, 60, "the ranking table")
-    pg.wait_for_timeout(800)
-    pg.locator(".gv-ranking").first.screenshot(path=str(DOCS / "screenshot_tab_ranking.png"))
+    settle(pg)
+    pg.locator(".gv-ranking").first.screenshot(path=str(output("screenshot_tab_ranking.png")))
     click_tab(pg, "Teeth → stiffness → vibration")
     wait_sources(pg, ["kt:perfect:source"])
     no_traceback(pg)
@@ -167,8 +107,7 @@ def test_02_damping_changes_the_ranking_table(dash):
     pg = dash
     click_tab(pg, "Feature ranking")
     wait_until(lambda: pg.locator(".gv-ranking .tabulator-row").count() > 5, 60, "the ranking table")
-    pg.wait_for_timeout(1000)                       # let the table settle (sort, formatting)
-    before = ranking_rows(pg)
+    before = wait_stable(lambda: ranking_rows(pg), 30, "the ranking table (sort, formatting)")
     wave_before = cds(pg, "wave:severe:source")["w"]
     set_input(pg, ".gv-zeta", "0.15")
     wait_until(lambda: "ζ = 0.15" in deep_text(pg, ".gv-status"), 30, "ζ = 0.15 to be accepted")
@@ -184,17 +123,6 @@ STRIP_FRAME = """() => { const out = []; const walk = (v) => { if (!v) return;
       out.push([r.left + v.frame.bbox.left, r.top + v.frame.bbox.top, v.frame.bbox.width, v.frame.bbox.height]); }
     for (const c of (v.child_views || [])) walk(c); };
   (Bokeh.index.values ? [...Bokeh.index.values()] : Object.values(Bokeh.index)).forEach(walk); return out.pop() || null; }"""
-
-
-FIGURE_TITLES = """() => { const out = []; const walk = (v) => { if (!v) return;
-    if (v.model && v.model.type === 'Figure' && v.model.title) out.push(v.model.title.text);
-    for (const c of (v.child_views || [])) walk(c); };
-  (Bokeh.index.values ? [...Bokeh.index.values()] : Object.values(Bokeh.index)).forEach(walk); return out; }"""
-
-
-def figure_titles(pg) -> list[str]:
-    """Titles of the figures on the page now (live views only)."""
-    return pg.evaluate(FIGURE_TITLES)
 
 
 def tap_tooth(pg, tooth: int, z1: int = 19) -> None:
@@ -268,6 +196,7 @@ def test_04_an_invalid_pit_shows_a_message_and_leaves_the_plots(dash):
     no_traceback(pg)
 
 
+@pytest.mark.screenshots
 def test_05_studies_view_screenshot(dash):
     pg = dash
     click_tab(pg, "Studies")
@@ -275,8 +204,8 @@ def test_05_studies_view_screenshot(dash):
     run.first.wait_for(timeout=30_000)
     run.first.click()
     wait_until(lambda: pg.locator(".gv-studies canvas").count() >= 2, 90, "the studies heat maps")
-    pg.wait_for_timeout(1500)
-    pg.locator(".gv-studies").first.screenshot(path=str(DOCS / "screenshot_tab_studies.png"))
+    settle(pg)
+    pg.locator(".gv-studies").first.screenshot(path=str(output("screenshot_tab_studies.png")))
     no_traceback(pg)
 
 
@@ -338,7 +267,9 @@ def test_07_two_sessions_do_not_see_each_others_edits(dash, page_factory, app_ur
     select_tooth(a, "moderate", 12)
     a.locator(".gv-pit-add button").click()
     wait_until(lambda: changed(cds(a, "kt:moderate:source")["k_t"], kt_a), 30, "session A's pit on tooth 12")
-    b.wait_for_timeout(1000)
+    # B must NOT receive A's edits: A's are on A's screen now, and a leak would reach B as fast; a short wait lets
+    # any such message arrive before B is read (a condition cannot be awaited for something that must not happen)
+    b.wait_for_timeout(300)
     assert b.locator(".gv-zeta input").first.input_value() == "0.07"
     assert "ζ = 0.07" in deep_text(b, ".gv-status")
     assert cds(b, "wave:perfect:source")["w"] == wave_b
