@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import socket
 import threading
-import time
-from pathlib import Path
 
 import numpy as np
 import panel as pn
 import pytest
+from helpers import free_port, output, settle, wait_until
 from playwright.sync_api import expect
 
 from gearviz.ui.ranking_view import RankingView
@@ -18,14 +16,7 @@ from gearviz.ui.studies_view import StudiesView
 
 pytestmark = pytest.mark.ui
 
-DOCS = Path(__file__).resolve().parents[2] / "docs"
 ROWS = ".tabulator-tableholder .tabulator-row"
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class Sessions:
@@ -60,7 +51,7 @@ class Sessions:
 @pytest.fixture(scope="module")
 def served(liveness):
     """Both components on their own routes (`/ranking`, `/studies`), on loopback; stopped afterwards."""
-    port = _free_port()
+    port = free_port()
     sessions = Sessions()
     server = pn.serve({"ranking": sessions._app("ranking"), "studies": sessions._app("studies")},
                       address="127.0.0.1", port=port, threaded=True, show=False,
@@ -75,13 +66,6 @@ def served(liveness):
 
 def _column(page, field: str) -> list[str]:
     return page.locator(f'{ROWS} .tabulator-cell[tabulator-field="{field}"]').all_inner_texts()
-
-
-def _wait_until(cond, page, timeout: float = 15.0) -> None:
-    deadline = time.time() + timeout
-    while not cond():
-        assert time.time() < deadline, "condition not met in time"
-        page.wait_for_timeout(100)
 
 
 def _open_ranking(page, served):
@@ -105,6 +89,7 @@ def test_table_lists_114_features_sorted_by_abs_pcc(page, served):
     assert not page.js_errors
 
 
+@pytest.mark.screenshots
 def test_selecting_a_row_shows_its_trend_and_definition(page, served):
     sessions = _open_ranking(page, served)
     view = sessions.latest["ranking"]["view"]
@@ -114,9 +99,8 @@ def test_selecting_a_row_shows_its_trend_and_definition(page, served):
     page.locator("h3", has_text=name).wait_for(timeout=10_000)
     assert view.feature == name
     assert view.trend_title().startswith(name)
-    page.wait_for_timeout(400)
-    DOCS.mkdir(exist_ok=True)
-    page.screenshot(path=str(DOCS / "screenshot_ranking.png"), full_page=True)
+    settle(page)
+    page.screenshot(path=str(output("screenshot_ranking.png")), full_page=True)
     # the signal-type filter
     page.get_by_role("button", name="DIFF", exact=True).click()
     expect(page.locator(ROWS)).to_have_count(32, timeout=10_000)
@@ -135,7 +119,7 @@ def test_damping_change_on_the_server_updates_the_table(page, served):
     assert sessions.on_server("ranking", lambda: state.submit(zeta=0.0), timeout=60)
     after = [r.feature for r in state.result.ranking]
     assert after != before  # ζ reshuffles the ranking (a little)
-    _wait_until(lambda: _column(page, "feature") == after, page)
+    wait_until(lambda: _column(page, "feature") == after, 15, "the table to show the new ranking")
     assert _column(page, "pcc") != before_pcc
     assert view.feature == "RAW-F11"  # the selection is kept
     assert page.locator(".tabulator-row.tabulator-selected").inner_text().startswith(
@@ -143,6 +127,7 @@ def test_damping_change_on_the_server_updates_the_table(page, served):
     assert not page.js_errors
 
 
+@pytest.mark.screenshots
 def test_studies_view_shows_two_heat_maps(page, served):
     url, sessions = served
     page.goto(f"{url}/studies", timeout=60_000)
@@ -152,14 +137,15 @@ def test_studies_view_shows_two_heat_maps(page, served):
     view = sessions.latest["studies"]["view"]
     for pane in (view.damping_plot, view.noise_plot):
         assert type(pane.object).__name__ == "Overlay" and "HeatMap" in str(pane.object)
-    page.wait_for_timeout(800)
-    assert page.locator(".bk-Canvas canvas, canvas").count() >= 2
-    page.screenshot(path=str(DOCS / "screenshot_studies.png"), full_page=True)
+    wait_until(lambda: page.locator(".bk-Canvas canvas, canvas").count() >= 2, 30, "the two heat maps drawn")
+    settle(page)
+    page.screenshot(path=str(output("screenshot_studies.png")), full_page=True)
     # once run, the studies follow the scenario: a submit resets them and the view recomputes them
     state = sessions.latest["studies"]["state"]
     first = state.damping
     assert sessions.on_server("studies", lambda: state.submit(zeta=0.1))
-    _wait_until(lambda: not view.running and state.damping is not None and state.damping is not first, page, 60)
+    wait_until(lambda: not view.running and state.damping is not None and state.damping is not first, 60,
+               "the studies of the new scenario")
     assert state.scenario.zeta == 0.1 and state.noise is not None
     page.get_by_text("studies of the current scenario").wait_for(timeout=10_000)
     assert not page.js_errors
