@@ -2,21 +2,20 @@
 
 The links come from ``tools/teaching_links.py``; the page must hold exactly those (so the lesson stays true when the
 schema changes). Each link is opened against the test server (its host and port replace the lesson's), checked for
-what the step says the class will see, and photographed: ``docs/teaching_<step>.png``.
+what the step says the class will see, and photographed under the name of ``docs/teaching_<step>.png`` in the test
+output directory (``tools/screenshots.py`` refreshes docs/).
 """
 
 from __future__ import annotations
 
 import importlib.util
 import re
-from pathlib import Path
 
 import pytest
-from test_dashboard import LOAD_TIMEOUT, cds, deep_text, no_traceback, wait_sources, wait_until
+from helpers import LOAD_TIMEOUT, ROOT, cds, deep_text, no_traceback, output, settle, wait_sources, wait_until
 
 pytestmark = pytest.mark.ui
 
-ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
 
 
@@ -52,11 +51,11 @@ def _open(pg, app_url: str, key: str) -> None:
 
 
 def _shot(pg, key: str, selector: str | None = None) -> None:
-    pg.wait_for_timeout(1200)
+    settle(pg)
     if selector:
-        pg.locator(selector).first.screenshot(path=str(DOCS / f"teaching_{key}.png"))
+        pg.locator(selector).first.screenshot(path=str(output(f"teaching_{key}.png")))
     else:
-        pg.screenshot(path=str(DOCS / f"teaching_{key}.png"))
+        pg.screenshot(path=str(output(f"teaching_{key}.png")))
 
 
 @pytest.fixture(scope="module")
@@ -64,6 +63,7 @@ def lesson_page(page_factory):
     return page_factory({"width": 1400, "height": 1000})
 
 
+@pytest.mark.screenshots
 def test_step_1_pits(lesson_page, app_url):
     pg = lesson_page
     _open(pg, app_url, "1-pits")
@@ -76,6 +76,7 @@ def test_step_1_pits(lesson_page, app_url):
     no_traceback(pg)
 
 
+@pytest.mark.screenshots
 def test_step_2_one_pit_difference(lesson_page, app_url):
     pg = lesson_page
     _open(pg, app_url, "2-one-pit")
@@ -84,10 +85,11 @@ def test_step_2_one_pit_difference(lesson_page, app_url):
     assert min(dk) < 0 and max(abs(v) for v in dk) < 50      # a dip of a few MN/m, nothing elsewhere
     assert "tooth 10 in contact" in deep_text(pg) or cds(pg, "contact:source")
     _shot(pg, "2-one-pit", ".gv-view-stiffness")
-    pg.locator(".gv-view-waveform").first.screenshot(path=str(DOCS / "teaching_2-one-pit-vibration.png"))
+    pg.locator(".gv-view-waveform").first.screenshot(path=str(output("teaching_2-one-pit-vibration.png")))
     no_traceback(pg)
 
 
+@pytest.mark.screenshots
 def test_step_3_vibration_focus(lesson_page, app_url):
     pg = lesson_page
     _open(pg, app_url, "3-vibration")
@@ -99,6 +101,7 @@ def test_step_3_vibration_focus(lesson_page, app_url):
     no_traceback(pg)
 
 
+@pytest.mark.screenshots
 def test_step_4_spectrum_orders(lesson_page, app_url):
     pg = lesson_page
     _open(pg, app_url, "4-spectrum")
@@ -109,6 +112,7 @@ def test_step_4_spectrum_orders(lesson_page, app_url):
     no_traceback(pg)
 
 
+@pytest.mark.screenshots
 def test_step_5_features(lesson_page, app_url):
     pg = lesson_page
     _open(pg, app_url, "5-features")
@@ -117,6 +121,7 @@ def test_step_5_features(lesson_page, app_url):
     no_traceback(pg)
 
 
+@pytest.mark.screenshots
 def test_step_6_robustness(lesson_page, app_url):
     pg = lesson_page
     _open(pg, app_url, "6-robustness")
