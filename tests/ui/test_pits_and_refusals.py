@@ -8,16 +8,12 @@ change), typed letters in a number field too; labels are plain words; the ✕ bu
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
-from test_dashboard import cds, changed, click_tab, deep_text, no_traceback, open_dashboard, set_input, wait_until
+from helpers import cds, changed, click_tab, deep_text, no_traceback, open_dashboard, output, set_input, settle, wait_until
 
 from gearviz.geometry import derive
 
 pytestmark = pytest.mark.ui
-
-SHOTS = Path(__file__).resolve().parents[2] / "test-results"
 
 # page coordinates of data point (x, y) of the figure whose title starts with `prefix` (Bokeh's own scales)
 DATA_TO_PAGE = """([prefix, x, y]) => { let out = null; const walk = (v) => { if (!v) return;
@@ -73,8 +69,8 @@ def test_01_a_tap_on_the_flank_adds_one_pit_where_tapped_and_off_the_flank_is_re
     assert f["radius_mm"] == [1.0] and f["depth_mm"] == [1.0]
     assert pg.locator(".gv-pit-table .tabulator-row").count() == 1
     assert not deep_text(pg, ".gv-pit-error").strip() or not pg.locator(".gv-pit-error").first.is_visible()
-    pg.wait_for_timeout(500)
-    pg.locator(".gv-view-pits").first.screenshot(path=str(SHOTS / "pits_tap.png"))
+    settle(pg)
+    pg.locator(".gv-view-pits").first.screenshot(path=str(output("pits_tap.png")))
     # a tap on the root–base block: refused, naming where pits may go; nothing else changes
     kt1 = cds(pg, "kt:slight:source")["k_t"]
     tap_flank(pg, 0.6 * L, base / 2)
@@ -83,7 +79,7 @@ def test_01_a_tap_on_the_flank_adds_one_pit_where_tapped_and_off_the_flank_is_re
     assert "pits go on the involute flank" in msg and f"{base:.2f}–" in msg, msg
     wait_until(lambda: len(cds(pg, "flank:source")["u_mm"]) == 1, 10, "the flank to show the one pit again")
     assert cds(pg, "flank:source") == f and cds(pg, "kt:slight:source")["k_t"] == kt1
-    pg.locator(".gv-view-pits").first.screenshot(path=str(SHOTS / "pits_tap_refused.png"))
+    pg.locator(".gv-view-pits").first.screenshot(path=str(output("pits_tap_refused.png")))
     no_traceback(pg)
 
 
@@ -108,7 +104,7 @@ def test_02_the_page_counts_teeth_and_pits_from_one(pg):
     cell = pg.locator(".gv-pit-table .tabulator-row").first.locator(".tabulator-cell[tabulator-field='radius_mm']")
     msg = _refused_radius(pg, cell, "9", "pit 1:")
     assert "'slight', tooth 11, pit 1:" in msg and "tooth[" not in msg, msg
-    # item 4: an absurd radius (1e308) is refused naming the radius, never an internal error
+    # an absurd radius (1e308) is refused naming the radius, never an internal error
     msg = _refused_radius(pg, cell, "1e308", "1e+308 mm")
     assert "'slight', tooth 11, pit 1: radius 1e+308 mm does not fit on the flank" in msg and "internal" not in msg, msg
     no_traceback(pg)
@@ -160,7 +156,7 @@ def test_03_a_refused_value_is_explained_under_its_field_and_cleared_by_the_next
     wait_until(lambda: pg.locator(".gv-field-n_rev input").first.input_value() == "4", 10, "n_rev back to 4")
     _near(pg, ".gv-field-error", ".gv-field-n_rev")
     assert "Change refused" in deep_text(pg, ".gv-scenario-error")    # and a one-line summary at the top
-    pg.locator(".gv-view-scenario").first.screenshot(path=str(SHOTS / "field_error.png"))
+    pg.locator(".gv-view-scenario").first.screenshot(path=str(output("field_error.png")))
     # the next accepted change clears both
     set_input(pg, ".gv-zeta", "0.08")
     wait_until(lambda: "ζ = 0.08" in deep_text(pg, ".gv-status"), 30, "ζ = 0.08 to be accepted")
@@ -187,7 +183,7 @@ def test_04_labels_are_plain_words_and_the_remove_buttons_are_named(pg):
     remove = pg.get_by_role("button", name="remove condition 'severe'")
     assert remove.count() == 1
     pg.locator(".gv-conditions").first.scroll_into_view_if_needed()
-    pg.locator(".gv-conditions").first.screenshot(path=str(SHOTS / "conditions.png"))
+    pg.locator(".gv-conditions").first.screenshot(path=str(output("conditions.png")))
     assert "remove condition 'severe'" in (pg.locator(".gv-cond-remove-3").first.get_attribute("title") or "")
     remove.click()
     wait_until(lambda: "3 conditions" in deep_text(pg, ".gv-status"), 30, "'severe' removed")
