@@ -1,21 +1,31 @@
-"""Layout and navigation in a real browser (issue 12 items 6, 9, 10, 11, 12): narrow screens, the tab headers by
-keyboard, "top features now", undo/redo, the propagation player and the view carried by the link.
+"""Layout and navigation in a real browser: narrow screens, the tab headers by keyboard, "top features now",
+undo/redo, the propagation player and the view carried by the link.
 
 Read back from the page: Bokeh's data sources (``strip:source``: ``sel`` marks the pit editor's tooth), the DOM
-(shadow roots included) and the address bar. ``docs/screenshot_900px.png`` is written here.
+(shadow roots included) and the address bar. ``screenshot_900px.png`` and ``screenshot_800px_sidebar.png`` (the
+images of docs/) are written to the test output directory.
 """
 
 from __future__ import annotations
 
 import urllib.parse
-from pathlib import Path
 
 import pytest
-from test_dashboard import LOAD_TIMEOUT, cds, click_tab, deep_text, no_traceback, open_dashboard, set_input, wait_until
+from helpers import (
+    LOAD_TIMEOUT,
+    cds,
+    click_tab,
+    deep_text,
+    no_traceback,
+    open_dashboard,
+    output,
+    set_input,
+    settle,
+    wait_until,
+)
 
 pytestmark = pytest.mark.ui
 
-DOCS = Path(__file__).resolve().parents[2] / "docs"
 TABS = ("Teeth → stiffness → vibration", "Spectrum", "Feature ranking", "Studies", "Measured record")
 
 # geometry of the main area and its widest descendant (shadow roots included)
@@ -99,23 +109,24 @@ def visit_every_tab(pg, width: int) -> None:
 # --------------------------------------------------------------------------------------------------
 # narrow screens
 # --------------------------------------------------------------------------------------------------
+@pytest.mark.screenshots
 def test_layout_at_900_1000_1400_px(page_factory, app_url):
     pg = page_factory({"width": 900, "height": 900})
     open_dashboard(pg, app_url)
     box = check_layout(pg, 900)
     assert not box["hidden"] and box["sidebar"] <= 320, box          # narrower sidebar beside the plots
-    DOCS.mkdir(exist_ok=True)
-    pg.wait_for_timeout(500)
-    pg.screenshot(path=str(DOCS / "screenshot_900px.png"))
+    settle(pg)
+    pg.screenshot(path=str(output("screenshot_900px.png")))
     visit_every_tab(pg, 900)
     for width in (1000, 1400):
         pg.set_viewport_size({"width": width, "height": 900})
-        pg.wait_for_timeout(600)
+        settle(pg)
         box = check_layout(pg, width)
         assert box["main"] >= (680 if width == 1000 else 1000), box
     no_traceback(pg)
 
 
+@pytest.mark.screenshots
 def test_layout_at_800_px_sidebar_collapsed_and_openable(page_factory, app_url):
     pg = page_factory({"width": 800, "height": 900})
     open_dashboard(pg, app_url)
@@ -126,7 +137,8 @@ def test_layout_at_800_px_sidebar_collapsed_and_openable(page_factory, app_url):
     wait_until(lambda: pg.evaluate(MAIN_BOX)["sidebar"] >= 280, 10, "the sidebar to open")
     assert pg.locator(".gv-zeta input").first.is_visible()
     assert pg.evaluate(MAIN_BOX)["main"] >= 760                      # over the main area, which keeps its width
-    pg.screenshot(path=str(DOCS / "screenshot_800px_sidebar.png"))
+    settle(pg)
+    pg.screenshot(path=str(output("screenshot_800px_sidebar.png")))
     pg.locator("#sidebar-button").click()
     wait_until(lambda: pg.evaluate(MAIN_BOX)["hidden"], 10, "the sidebar to close")
     no_traceback(pg)
