@@ -21,8 +21,6 @@ from gearviz.ui.measured_overlay import MeasuredRecord, record_curve, record_spe
 from gearviz.ui.measured_panel import UPLOAD_LIMIT_BYTES, MeasuredPanel
 from gearviz.ui.state import SessionState
 
-DOCS = Path(__file__).resolve().parents[2] / "docs"
-
 
 def _csv(path: Path, fs: float = 20e3, f0: float = 25.0, revs: float = 8.5) -> Path:
     t = np.arange(int(revs / f0 * fs)) / fs
@@ -172,10 +170,11 @@ PLOT_OF = """(name) => { const d = Bokeh.documents[0]; if (!d) return null;
 
 
 @pytest.mark.ui
+@pytest.mark.screenshots
 def test_browser_record_in_the_models_views_and_removed(app_url: str, page, tmp_path: Path) -> None:
-    """Acceptance (issue #13): upload a CSV, analyse; the record is in the waveform (first tab, own right axis),
+    """Acceptance: upload a CSV, analyse; the record is in the waveform (first tab, own right axis),
     the spectrum and the ranking tab's trend; *remove record* takes it out of all three."""
-    from test_dashboard import LOAD_TIMEOUT, cds, click_tab, deep_text, no_traceback, wait_sources, wait_until
+    from helpers import LOAD_TIMEOUT, cds, click_tab, deep_text, no_traceback, output, settle, wait_sources, wait_until
 
     path = _csv(tmp_path / "rig.csv")
     page.goto(app_url, timeout=LOAD_TIMEOUT)
@@ -195,8 +194,8 @@ def test_browser_record_in_the_models_views_and_removed(app_url: str, page, tmp_
     page.set_viewport_size({"width": 1400, "height": 1700})   # the whole panel on screen, so every figure paints
     view = page.locator(".gv-view-measured").first
     view.scroll_into_view_if_needed()
-    page.wait_for_timeout(1500)  # the figures' next paint
-    view.screenshot(path=str(DOCS / "screenshot_measured.png"))
+    settle(page)                                              # the figures' next paint
+    view.screenshot(path=str(output("screenshot_measured.png")))
     page.set_viewport_size({"width": 1400, "height": 1000})
     # first tab: the waveform view holds "measured" on its own right axis, in the record's units
     click_tab(page, "Teeth → stiffness → vibration")
@@ -208,8 +207,8 @@ def test_browser_record_in_the_models_views_and_removed(app_url: str, page, tmp_
     assert any(e["visible"] for e in page.evaluate(LEGEND_DATA, "measured"))
     wv = page.locator(".gv-view-waveform").first
     wv.scroll_into_view_if_needed()
-    page.wait_for_timeout(800)
-    wv.screenshot(path=str(DOCS / "screenshot_waveform_measured.png"))
+    settle(page)
+    wv.screenshot(path=str(output("screenshot_waveform_measured.png")))
     # Spectrum tab
     click_tab(page, "Spectrum")
     wait_sources(page, ["spec:measured:source", "zoom:measured:source"], timeout=60)
@@ -251,7 +250,7 @@ def test_browser_record_in_the_models_views_and_removed(app_url: str, page, tmp_
 
 @pytest.mark.ui
 def test_browser_upload_shows_the_record_in_its_views(app_url: str, page, tmp_path: Path) -> None:
-    from test_dashboard import LOAD_TIMEOUT, cds, click_tab, deep_text, wait_sources, wait_until
+    from helpers import LOAD_TIMEOUT, cds, click_tab, deep_text, wait_sources, wait_until
 
     path = _csv(tmp_path / "rig.csv")
     page.goto(app_url, timeout=LOAD_TIMEOUT)
