@@ -4,28 +4,25 @@ contact band, a pinned baseline and the focus (Debian's Chromium via Playwright,
 The server serves ``tests/ui/lesson_app.py``: the dashboard of ``app.py`` plus a text box bound to
 ``SessionState.focus`` (the propagation player's parameter), so the focus can be set from the page. The scenario
 comes through a link (``?s=``): perfect, ONE 1 mm pit on tooth 10 of "one pit", and a second healthy condition.
-Writes ``docs/screenshot_difference.png``.
+Writes ``screenshot_difference.png`` (the image of docs/) to the test output directory.
 """
 
 from __future__ import annotations
 
 import math
-import os
-import signal
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
-from conftest import ROOT, _free_port, wait_for_liveness
-from test_dashboard import (
+from helpers import (
     LOAD_TIMEOUT,
+    PanelServer,
     cds,
     click_tab,
     deep_text,
     figure_titles,
     no_traceback,
+    output,
     set_input,
+    settle,
     wait_sources,
     wait_until,
 )
@@ -37,7 +34,6 @@ from gearviz.ui.layout import encode_scenario
 
 pytestmark = pytest.mark.ui
 
-DOCS = Path(__file__).resolve().parents[2] / "docs"
 TOOTH = 9               # 0-based: "tooth 10" on screen
 PITTED, REF, CLEAN = "one pit", "perfect", "no pit"
 
@@ -60,24 +56,14 @@ def one_pit_scenario() -> Scenario:
 
 @pytest.fixture(scope="module")
 def lesson_url():
-    port = _free_port()
-    (ROOT / "test-results").mkdir(exist_ok=True)
-    log = open(ROOT / "test-results" / "lesson-serve.log", "w")  # noqa: SIM115
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "panel", "serve", "tests/ui/lesson_app.py", "--address", "127.0.0.1", "--port", str(port),
-         "--allow-websocket-origin", f"127.0.0.1:{port}", "--liveness"],
-        cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    """``panel serve tests/ui/lesson_app.py`` on loopback (output: ``lesson-serve.log`` in the test output directory)."""
+    server = PanelServer("tests/ui/lesson_app.py", flags=["--address", "127.0.0.1"], log="lesson-serve.log")
+    server.log.write_text("")
     try:
-        wait_for_liveness(port, alive=lambda: proc.poll() is None, timeout=120,
-                          what="panel serve lesson_app.py (see test-results/lesson-serve.log)")
-        yield f"http://127.0.0.1:{port}/lesson_app"
+        server.start()
+        yield server.url
     finally:
-        os.killpg(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-        log.close()
+        server.stop()
 
 
 WINDOW_AXES = """(name) => [...Bokeh.documents[0].all_models].filter((m) => m.window_axis !== undefined && m.y_range
@@ -114,6 +100,7 @@ def interval() -> tuple[float, float]:
     return lo, lo + math.degrees(geo.contact_angle)
 
 
+@pytest.mark.screenshots
 def test_difference_view_of_one_pit_zoom_pin_and_focus(page_factory, lesson_url):
     pg = page_factory({"width": 1400, "height": 1000})
     pg.goto(f"{lesson_url}?s={encode_scenario(one_pit_scenario())}", timeout=LOAD_TIMEOUT)
@@ -161,12 +148,11 @@ def test_difference_view_of_one_pit_zoom_pin_and_focus(page_factory, lesson_url)
     back = y_range(pg, "dwave")
     assert back and abs((back[1] - back[0]) - (span[1] - span[0])) <= 1e-6 * (span[1] - span[0]), (back, span)
     pg.set_viewport_size({"width": 1400, "height": 2400})
-    pg.wait_for_timeout(1200)
-    DOCS.mkdir(exist_ok=True)
+    settle(pg)
     boxes = [pg.locator(f".gv-view-{v}").first.bounding_box() for v in ("stiffness", "waveform")]
     top = boxes[0]["y"] + 0.0
     bottom = boxes[1]["y"] + boxes[1]["height"]
-    pg.screenshot(path=str(DOCS / "screenshot_difference.png"), full_page=True,
+    pg.screenshot(path=str(output("screenshot_difference.png")), full_page=True,
                   clip={"x": boxes[0]["x"], "y": top, "width": boxes[0]["width"], "height": bottom - top})
     pg.set_viewport_size({"width": 1400, "height": 1000})
 
@@ -185,8 +171,8 @@ def test_difference_view_of_one_pit_zoom_pin_and_focus(page_factory, lesson_url)
     lesson_off.click()
     wait_until(lambda: (g := glyph(pg, f"pin:wave:{PITTED}")) and g["n"] > 100, 30, "the pinned waveform")
     wait_until(lambda: (g := glyph(pg, f"pin:kt:{PITTED}")) and g["n"] > 100, 30, "the pinned k_t")
-    pg.wait_for_timeout(800)
-    pg.locator(".gv-view-waveform").first.screenshot(path=str(ROOT / "test-results" / "lesson-pinned-waveform.png"))
+    settle(pg)
+    pg.locator(".gv-view-waveform").first.screenshot(path=str(output("lesson-pinned-waveform.png")))
 
     # 4) focus: the others fade (glyph alpha only)
     assert glyph(pg, f"wave:{CLEAN}")["alpha"] == 1.0
@@ -200,8 +186,8 @@ def test_difference_view_of_one_pit_zoom_pin_and_focus(page_factory, lesson_url)
     click_tab(pg, "Spectrum")
     wait_sources(pg, [f"spec:{PITTED}:source", "zoomlabels:source", f"pin:spec:{PITTED}:source"], 60)
     assert cds(pg, "zoomlabels:source")["text"][:3] == ["k = −3", "k = −2", "k = −1"]
-    pg.wait_for_timeout(800)
-    pg.locator(".gv-view-spectrum").first.screenshot(path=str(ROOT / "test-results" / "lesson-pinned-spectrum.png"))
+    settle(pg)
+    pg.locator(".gv-view-spectrum").first.screenshot(path=str(output("lesson-pinned-spectrum.png")))
     assert any("f_m = 570.4 Hz (mesh), f_s = 30.02 Hz (pinion shaft)" in t for t in figure_titles(pg)), figure_titles(pg)
     click_tab(pg, "Teeth → stiffness → vibration")
     pg.locator(".gv-unpin button").first.click()
