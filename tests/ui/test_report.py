@@ -1,17 +1,18 @@
-"""report.html of `gearviz reproduce` opens offline in Chromium and shows every figure."""
+"""report.html of `gearviz reproduce` opens offline in Chromium and shows every figure (its screenshot, named as
+``docs/report.png``, goes to the test output directory)."""
 
 import base64
 import gzip
 import json
 import re
-from pathlib import Path
 
 import numpy as np
+import pytest
+from helpers import output
 
 from gearviz.palette import PALETTE
 from gearviz.reproduce import reproduce
 
-DOCS = Path(__file__).resolve().parents[2] / "docs"
 COUNT_CANVASES = ("(() => { let n = 0; const walk = r => r.querySelectorAll('*').forEach(e => {"
                   " if (e.tagName === 'CANVAS') n++; if (e.shadowRoot) walk(e.shadowRoot); }); walk(document); return n; })()")
 
@@ -76,6 +77,7 @@ def _check_report_content(text):
         assert ink[int(np.nanargmin(mags))] == "#ffffff" and ink[int(np.nanargmax(mags))] == "#222222"
 
 
+@pytest.mark.screenshots
 def test_report_opens_offline_with_every_figure(browser, tmp_path):
     reproduce(tmp_path, seeds=1, quiet=True)
     _check_report_content((tmp_path / "report.html").read_text())
@@ -99,7 +101,7 @@ def test_report_opens_offline_with_every_figure(browser, tmp_path):
     for heading in ("Mesh stiffness", "Waveforms", "Spectra and sidebands", "Feature trends", "Damping effect",
                     "Noise effect", "Stable features", "Recommended features", "Stiffness reduction per mesh period"):
         assert heading in text
-    page.screenshot(path=str(DOCS / "report.png"))
+    page.screenshot(path=str(output("report.png")))
     assert not errors
     assert requested == [(tmp_path / "report.html").as_uri()]  # self-contained: nothing else is fetched
     ctx.close()
@@ -150,7 +152,7 @@ def test_noise_reference_widget_rescales_the_noise_and_rides_the_link(page_facto
     leaves the healthy one's as it was, and the link carries the choice (decoded and restored on a new page)."""
     import urllib.parse
 
-    from test_dashboard import cds, changed, deep_text, no_traceback, open_dashboard, wait_sources, wait_until
+    from helpers import cds, changed, deep_text, no_traceback, open_dashboard, wait_sources, wait_until
 
     from gearviz.pipeline import Scenario
     from gearviz.ui.layout import decode_scenario, encode_scenario
