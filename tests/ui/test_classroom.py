@@ -59,7 +59,21 @@ Object.assign(window.WebSocket, {CONNECTING: 0, OPEN: 1, CLOSING: 2, CLOSED: 3})
 SOCKET_STATES = "() => (window.__gvSockets || []).map((s) => s.readyState)"
 
 
-def test_a_dropped_websocket_reconnects_and_edits_go_on(server, browser):
+README_RECONNECT = ("with --num-procs 2 the reconnect can land in the other server process, which does not hold the "
+                     "session: there every edit of the page is an UnknownReferenceError and the page stays dead (about "
+                     "half the drops); one process re-attaches every time")
+
+
+@pytest.mark.parametrize("flags", [
+    pytest.param(["--address", "127.0.0.1"], id="one-process"),
+    pytest.param(None, id="readme", marks=pytest.mark.xfail(strict=False, reason=README_RECONNECT)),
+])
+def test_a_dropped_websocket_reconnects_and_edits_go_on(flags, browser, request):
+    """The page's websocket closed while the network is off; once it is back, Panel's reconnect opens a new one and
+    an edit answers (own server each: a dead page leaves tracebacks in its log)."""
+    server = PanelServer(flags=flags, log=f"classroom-{request.node.callspec.id}.log")
+    server.log.write_text("")
+    server.start()
     ctx, pg = new_page(browser)
     ctx.add_init_script(RECORD_SOCKETS)
     try:
@@ -70,18 +84,13 @@ def test_a_dropped_websocket_reconnects_and_edits_go_on(server, browser):
         wait_until(lambda: pg.evaluate(SOCKET_STATES)[0] == 3, 20, "the page's websocket to close")
         ctx.set_offline(False)
         wait_until(lambda: 1 in pg.evaluate(SOCKET_STATES)[1:], 60, "a new websocket (Panel's reconnect)")
-        deadline = time.monotonic() + 60
-        while True:   # the page re-attaches to its session; an edit then answers
-            set_input(pg, ".gv-zeta", "0.13")
-            try:
-                wait_until(lambda: "ζ = 0.13" in status(pg), 8, "the edit after the reconnect")
-                break
-            except AssertionError:
-                if time.monotonic() > deadline:
-                    raise
+        set_input(pg, ".gv-zeta", "0.13")
+        wait_until(lambda: "ζ = 0.13" in status(pg), 30, "the edit after the reconnect")
         no_traceback(pg)
     finally:
         ctx.close()
+        server.stop()
+    assert "Traceback" not in server.log_text(), f"a traceback in the server log ({server.log})"
 
 
 def test_a_tab_closed_during_long_work_leaves_the_class_served(server, browser):
