@@ -203,7 +203,10 @@ def test_05_studies_view_screenshot(dash):
     run = pg.get_by_text("Run studies", exact=True)
     run.first.wait_for(timeout=30_000)
     run.first.click()
-    wait_until(lambda: pg.locator(".gv-studies canvas").count() >= 2, 90, "the studies heat maps")
+    busy = pg.get_by_text("computing the damping study", exact=False)
+    wait_until(lambda: busy.count() > 0, 60, "the studies to start")
+    wait_until(lambda: busy.count() == 0 and pg.locator(".gv-studies canvas").count() >= 2, 180,
+               "the studies heat maps")    # the placeholders are canvases too: wait for the end of the work
     settle(pg)
     pg.locator(".gv-studies").first.screenshot(path=str(output("screenshot_tab_studies.png")))
     no_traceback(pg)
