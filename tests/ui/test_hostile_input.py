@@ -18,7 +18,7 @@ import zlib
 
 import numpy as np
 import pytest
-from test_dashboard import LOAD_TIMEOUT, click_tab, deep_text, open_dashboard, set_input, wait_sources, wait_until
+from helpers import LOAD_TIMEOUT, click_tab, deep_text, open_dashboard, set_input, wait_sources, wait_until
 
 from gearviz.pipeline import Condition, Scenario, default_conditions
 from gearviz.ui.layout import encode_scenario
