@@ -10,7 +10,9 @@ from __future__ import annotations
 import math
 
 import pytest
-from test_dashboard import NAMES, cds, no_traceback, open_dashboard, wait_sources
+from helpers import cds, no_traceback, open_dashboard, wait_sources
+
+NAMES = ("perfect", "slight", "moderate", "severe")
 
 pytestmark = pytest.mark.ui
 
