@@ -31,6 +31,7 @@ import csv
 import io
 import math
 import os
+import unicodedata
 import warnings
 import zipfile
 from collections.abc import Sequence
@@ -52,6 +53,8 @@ MAX_SAMPLES: int = 16 * 2**20
 FORMATS: dict[str, str] = {".csv": "csv", ".txt": "csv", ".wav": "wav", ".mat": "mat", ".npz": "npz"}
 #: Channel names taken as sample times [s] (CSV, MAT, NPZ).
 TIME_NAMES: tuple[str, ...] = ("t",)
+#: The longest first line (header of column names) a CSV record may have [bytes].
+MAX_HEADER_BYTES: int = 64 * 1024
 
 
 @dataclass(frozen=True, eq=False)
@@ -192,17 +195,30 @@ def _assemble(name: str, fmt: str, cols: dict[str, NDArray], fs_file: float | No
 # CSV
 # --------------------------------------------------------------------------------------------------
 def _csv_header(path: Path) -> tuple[list[str], str]:
-    with open(path, encoding="utf-8-sig", errors="replace", newline="") as f:
-        line = f.readline()
+    with open(path, "rb") as f:
+        raw = f.readline(MAX_HEADER_BYTES + 1)
+    if len(raw) > MAX_HEADER_BYTES:
+        raise InputError(path.name, f"the first line is longer than {MAX_HEADER_BYTES // 1024} KiB: it must be a "
+                                    "header of column names")
+    try:
+        line = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise InputError(path.name, "the first line is not text (UTF-8): a CSV record starts with a header of "
+                                    "column names (is it a binary file?)") from None
+    if any(unicodedata.category(ch) == "Cc" and ch not in "\t\r\n" for ch in line):
+        raise InputError(path.name, "the first line holds control characters: a CSV record starts with a header of "
+                                    "column names (is it a binary file?)")
     delim = next((d for d in (",", ";", "\t") if d in line), ",")
     names = [c.strip().strip('"').strip() for c in line.rstrip("\r\n").split(delim)]
     if not line.strip() or any(not c for c in names):
         raise InputError(path.name, "the first line must be a header of column names (one is empty)")
     try:
         float(names[0])
-        raise InputError(path.name, f"the first line must be a header of column names, got {line.strip()[:60]!r}")
+        numeric = True
     except ValueError:
-        pass
+        numeric = False
+    if numeric:                     # a file without a header would lose its first row: refused instead
+        raise InputError(path.name, f"the first line must be a header of column names, got {line.strip()[:60]!r}")
     if len(set(names)) != len(names):
         dup = next(c for c in names if names.count(c) > 1)
         raise InputError(path.name, f"column {dup!r} appears twice in the header")

@@ -112,29 +112,35 @@ class MeasuredPanel(pn.viewable.Viewer):
         self._alert.object = md(text)
         self._alert.visible = True
 
+    def _refuse_upload(self, text: str) -> bool:
+        """A refused upload: say why, and forget the file loaded before it (*analyse* must not analyse that one under
+        the new file's name); the record already analysed stays on screen, named."""
+        self._record = None
+        self._go.disabled = True
+        shown = self.analysis.record.name if self.analysis is not None else None
+        self._info.object = (f"The views still show **{md(shown)}**, analysed before." if shown else "")
+        self._refuse(text + ". Upload another file")
+        return False
+
     def load(self, data: bytes, filename: str) -> bool:
         """Read an uploaded file (its bytes and name); fill the channel choices. False, with a message, if refused."""
         self._alert.visible, self.message = False, ""
         suffix = Path(filename or "").suffix.lower()
         if len(data) > UPLOAD_LIMIT_BYTES:
-            self._refuse(f"{filename}: {len(data) / 2**20:.1f} MiB is more than the upload limit of "
-                         f"{UPLOAD_LIMIT_BYTES / 2**20:.0f} MiB")
-            return False
+            return self._refuse_upload(f"{filename}: {len(data) / 2**20:.1f} MiB is more than the upload limit of "
+                                       f"{UPLOAD_LIMIT_BYTES / 2**20:.0f} MiB")
         if suffix not in FORMATS:
-            self._refuse(f"{filename}: unknown format {suffix!r}; one of {', '.join(sorted(FORMATS))}")
-            return False
+            return self._refuse_upload(f"{filename}: unknown format {suffix!r}; one of {', '.join(sorted(FORMATS))}")
         try:
             with tempfile.TemporaryDirectory(prefix="gearviz-upload-") as tmp:
                 path = Path(tmp) / ("record" + suffix)
                 path.write_bytes(data)
                 rec = read_record(path, None, self._fs.value or None, max_bytes=UPLOAD_LIMIT_BYTES)
         except InputError as e:
-            self._refuse(str(e).replace("record" + suffix, filename))
-            return False
+            return self._refuse_upload(str(e).replace("record" + suffix, filename))
         except Exception as e:  # noqa: BLE001 - the page must never see a traceback
             log.exception("measured record upload failed")
-            self._refuse(f"{filename} could not be read ({type(e).__name__})")
-            return False
+            return self._refuse_upload(f"{filename} could not be read ({type(e).__name__})")
         rec = Record(name=filename, fmt=rec.fmt, t=rec.t, fs=rec.fs, channels=rec.channels,
                      time_from_file=rec.time_from_file)
         self._record = rec
@@ -158,7 +164,8 @@ class MeasuredPanel(pn.viewable.Viewer):
         """Analyse the loaded record with the chosen options; False, with a message, if refused."""
         rec = self._record
         if rec is None:
-            self._refuse("upload a record first")
+            if not self._alert.visible:         # a refused upload's message stays until another file is tried
+                self._refuse("upload a record first")
             return False
         self._alert.visible, self.message = False, ""
         tach = None if self._tach.value == NO_TACH else self._tach.value

@@ -169,6 +169,22 @@ PLOT_OF = """(name) => { const d = Bokeh.documents[0]; if (!d) return null;
   } return null; }"""
 
 
+def test_a_refused_upload_forgets_the_file_before_it(state: SessionState, tmp_path: Path) -> None:
+    """A refused upload keeps its message through *analyse*, which does not analyse the file loaded before it; the
+    record analysed earlier stays on screen under its own name. A binary file is refused as not text."""
+    p = MeasuredPanel(state)
+    p.__panel__()
+    assert p.load(_csv(tmp_path / "rig.csv").read_bytes(), "rig.csv") and p.run(), p.message
+    first = p.analysis
+    junk = bytes(range(256)) * 40
+    assert not p.load(junk, "junk.csv")
+    assert "junk.csv: the first line is not text" in p.message and "\x00" not in p.message, p.message
+    assert not p.run() and "junk.csv" in p.message           # the refusal stays; nothing analysed
+    assert p.analysis is first and "rig.csv" in p._info.object and p._go.disabled
+    assert not p.load(b"0.0,1.0,0\n0.1,2.0,0\n", "nohead.csv")   # no header: refused, never a lost first row
+    assert "header of column names" in p.message
+
+
 @pytest.mark.ui
 @pytest.mark.screenshots
 def test_browser_record_in_the_models_views_and_removed(app_url: str, page, tmp_path: Path) -> None:
