@@ -178,9 +178,9 @@ def test_a_refused_upload_forgets_the_file_before_it(state: SessionState, tmp_pa
     first = p.analysis
     junk = bytes(range(256)) * 40
     assert not p.load(junk, "junk.csv")
-    assert "junk.csv: the first line is not text" in p.message and "\x00" not in p.message, p.message
+    assert "junk.csv: the first line" in p.message and "binary file" in p.message and "\x00" not in p.message
     assert not p.run() and "junk.csv" in p.message           # the refusal stays; nothing analysed
-    assert p.analysis is first and "rig.csv" in p._info.object and p._go.disabled
+    assert p.analysis is first and "rig\\.csv" in p._info.object and p._go.disabled      # (Markdown-escaped)
     assert not p.load(b"0.0,1.0,0\n0.1,2.0,0\n", "nohead.csv")   # no header: refused, never a lost first row
     assert "header of column names" in p.message
 
