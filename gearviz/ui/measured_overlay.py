@@ -34,7 +34,7 @@ from bokeh.models import Legend, LegendItem, LinearAxis, Range1d
 from ..signals import SIGNAL_LABELS as _SIGNAL_LABELS
 from ..signals import amplitude_spectrum, order_spectrum
 from .figures import hover, padded, set_range
-from .text import tip
+from .text import md, tip
 
 if TYPE_CHECKING:
     from ..ordertrack import Analysis
@@ -73,6 +73,25 @@ class Position:
     median: float
     low: float
     high: float
+    conditions: tuple[tuple[str, float], ...] = ()
+    """The model's conditions and their damage labels (to say the estimate in words)."""
+
+    def in_words(self) -> str:
+        """Where the estimate sits among the model's conditions: "at 'severe'" (within 2 % of the label range of
+        it), else "between 'moderate' (0.233) and 'severe' (0.583)", or beyond the first or last."""
+        if not self.conditions or not math.isfinite(self.median):
+            return ""
+        conds = sorted(self.conditions, key=lambda c: c[1])
+        span = (conds[-1][1] - conds[0][1]) or 1.0
+        name, lab = min(conds, key=lambda c: abs(c[1] - self.median))
+        if abs(lab - self.median) <= 0.02 * span:
+            return f"at '{md(name)}' (label {lab:.3g})"
+        below = [c for c in conds if c[1] < self.median]
+        above = [c for c in conds if c[1] > self.median]
+        if below and above:
+            (n0, l0), (n1, l1) = below[-1], above[0]
+            return f"between '{md(n0)}' ({l0:.3g}) and '{md(n1)}' ({l1:.3g}), nearer '{md(name)}'"
+        return f"beyond '{md(name)}' ({lab:.3g})"
 
     @property
     def used(self) -> int:
@@ -84,8 +103,12 @@ class Position:
         if not self.used:
             return (f"No estimated position on the model's damage scale: none of the record's values of the model's "
                     f"{len(self.features)} best-ranked scale-free features lies inside the model's range.")
-        return (f"**Estimated position on the model's damage scale: {self.median:.3g}** (spread {self.low:.3g}–"
-                f"{self.high:.3g} over {self.used} of {len(self.features)} features). How: for each of the model's "
+        words = self.in_words()
+        spread = (f"all {self.used} features agree" if self.used > 1 and self.high - self.low <= 1e-9 * max(
+            1.0, abs(self.median)) else f"spread {self.low:.3g}–{self.high:.3g} over {self.used} of "
+            f"{len(self.features)} features")
+        return (f"**Estimated position on the model's damage scale: {self.median:.3g}"
+                + (f", {words}" if words else "") + f"** ({spread}). How: for each of the model's "
                 f"best-ranked scale-free features ({', '.join(self.features)}), the damage label at which the model's "
                 "curve through its conditions first reaches the record's value; the median of those, with their range.")
 
@@ -130,7 +153,8 @@ def _estimate(values: np.ndarray, res: StudyResult) -> Position:
     vals = np.asarray([float(values[i]) for i in idx])
     per, med, lo, hi = damage_position(res.mean_features[idx], np.asarray(res.labels, dtype=float), vals)
     return Position(features=tuple(s.feature for s in free), values=tuple(float(v) for v in vals),
-                    per_feature=tuple(float(p) for p in per), median=med, low=lo, high=hi)
+                    per_feature=tuple(float(p) for p in per), median=med, low=lo, high=hi,
+                    conditions=tuple((c.name, float(v)) for c, v in zip(res.scenario.conditions, res.labels, strict=True)))
 
 
 # ---------------------------------------------------------------------------------------------------
