@@ -38,6 +38,7 @@ from ._panel_compat import (
 )
 from .downloads import features_csv, ranking_csv  # re-exported: the CSV downloads live in downloads.py
 from .history_controls import undo_redo_buttons
+from .messages import humanise
 from .page_shim import NARROW_CSS, attach_page_script
 from .pit_editor import PitEditor
 from .player import PropagationPlayer
@@ -135,7 +136,8 @@ def session_state(link: str | None = None) -> SessionState:
         problem = state.error
         state.submit(Scenario())
     if problem:
-        state.error = f"the link's scenario could not be used ({problem}); showing the default scenario"
+        state.error = f"the link's scenario could not be used ({humanise(problem)}); showing the default scenario"
+        state.origin = "link"
     return state
 
 
@@ -253,6 +255,8 @@ def _status_text(state: SessionState) -> str:
         sc = res.scenario
         noise = "no noise" if sc.snr_db is None else f"SNR {sc.snr_db:g} dB × {sc.seeds} seed(s)"
         what = f" · {len(sc.conditions)} conditions · ζ = {sc.zeta:g} · {noise}"
+    if state.error and state.origin == "link":     # nothing was changed yet: the link itself was not usable
+        return f"the link could not be used (see the message); showing the default scenario{what}"
     if state.error:
         return f"last change refused (see the message); showing the last valid scenario{what}"
     return f"ok: {state.status or 'ready'}{what}"

@@ -1,5 +1,5 @@
-"""The propagation player (issue 12 item 11): steps through the health conditions (perfect → slight → moderate →
-severe), setting ``state.focus`` to the one shown, so the views emphasise it, and the pit editor's condition with it;
+"""The propagation player: steps through the health conditions (perfect → slight → moderate → severe by default),
+setting ``state.focus`` to the one shown, so the views emphasise it, and the pit editor's condition with it;
 the stop "all" sets ``focus = ''`` (every condition alike).
 
 A Panel ``DiscretePlayer`` (plain Bokeh model; the server only sees a new value per step), its options following
@@ -14,6 +14,7 @@ import panel as pn
 import param
 
 from .state import SessionState
+from .text import PlainText
 
 __all__ = ["PropagationPlayer", "ALL"]
 
@@ -34,12 +35,19 @@ class PropagationPlayer:
             value=state.focus if state.focus in self._names else ALL, interval=interval_ms, loop_policy="once",
             show_loop_controls=False, visible_buttons=["first", "previous", "pause", "play", "next", "last"],
             show_value=True, value_align="start", css_classes=["gv-player"], width=280, margin=(0, 10))
+        self.note = PlainText(value=self._note_text(), margin=(0, 10), sizing_mode="stretch_width",
+                              styles={"color": "#555", "font-size": "12px"}, css_classes=["gv-player-note"])
         self.widget.param.watch(self._on_step, ["value"])
         state.param.watch(self._on_scenario, ["scenario"])
         state.param.watch(self._on_focus, ["focus"])
 
     def _condition_names(self) -> list[str]:
         return [c.name for c in self.state.scenario.conditions]
+
+    def _note_text(self) -> str:
+        names = self._names
+        path = " → ".join(names) if len(names) <= 4 else f"{names[0]} → … → {names[-1]} ({len(names)} conditions)"
+        return f"{path}: the views emphasise the condition shown and the pit editor edits it; all: every condition alike"
 
     def _on_step(self, event: Any) -> None:
         name = event.new
@@ -61,12 +69,9 @@ class PropagationPlayer:
         self._names = names
         value = self.widget.value if self.widget.value in names else ALL
         self.widget.param.update(options=[ALL, *names], value=value)
+        self.note.value = self._note_text()
         if self.state.focus and self.state.focus not in names:
             self.state.focus = ""
 
     def __panel__(self) -> pn.viewable.Viewable:
-        note = pn.widgets.StaticText(
-            value="<span style='color:#555;font-size:12px'>perfect → severe: the views emphasise the condition "
-                  "shown and the pit editor edits it; <i>all</i>: every condition alike</span>", margin=(0, 10),
-            sizing_mode="stretch_width")
-        return pn.Column(self.widget, note, css_classes=["gv-player-box"], sizing_mode="stretch_width")
+        return pn.Column(self.widget, self.note, css_classes=["gv-player-box"], sizing_mode="stretch_width")

@@ -115,6 +115,7 @@ def test_scenario_link_refused_or_broken(page, app_url, payload):
         page.goto(app_url + "?s=" + urllib.parse.quote(link), timeout=LOAD_TIMEOUT)
         wait_sources(page, ["strip:source", "eq10:source"])
         shown(page, "Link not used", ".gv-error")
+        shown(page, "the link could not be used", ".gv-status")     # nothing was changed: no "change refused"
         inert(page)
 
 
