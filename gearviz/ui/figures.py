@@ -27,6 +27,7 @@ from bokeh.models import (
     ColumnDataSource,
     CustomJS,
     DataRange1d,
+    FixedTicker,
     GlyphRenderer,
     HoverTool,
     Model,
@@ -159,11 +160,14 @@ def plain_figure(title: str, height: int, x_label: str | None, y_label: str | No
 
 def angle_figure(state: SessionState, title: str, height: int, y_label: str | None, *, x_label: bool = True,
                  z: int = 19, **kw: Any) -> figure:
-    """A figure on the session's shared pinion-angle axis, one x tick per mesh period (``360/z`` deg)."""
+    """A figure on the session's shared pinion-angle axis: labelled ticks every 90 deg (readable at any width), a
+    minor tick and a light grid line at every mesh period (``360/z`` deg), where one tooth enters mesh."""
     fig = plain_figure(title, height, ANGLE_LABEL if x_label else None, y_label, x_range=angle_range(state),
                        **ANGLE_BORDERS, **kw)
-    fig.xaxis.ticker = [360.0 * j / z for j in range(z + 1)]
+    fig.xaxis.ticker = FixedTicker(ticks=[0.0, 90.0, 180.0, 270.0, 360.0],
+                                   minor_ticks=[360.0 * j / z for j in range(z + 1)])
     fig.xaxis.formatter = PrintfTickFormatter(format="%.0f")
+    fig.xgrid.minor_grid_line_color = "#e5e5e5"
     return fig
 
 
