@@ -22,15 +22,17 @@ ONE_PIT_TOOTH = 9
 
 
 def one_pit_scenario() -> Scenario:
-    """perfect; one pit (radius 1 mm, depth 1 mm, mid-face on the pitch line of tooth 10); the same pit 2 mm deep."""
+    """perfect; one pit (radius 1 mm, depth 1 mm, mid-face on the pitch line of tooth 10); the same pit 2 mm deep.
+    The damage labels are the depths (0, 1, 2 mm), so the ranking correlates the features with the depth."""
     geo = derive()
     healthy = PitLayout.healthy(geo.pinion.Z)
 
     def pit(depth_mm: float) -> PitLayout:
         p = Pit(u_mm=geo.pinion.pitch_height * 1e3, z_mm=geo.L * 1e3 / 2, radius_mm=1.0, depth_mm=depth_mm)
         return healthy.with_tooth(ONE_PIT_TOOTH, (p,))
-    return Scenario(conditions=(Condition("perfect", healthy), Condition("one pit", pit(1.0)),
-                                Condition("2 mm deep", pit(2.0))))
+    # labels: the pit's depth in mm (both pitted conditions have the same pitted area, which cannot rank them)
+    return Scenario(conditions=(Condition("perfect", healthy, 0.0), Condition("one pit", pit(1.0), 1.0),
+                                Condition("2 mm deep", pit(2.0), 2.0)))
 
 
 def steps() -> list[tuple[str, Scenario | None, dict[str, str]]]:
@@ -38,8 +40,7 @@ def steps() -> list[tuple[str, Scenario | None, dict[str, str]]]:
     one = one_pit_scenario()
     return [
         ("1-pits", None, {"tab": "teeth", "cond": "severe", "tooth": "4"}),
-        ("2-one-pit", one, {"tab": "teeth", "cond": "one pit", "tooth": str(ONE_PIT_TOOTH + 1), "diff": "1",
-                             "focus": "one pit"}),
+        ("2-one-pit", one, {"tab": "teeth", "cond": "one pit", "tooth": str(ONE_PIT_TOOTH + 1), "diff": "1"}),
         ("3-vibration", None, {"tab": "teeth", "signal": "raw", "focus": "severe"}),
         ("4-spectrum", None, {"tab": "spectrum", "signal": "raw", "h": "1", "unit": "order"}),
         ("5-features", None, {"tab": "ranking"}),
