@@ -20,8 +20,13 @@ __all__ = ["md", "tip", "PlainText", "MAX_SHOWN"]
 #: The most characters of one user string that a message shows (a 1 MB name must not become a 1 MB page).
 MAX_SHOWN = 200
 
-# CommonMark's backslash escapes: every ASCII punctuation character may be escaped, and then is literal text
-_MD_PUNCT = re.compile(r"([\\`*_{}\[\]()#+\-.!|~<>&\"'=:$])")
+# the characters that start markup inside a line (HTML and entities, emphasis, code, links and images through their
+# brackets, strikethrough, math, a heading's #): each backslash-escaped, which CommonMark shows as the character
+_MD_PUNCT = re.compile(r"([\\`*_\[\]<>&~$#|])")
+# what markdown-it's linkify and the block rules would still read: a URL scheme, a dot inside a word ("evil.com",
+# "www.x", "a@b.org": a fuzzy link; not in a number), a leading "-", "+", "1." or "1)" (a list)
+_AUTOLINK = re.compile(r"(?i)\b(?:https?|ftp|mailto|javascript|vbscript|data|file):|(?<=[^\W\d])\.(?=\w)|(?<=\w)\.(?=[^\W\d])")
+_LIST_START = re.compile(r"^(\s*\d*)((?<=\d)[.)]|(?<!\d)[-+])(?=\s|$)")
 
 
 def _cut(text: str) -> str:
@@ -32,7 +37,9 @@ def md(value: Any) -> str:
     """``value`` as literal text inside a Markdown text: no HTML, no link, no emphasis, no line break; long strings
     are cut to :data:`MAX_SHOWN` characters (with the full length said)."""
     text = _cut(" ".join(str(value).split()))   # newlines and tabs as spaces: a message stays one paragraph
-    return _MD_PUNCT.sub(r"\\\1", text)
+    text = _MD_PUNCT.sub(r"\\\1", text)
+    text = _AUTOLINK.sub(lambda m: m.group(0)[:-1] + "\\" + m.group(0)[-1], text)   # no bare URL becomes a link
+    return _LIST_START.sub(lambda m: m.group(1) + "\\" + m.group(2), text)        # nor a leading "-" a list
 
 
 def tip(value: Any) -> str:

@@ -178,7 +178,7 @@ def test_04_an_invalid_pit_shows_a_message_and_leaves_the_plots(dash):
     # 1) a radius that leaves the flank, typed into the table
     cell = pg.locator(".gv-pit-table .tabulator-row").first.locator(".tabulator-cell[tabulator-field='radius_mm']")
     cell.click()
-    editor = pg.locator(".gv-pit-table .tabulator-cell input[type=number]").first
+    editor = pg.locator(".gv-pit-table .tabulator-cell[tabulator-field='radius_mm'] input").first
     editor.fill("5")
     editor.press("Enter")
     wait_until(lambda: "Pit edit refused" in deep_text(pg, ".gv-pit-error"), 20, "the refusal message")

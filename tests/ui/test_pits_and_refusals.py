@@ -114,7 +114,7 @@ def _refused_radius(pg, cell, text: str, expect: str) -> str:
     """Type ``text`` as the radius in ``cell`` of the pit table; the refusal's text (once it holds ``expect``), after
     the table has gone back to the accepted 1 mm."""
     cell.click()
-    editor = pg.locator(".gv-pit-table .tabulator-cell input[type=number]").first
+    editor = pg.locator(".gv-pit-table .tabulator-cell[tabulator-field='radius_mm'] input").first
     editor.fill(text)
     editor.press("Enter")
     wait_until(lambda: expect in deep_text(pg, ".gv-pit-error"), 20, f"the refusal of a {text} mm pit")
