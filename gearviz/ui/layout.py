@@ -26,15 +26,12 @@ from panel.io.document import unlocked
 
 from ..errors import InputError, excerpt
 from ..pipeline import Scenario
-from ._panel_compat import (
+from .compat import (
     OfflineVanilla,
-    leave_out_mathjax,
+    apply_page_entries,
     local_styles_for_detached_models,
     one_model_walk,
-    plain_text_tooltips,
-    serialise_without_reading_defaults,
     serve_own_stylesheets,
-    walk_models_without_reading_defaults,
 )
 from .downloads import features_csv, ranking_csv  # re-exported: the CSV downloads live in downloads.py
 from .history_controls import undo_redo_buttons
@@ -49,13 +46,10 @@ from .views import SpectrumView, StiffnessView, WaveformView
 
 log = logging.getLogger("gearviz.ui")
 
-# The dashboard's Markdown holds no LaTeX: no MathJax bundle with its pages (gearviz/ui/_panel_compat.py).
-leave_out_mathjax()
-# A plain-text field description is its tooltip's text, not one more HTML model per field (_panel_compat.py).
-plain_text_tooltips()
-# Bokeh serialises and walks a page without computing the defaults it leaves out (same document; _panel_compat.py).
-serialise_without_reading_defaults()
-walk_models_without_reading_defaults()
+# The Panel/Bokeh internals the pages lean on, each applied only on verified versions after a self-check
+# (no MathJax bundle, plain-text tooltips, serialisation and model walk without unused defaults, ...;
+# gearviz/ui/compat, docs/internals.md; GEARVIZ_COMPAT=off keeps Panel's and Bokeh's own behaviour).
+apply_page_entries()
 
 __all__ = ["encode_scenario", "decode_scenario", "session_state", "Dashboard", "build_dashboard", "serve", "features_csv",
            "ranking_csv", "HELP", "MAX_LINK_BYTES"]
@@ -411,7 +405,7 @@ def _one_patch(fn: Callable[[], None]) -> Callable[[], None]:
 
 def serve(page: Dashboard) -> None:
     """Add ``page.template`` to the session's document (``.servable()``) with one model-graph walk for the whole page
-    (:func:`~gearviz.ui._panel_compat.one_model_walk`), and tie the session state to the session."""
+    (:func:`~gearviz.ui.compat.one_model_walk`), and tie the session state to the session."""
     doc = pn.state.curdoc
     if doc is None:
         page.template.servable()

@@ -1,5 +1,5 @@
 """The page-side script and style sheet of the dashboard: keyboard use of the tab headers, the undo/redo shortcuts,
-and the layout on narrow screens (issue 12 items 6, 9, 11).
+and the layout on narrow screens.
 
 * **Tab headers.** Bokeh's ``Tabs`` headers react to the mouse only (and, in Panel's tabs, are not in the Tab
   order). The script puts them in it (``tabIndex = 0``) and, with one ``keydown`` listener on the page, makes
@@ -114,8 +114,16 @@ document.addEventListener('keydown', (ev) => {{
 """
 
 
-def attach_page_script(doc: Any) -> None:
-    """Run :data:`PAGE_JS` once the page's Bokeh document is ready (Bokeh's ``document_ready`` event)."""
+def attach_page_script(doc: Any) -> bool:
+    """Run :data:`PAGE_JS` once the page's Bokeh document is ready (Bokeh's ``document_ready`` event), if the
+    ``page_script`` entry of :mod:`gearviz.ui.compat` is applied (Vanilla's page and BokehJS's class names as the
+    script expects them); whether it was attached. Without it the page is Panel's own: mouse-only tab headers,
+    and on a narrow screen the sidebar open over the main area (the ☰ button still closes it)."""
     from bokeh.models import CustomJS
 
+    from .compat import page_script_allowed
+
+    if not page_script_allowed():
+        return False
     doc.js_on_event("document_ready", CustomJS(code=PAGE_JS))
+    return True

@@ -19,18 +19,20 @@ def _build_one_page() -> None:
     from bokeh.document import Document
     from panel.io.state import set_curdoc
 
+    from gearviz.ui.compat import one_model_walk
+
     doc = Document()
     with set_curdoc(doc):
         page = layout.build_dashboard(layout.session_state())
-        with doc.models.freeze():
+        with one_model_walk(doc):
             page.template.server_doc(doc)
     doc.to_json()
 
 
 _build_one_page()
 
-# a burst of arrivals spread over the processes of --num-procs (gearviz/ui/_panel_compat.py)
-from gearviz.ui._panel_compat import accept_one_connection_per_wakeup  # noqa: E402
+# a burst of arrivals spread over the processes of --num-procs (Tornado's accept batch: gearviz/ui/compat, guarded)
+from gearviz.ui.compat import accept_one_connection_per_wakeup  # noqa: E402
 
 accept_one_connection_per_wakeup()
 

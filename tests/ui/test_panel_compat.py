@@ -1,31 +1,42 @@
-"""The Panel internals gearviz leans on (gearviz/ui/_panel_compat.py) still behave as it assumes."""
+"""The Panel, Bokeh and Tornado internals gearviz leans on (gearviz/ui/compat) still behave as it assumes: each
+replacement against the upstream function it replaces, on a whole dashboard page where it matters. The guard
+around them is tested in tests/ui/test_compat_registry.py."""
 
 from __future__ import annotations
 
 import panel as pn
+import pytest
 from bokeh.document import Document
 from bokeh.models import ImportedStyleSheet
+from panel.io.resources import CDN_DIST
 
-from gearviz.ui._panel_compat import (
-    PANEL_USE_MATHJAX,
-    OfflineVanilla,
-    accept_one_connection_per_wakeup,
-    cdn_prefix,
-    leave_out_mathjax,
-    one_model_walk,
-    serialise_without_reading_defaults,
-    serve_own_stylesheets,
-    walk_models_without_reading_defaults,
-)
+from gearviz.ui import compat
+from gearviz.ui.compat import OfflineVanilla, one_model_walk
+from gearviz.ui.compat import bokeh_defaults as bk
+from gearviz.ui.compat import panel_patches as pp
+from gearviz.ui.compat import server_and_page as srv
 
+
+@pytest.fixture(autouse=True)
+def upstream_first():
+    """Each test starts from Panel's and Bokeh's own functions and leaves the registry as it found it (the tests
+    apply the replacements directly, beside the registry)."""
+    before = [e.name for e in compat.entries() if e.applied]
+    compat.restore_all()
+    yield
+    for e in compat.entries():
+        if e.restore is not None:
+            e.restore()
+        e.applied = False
+    compat.apply_all(before)
 
 def test_style_sheets_are_rewritten_from_the_cdn_to_this_server():
     doc = Document()
     col = pn.Column(pn.widgets.Button(label="x"), pn.pane.Markdown("y"))
     doc.add_root(col.get_root(doc))
     sheets = [s for r in doc.roots for s in r.select({"type": ImportedStyleSheet})]
-    assert sheets and any(s.url.startswith(cdn_prefix()) for s in sheets), "Panel no longer writes CDN URLs"
-    serve_own_stylesheets(doc)
+    assert sheets and any(s.url.startswith(CDN_DIST) for s in sheets), "Panel no longer writes CDN URLs"
+    pp.own_stylesheets(doc)
     urls = [s.url for r in doc.roots for s in r.select({"type": ImportedStyleSheet})]
     assert urls and not any("cdn.holoviz.org" in u for u in urls), urls
     assert all(u.startswith("static/extensions/panel/") for u in urls if "panel" in u), urls
@@ -44,8 +55,11 @@ def test_tornado_reads_its_accept_batch_size_from_the_module_global():
     assert "range(_DEFAULT_BACKLOG)" in src, "Tornado changed how many connections it accepts per wake-up"
     old = tornado.netutil._DEFAULT_BACKLOG
     try:
-        accept_one_connection_per_wakeup()
+        srv.apply_accept()
+        srv.apply_accept()
         assert tornado.netutil._DEFAULT_BACKLOG == 1
+        srv.restore_accept()
+        assert tornado.netutil._DEFAULT_BACKLOG == old
     finally:
         tornado.netutil._DEFAULT_BACKLOG = old
 
@@ -65,13 +79,17 @@ def test_mathjax_is_left_out_of_a_page_with_markdown():
     assert "_panel_use_mathjax(roots)" in inspect.getsource(res.bundle_resources), \
         "Panel no longer decides on MathJax by panel.io.resources._panel_use_mathjax"
     doc = _markdown_doc()
-    assert PANEL_USE_MATHJAX(doc.roots), "Panel no longer adds MathJax for a Markdown pane: leave_out_mathjax can go"
+    theirs = pp.panel_use_mathjax()
+    assert theirs(doc.roots), "Panel no longer adds MathJax for a Markdown pane: the no_mathjax entry can go"
     old = res._panel_use_mathjax
     try:
-        res._panel_use_mathjax = PANEL_USE_MATHJAX
+        res._panel_use_mathjax = theirs
         with_it = res.bundle_resources(doc.roots, res.Resources(mode="server"))
-        leave_out_mathjax()
+        pp.restore_mathjax()
+        pp.apply_mathjax()
         without = res.bundle_resources(doc.roots, res.Resources(mode="server"))
+        pp.restore_mathjax()
+        assert res._panel_use_mathjax is theirs
     finally:
         res._panel_use_mathjax = old
     assert any("mathjax" in str(f).lower() for f in with_it.js_files), "the bundle no longer names MathJax"
@@ -83,6 +101,7 @@ def test_offline_template_has_vanillas_files_without_the_web_font():
     assert any("fonts.googleapis.com" in u for u in vanilla._resources["css"].values()), \
         "Vanilla no longer loads a web font: OfflineVanilla can go"
     theirs = vanilla().resolve_resources(cdn=False)
+    pp.apply_vanilla()
     ours = OfflineVanilla().resolve_resources(cdn=False)
     assert not any("googleapis" in u for u in ours["css"].values()), ours["css"]
     assert ours["css"] == {k: u for k, u in theirs["css"].items() if "googleapis" not in u}
@@ -107,8 +126,6 @@ def test_a_detached_model_is_updated_with_this_servers_style_sheets(monkeypatch)
 
     import panel.reactive
 
-    from gearviz.ui._panel_compat import local_styles_for_detached_models
-
     src = inspect.getsource(panel.reactive.Reactive._get_properties)
     assert "dist_url = CDN_DIST" in src, "Panel changed its style-sheet fallback"
     monkeypatch.setattr(panel.reactive, "CDN_DIST", panel.reactive.CDN_DIST)   # restored after the test
@@ -116,20 +133,19 @@ def test_a_detached_model_is_updated_with_this_servers_style_sheets(monkeypatch)
     model = md.get_root(None)                       # no document, as a pane on a hidden tab
     before = [s.url for s in model.stylesheets if isinstance(s, ImportedStyleSheet)]
     assert any("cdn.holoviz.org" in u for u in before), before
-    local_styles_for_detached_models()
+    pp.apply_detached()
     md.object = "b"
     after = [s.url for s in md.get_root(None).stylesheets if isinstance(s, ImportedStyleSheet)]
     assert after and not any("cdn.holoviz.org" in u for u in after), after
+    pp.restore_detached()
 
 
 def test_a_plain_text_description_is_its_tooltips_text_and_markup_keeps_panels_rendering():
     from bokeh.models import Tooltip
     from bokeh.models.dom import HTML
 
-    from gearviz.ui._panel_compat import plain_text_tooltips
-
-    plain_text_tooltips()
-    plain_text_tooltips()                       # idempotent: wrapped once
+    pp.apply_tooltips()
+    pp.apply_tooltips()                         # idempotent: wrapped once
     doc = Document()
     text = "Module m [mm], range [0.5, 20]; Code name: module_mm (1…Z1, f_m·h < f_s/2)"
     tip = pn.widgets.TextInput(label="m", description=text).get_root(doc).description
@@ -151,14 +167,12 @@ def test_serialising_without_reading_defaults_returns_what_bokeh_returns_for_eve
     from bokeh.core.has_props import HasProps
     from bokeh.themes import Theme
 
-    import gearviz.ui._panel_compat as compat
     from gearviz.ui.layout import build_dashboard, session_state
 
-    serialise_without_reading_defaults()
-    serialise_without_reading_defaults()                       # a second call does not wrap the first
-    bokeh_own = compat.BOKEH_QUERY_PROPERTIES
-    assert bokeh_own is not None and not getattr(bokeh_own, "_gearviz_skip_defaults", False)
-    assert getattr(HasProps.query_properties_with_values, "_gearviz_skip_defaults", False)
+    bk.apply_serialise()
+    bk.apply_serialise()                                       # a second call does not wrap the first
+    bokeh_own = bk.bokeh_query_properties()
+    assert bokeh_own.__module__ == "bokeh.core.has_props" and HasProps.query_properties_with_values is not bokeh_own
     doc = Document()
     with pn.io.server.set_curdoc(doc):
         page = build_dashboard(session_state(None))
@@ -189,7 +203,7 @@ def test_a_required_property_left_unset_still_fails_serialisation():
     from bokeh.core.property.descriptors import UnsetValueError
     from bokeh.core.property.singletons import Undefined
 
-    serialise_without_reading_defaults()
+    bk.apply_serialise()
     sheet = ImportedStyleSheet()                                 # url is required and has no default
     with pytest.raises(UnsetValueError):
         sheet.query_properties_with_values(_serialised, include_defaults=False)
@@ -201,13 +215,12 @@ def test_the_model_walk_without_reading_defaults_finds_the_models_bokehs_walk_fi
     from bokeh.model import util
     from bokeh.models import Plot
 
-    import gearviz.ui._panel_compat as compat
     from gearviz.ui.layout import build_dashboard, session_state
 
-    walk_models_without_reading_defaults()
-    walk_models_without_reading_defaults()                     # a second call does not wrap the first
-    ours, bokeh_own = util.visit_immediate_value_references, compat.BOKEH_VISIT_REFERENCES
-    assert getattr(ours, "_gearviz_skip_defaults", False) and not getattr(bokeh_own, "_gearviz_skip_defaults", False)
+    bk.apply_walk()
+    bk.apply_walk()                                            # a second call does not wrap the first
+    ours, bokeh_own = util.visit_immediate_value_references, bk.bokeh_visit_references()
+    assert bokeh_own.__module__ == "bokeh.model.util" and ours.__module__ == bk.__name__
     doc = Document()
     kinds = set()
     with pn.io.server.set_curdoc(doc):
@@ -231,3 +244,13 @@ def test_the_model_walk_without_reading_defaults_finds_the_models_bokehs_walk_fi
         ours(model, seen["ours"].append)
         bokeh_own(model, seen["bokeh"].append)
         assert sorted(m.id for m in seen["ours"]) == sorted(m.id for m in seen["bokeh"]) and seen["bokeh"]
+
+
+def test_the_measured_overlays_attributes_on_a_view_are_not_panels_or_params():
+    """measured_overlay.py keeps its parts on gearviz's own view objects (``_measured``, ``_measured_attach``): not
+    an upstream internal, as long as Panel and param use neither name."""
+    import param
+
+    for cls in (pn.viewable.Viewer, param.Parameterized, pn.viewable.Viewable):
+        for name in ("_measured", "_measured_attach"):
+            assert not any(name in vars(k) for k in cls.__mro__), (cls, name)
