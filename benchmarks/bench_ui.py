@@ -1,6 +1,6 @@
 """Dashboard timings measured in the browser (Debian's Chromium via Playwright), not a test.
 
-    python benchmarks/bench_ui.py [--repeat 9] [--starts 3] [--no-warm]
+    python benchmarks/bench_ui.py [--repeat 9] [--starts 3] [--no-warm] [--compat on|off|ENTRY,ENTRY…]
 
 1. **first full render**: the server is started as the README does (``panel serve app.py --warm``, 127.0.0.1,
    random port; ``--warm`` imports everything and computes the default scenario before the server listens).
@@ -25,6 +25,9 @@ Each change is timed two ways:
   data. The poll runs between the page's tasks, so it depends on how the update is split: a result sent as one
   message is applied and painted in one task before the poll can run, a result sent as several messages lets the
   poll see the first data before the rest is received or painted. Kept for comparison with docs/notes.md.
+
+``--compat`` sets ``GEARVIZ_COMPAT`` for the servers (gearviz/ui/compat, docs/internals.md): ``off`` measures Panel's
+and Bokeh's own behaviour throughout.
 
 Server-side compute time of each change (``updated in … ms`` in the status line) is printed beside it.
 Each server is killed by its PID.
@@ -193,7 +196,10 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=9, help="changes of each kind (default 9)")
     ap.add_argument("--starts", type=int, default=3, help="fresh servers for the first render (default 3)")
     ap.add_argument("--no-warm", action="store_true", help="serve without --warm (imports paid by the first page)")
+    ap.add_argument("--compat", default="on", help="GEARVIZ_COMPAT of the servers: on (default), off, or entries to switch off")
     args = ap.parse_args()
+    os.environ["GEARVIZ_COMPAT"] = args.compat          # inherited by every server started below
+    print(f"GEARVIZ_COMPAT={args.compat}")
     from playwright.sync_api import sync_playwright
 
     log = open(ROOT / "bench-ui-serve.log", "w")  # noqa: SIM115
