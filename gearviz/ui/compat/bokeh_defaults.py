@@ -150,13 +150,9 @@ def _serialised(d: Any) -> bool:
     return d.serialized
 
 
-def _references(d: Any) -> bool:
-    return d.serialized and d.has_ref
-
-
 def check_serialise() -> str | None:
-    """The probe page serialised by Bokeh's function and by the replacement: same JSON, and the same answer for
-    every model (two queries, with and without undefined values, with a theme)."""
+    """The probe page serialised by Bokeh's function and by the replacement: same JSON, and the same values for
+    every model under a theme (theme values are sent like set ones)."""
     from bokeh.core.has_props import HasProps
     from bokeh.themes import Theme
 
@@ -175,14 +171,16 @@ def check_serialise() -> str | None:
         HasProps.query_properties_with_values = was  # type: ignore[method-assign]
     if got != want:
         return "the probe page serialises differently"
+    theme = doc.theme
     doc.theme = Theme(json={"attrs": {"Plot": {"min_border": 7}, "Title": {"text_font_size": "15px"}}})
-    for m in doc.models:
-        for query in (_serialised, _references):
-            for undefined in (False, True):
-                a = own(m, query, include_defaults=False, include_undefined=undefined)
-                b = mine(m, query, include_defaults=False, include_undefined=undefined)
-                if a.keys() != b.keys() or any(a[k] is not b[k] and a[k] != b[k] for k in a):
-                    return f"{type(m).__name__} queried differently"
+    try:
+        for m in doc.models:          # the whole matrix of queries is in tests/ui/test_panel_compat.py
+            a = own(m, _serialised, include_defaults=False)
+            b = mine(m, _serialised, include_defaults=False)
+            if a.keys() != b.keys() or any(a[k] is not b[k] and a[k] != b[k] for k in a):
+                return f"{type(m).__name__} queried differently"
+    finally:
+        doc.theme = theme
     return None
 
 

@@ -29,13 +29,22 @@ def probe_panel() -> Any:
     )
 
 
-def probe_document() -> Any:
-    """A fresh Document holding :func:`probe_panel` as its root."""
-    from bokeh.document import Document
+def probe_document(fresh: bool = False) -> Any:
+    """A Document holding :func:`probe_panel` as its root: one per process, shared by the self-checks (which
+    leave it as they found it), or a new one."""
+    global _SHARED
+    if fresh or _SHARED is None:
+        from bokeh.document import Document
 
-    doc = Document()
-    doc.add_root(probe_panel().get_root(doc))
-    return doc
+        doc = Document()
+        doc.add_root(probe_panel().get_root(doc))
+        if fresh:
+            return doc
+        _SHARED = doc
+    return _SHARED
+
+
+_SHARED: Any = None
 
 
 def document_json(doc: Any) -> str:
