@@ -41,6 +41,7 @@ def test_every_entry_is_documented_and_verified_on_the_installed_versions():
 
 
 def test_the_version_line_is_major_minor():
+    assert registry._release("3.9.0rc1") == (3, 9, 0) and registry._release("1.10.2.post1") == (1, 10, 2)
     assert registry._within("3.9.2", "3.9") and registry._within("3.9.0rc1", "3.9")
     assert not registry._within("3.10.0", "3.9") and not registry._within("4.0", "3.9")
     assert not registry._within("not installed", "3.9") and not registry._within("3.9.2", "")

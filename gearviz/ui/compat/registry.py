@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -109,13 +110,14 @@ def installed_versions(packages: Iterable[str]) -> dict[str, str]:
 
 
 def _release(v: str) -> tuple[int, ...]:
+    """The leading numbers of a version: ``3.9.0rc1`` → (3, 9, 0); ``not installed`` → ()."""
     nums = []
     for part in v.split("."):
-        digits = "".join(c for c in part if c.isdigit()) if part[:1].isdigit() else ""
-        if not digits:
+        m = re.match(r"\d+", part)
+        if not m:
             break
-        nums.append(int(digits))
-        if not part.isdigit():
+        nums.append(int(m.group(0)))
+        if m.end() < len(part):
             break
     return tuple(nums)
 
