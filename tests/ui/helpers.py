@@ -316,3 +316,15 @@ def gated_pipeline(base):
 
     Gated.__name__ = Gated.__qualname__ = f"Gated{base.__name__}"
     return Gated
+
+
+NAMES = ("perfect", "slight", "moderate", "severe")
+"""The default propagation's conditions."""
+
+
+def select_tooth(pg, condition: str, tooth: int) -> None:
+    """Pick the core's tooth ``tooth`` (0-based): the page numbers teeth 1…Z1, so its box shows tooth + 1."""
+    pg.locator(".gv-pit-condition select").select_option(condition)
+    wait_until(lambda: f"{condition}: " in deep_text(pg, ".gv-view-pits"), 20, f"condition {condition} selected")
+    set_input(pg, ".gv-pit-tooth", str(tooth + 1))
+    wait_until(lambda: cds(pg, "strip:source")["sel"][tooth] == 1, 20, f"tooth {tooth} selected")

@@ -11,7 +11,7 @@ import sys
 
 import pytest
 from conftest import ROOT, _free_port
-from test_dashboard import NAMES, cds, changed, figure_titles, open_dashboard, select_tooth, wait_sources, wait_until
+from helpers import NAMES, cds, changed, figure_titles, open_dashboard, select_tooth, wait_sources, wait_until
 
 from gearviz.geometry import derive
 from gearviz.ui import compat

@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 from helpers import (
     LOAD_TIMEOUT,
+    NAMES,
     cds,
     changed,
     click_tab,
@@ -27,6 +28,7 @@ from helpers import (
     no_traceback,
     open_dashboard,
     output,
+    select_tooth,
     set_input,
     settle,
     wait_sources,
@@ -41,7 +43,6 @@ from gearviz.ui.layout import decode_scenario, encode_scenario
 
 pytestmark = pytest.mark.ui
 
-NAMES = ("perfect", "slight", "moderate", "severe")
 
 
 # --------------------------------------------------------------------------------------------------
@@ -129,14 +130,6 @@ def tap_tooth(pg, tooth: int, z1: int = 19) -> None:
     """Click the middle of tooth ``tooth``'s box on the strip (its frame spans 0–360°)."""
     x, y, w, h = pg.evaluate(STRIP_FRAME)
     pg.mouse.click(x + w * (tooth + 0.5) / z1, y + h / 2)
-
-
-def select_tooth(pg, condition: str, tooth: int) -> None:
-    """Pick the core's tooth ``tooth`` (0-based): the page numbers teeth 1…Z1, so its box shows tooth + 1."""
-    pg.locator(".gv-pit-condition select").select_option(condition)
-    wait_until(lambda: f"{condition}: " in deep_text(pg, ".gv-view-pits"), 20, f"condition {condition} selected")
-    set_input(pg, ".gv-pit-tooth", str(tooth + 1))
-    wait_until(lambda: cds(pg, "strip:source")["sel"][tooth] == 1, 20, f"tooth {tooth} selected")
 
 
 def test_03_a_pit_changes_the_stiffness_only_in_its_tooths_mesh_periods(dash):

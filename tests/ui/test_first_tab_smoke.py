@@ -10,9 +10,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from helpers import cds, no_traceback, open_dashboard, wait_sources
-
-NAMES = ("perfect", "slight", "moderate", "severe")
+from helpers import NAMES, cds, no_traceback, open_dashboard, wait_sources
 
 pytestmark = pytest.mark.ui
 
