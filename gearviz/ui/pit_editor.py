@@ -185,9 +185,9 @@ class PitEditor(FigureView):
         self.put("flank", key, lambda: {c: col.to_numpy() for c, col in pits_frame(self._current_pits()).items()})
         sc = res.scenario
         cond = sc.conditions[self._cond_index()]
-        titles = ((self._strip_fig, f"Pinion teeth 1–{sc.geometry().pinion.Z} of '{cond.name}' (tap one to edit it; "
-                                    f"colour: pitted % of the "
-                                    f"{sc.flank_area_mm2:g} mm² flank)"), (self._flank_fig, self._flank_title(res)))
+        # short enough for a 900 px screen; the colour bar says what the colour is (pitted % of the flank)
+        titles = ((self._strip_fig, f"Teeth 1–{sc.geometry().pinion.Z} of '{cond.name}': tap one to edit it"),
+                  (self._flank_fig, self._flank_title(res)))
         for fig, title in titles:
             if fig.title.text != title:
                 fig.title.text = title
