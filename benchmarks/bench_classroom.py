@@ -445,7 +445,7 @@ class BokehStudent(Student):
         if kind == "zeta":
             v = self.zeta.value
             while float(v or "nan") == float(self.zeta.value or "nan") or v == self.zeta.value:
-                v = f"{self.rng.uniform(0.02, 0.15):.3f}"   # a text box since round 3 (typed text gets a message)
+                v = f"{self.rng.uniform(0.02, 0.15):.3f}"   # a text box (typed text gets a message)
             self.zeta.value = v
             return v
         if kind == "snr":
@@ -694,7 +694,7 @@ class LightStudent(Student):
             z = self.models[self.zeta]
             v = z.get("value")
             while v == z.get("value") or float(v or "nan") == float(z.get("value") or "nan"):
-                v = f"{self.rng.uniform(0.02, 0.15):.3f}"   # a text box since round 3
+                v = f"{self.rng.uniform(0.02, 0.15):.3f}"   # a text box
             z["value"] = v
             await self._change(self.zeta, "value", v)
             return v

@@ -6,7 +6,7 @@ Target: ``feature_matrix`` on four conditions of ~13 000-sample signals in ≤ 1
 
 It prints the median (and min / 90th percentile) over the repetitions; nothing is asserted. Then, side by side on
 the same stacked signals (the hot path of ``feature_matrix``), the hand-written kernels against the library calls
-they stand for (issue 10, point 4: a hand-written kernel stays only where it is at least 2x faster):
+they stand for (a hand-written kernel stays only where it is at least 2x faster):
 
 * order statistics F6 (trimmed mean), F10 (median absolute deviation), F11 (IQR): rank selection vs
   ``np.sort`` + ``np.percentile`` + ``np.median`` (and vs ``scipy.stats.trim_mean``/``median_abs_deviation``/``iqr``);
@@ -128,7 +128,7 @@ def _order_stats_scipy(x: np.ndarray, trim: float = features.TRIM_PROPORTION) ->
 
 
 def _average_ranks_loop(a: np.ndarray) -> np.ndarray:
-    """The hand-written average ranks gearviz had before issue 10 (a loop over rows)."""
+    """The hand-written average ranks gearviz had before (a loop over rows)."""
     order = np.argsort(a, axis=-1, kind="stable")
     srt = np.take_along_axis(a, order, axis=-1)
     n = a.shape[-1]

@@ -1,4 +1,4 @@
-"""Server memory over many session opens and closes (issue 11, point 5).
+"""Server memory over many session opens and closes.
 
     python benchmarks/bench_sessions_memory.py [--sessions 200] [--batch 10] [--serve-args "..."]
 

@@ -1,4 +1,4 @@
-"""The "↶ undo" / "↷ redo" buttons of the page header (issue 12 item 11): they call
+"""The "↶ undo" / "↷ redo" buttons of the page header: they call
 :meth:`~gearviz.ui.state.SessionState.undo` / :meth:`~gearviz.ui.state.SessionState.redo` and are disabled when
 there is nothing to undo or redo. Ctrl+Z and Ctrl+Shift+Z press them (gearviz/ui/page_shim.py)."""
 

@@ -1,5 +1,5 @@
 """"Top features now": the five best-ranked features of the result on screen and how they moved since the result
-before it (issue 12 item 10), for the first tab, so a pit edit shows its effect on the ranking at once.
+before it, for the first tab, so a pit edit shows its effect on the ranking at once.
 
 Nothing is computed: the list is ``state.result.ranking`` (sorted by |PCC|, docs/model.md §8), compared with the
 ranking of the previous result. It is drawn as text on a small Bokeh canvas whose data are rewritten only when

@@ -1,4 +1,4 @@
-"""The view in the link (issue 12 item 12): besides the scenario (``?s=``), the address bar holds what is shown, so a
+"""The view in the link: besides the scenario (``?s=``), the address bar holds what is shown, so a
 lecturer hands out one link per exercise.
 
 =========  ==================================================================  =============================

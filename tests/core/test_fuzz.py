@@ -1,4 +1,4 @@
-"""Property-based tests of input handling (issue 9): whatever a user, a JSON file, a link or a command line
+"""Property-based tests of input handling: whatever a user, a JSON file, a link or a command line
 holds, the outcome is a finite result or an InputError naming a field the user sees, within a time limit per
 case and under a memory limit. Bounded examples so that the suite takes about a minute."""
 

@@ -75,7 +75,7 @@ def test_param_class_bounds_and_geometry():
 
 
 def test_derive_defaults_are_the_schemas():
-    """One schema (issue 10, point 2): derive()'s keyword defaults are GearPair's parameter defaults."""
+    """One schema: derive()'s keyword defaults are GearPair's parameter defaults."""
     import inspect
 
     sig = inspect.signature(derive).parameters

@@ -85,7 +85,7 @@ def test_cli_rejects_non_numeric_snr(tmp_path):
 
 
 def test_cli_simulate_arrays_give_the_pipelines_features(tmp_path, outdir):
-    """One chain (issue 10, point 1): the arrays `gearviz simulate --out` writes for the four presets give
+    """One chain: the arrays `gearviz simulate --out` writes for the four presets give
     exactly the features of the same scenario through the pipeline (what `reproduce` writes to features.csv)."""
     from gearviz.features import feature_matrix
     from gearviz.pipeline import Pipeline, Scenario
