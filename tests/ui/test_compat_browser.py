@@ -11,7 +11,7 @@ import sys
 
 import pytest
 from conftest import ROOT, _free_port
-from helpers import NAMES, cds, changed, figure_titles, open_dashboard, select_tooth, wait_sources, wait_until
+from helpers import NAMES, cds, changed, figure_titles, open_dashboard, output, select_tooth, wait_sources, wait_until
 
 from gearviz.geometry import derive
 from gearviz.ui import compat
@@ -26,8 +26,7 @@ def upstream_server(liveness):
     """``panel serve app.py`` with the classroom's setup file, every entry's versions forced unknown; yields the
     app URL and the server's log file."""
     port = _free_port()
-    log_path = ROOT / "test-results" / "serve-compat-off.log"
-    log_path.parent.mkdir(exist_ok=True)
+    log_path = output("serve-compat-off.log")
     log = open(log_path, "w")  # noqa: SIM115
     env = {**os.environ, "GEARVIZ_COMPAT_VERSIONS": UNKNOWN, "PYTHONPATH": str(ROOT)}
     env.pop("GEARVIZ_COMPAT", None)
