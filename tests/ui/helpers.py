@@ -20,6 +20,8 @@ import time
 import urllib.request
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 OUTPUT = Path(os.environ.get("GEARVIZ_TEST_OUTPUT") or ROOT / "build" / "test-output").resolve()
 CHROMIUM = "/usr/bin/chromium"
@@ -230,15 +232,42 @@ def changed(a: list, b: list, tol: float = 1e-12) -> list[int]:
     return [i for i, (x, y) in enumerate(zip(a, b, strict=True)) if abs(x - y) > tol * max(1.0, abs(y))]
 
 
+#: The hosts Panel's own page asks for where a gearviz compat entry is switched off (docs/internals.md): its
+#: template's web font, its CDN style sheets. Those requests are Panel's documented behaviour, not gearviz's.
+UPSTREAM_HOSTS = {"offline_vanilla": ("fonts.googleapis.com", "fonts.gstatic.com"),
+                  "own_stylesheets": ("cdn.holoviz.org",), "detached_stylesheets": ("cdn.holoviz.org",)}
+
+
+def compat_off(name: str) -> bool:
+    """Whether ``GEARVIZ_COMPAT`` (inherited by the servers the tests start) switches entry ``name`` off."""
+    value = os.environ.get("GEARVIZ_COMPAT", "").strip().lower()
+    if value in ("", "on", "all"):
+        return False
+    return value in ("off", "none", "0", "false") or name.lower() in {v.strip() for v in value.split(",")}
+
+
+def upstream_hosts() -> set[str]:
+    """The off-loopback hosts Panel's own page may ask for under this run's ``GEARVIZ_COMPAT`` (none when on)."""
+    return {h for name, hosts in UPSTREAM_HOSTS.items() if compat_off(name) for h in hosts}
+
+
+#: For a test of what the page script does (keyboard tab headers, the narrow layout): skipped where it is off.
+needs_page_script = pytest.mark.skipif(compat_off("page_script"), reason="the page_script compat entry is switched "
+                                       "off (GEARVIZ_COMPAT): the page is Panel's own")
+
+
 def new_page(browser, viewport=None):
-    """A page in a fresh browser context (own cookies, own Bokeh session) that cannot leave the loopback."""
+    """A page in a fresh browser context (own cookies, own Bokeh session) that cannot leave the loopback. A request
+    off the loopback is aborted and listed in ``pg.blocked``; one to :func:`upstream_hosts` (Panel's own, with the
+    compat entries off) in ``pg.upstream``."""
     ctx = browser.new_context(viewport=viewport or {"width": 1400, "height": 1000})
+    upstream = upstream_hosts()
 
     def _route(route):
         host = route.request.url.split("/")[2].split(":")[0]
         if host in ("127.0.0.1", "localhost"):
             return route.continue_()
-        pg.blocked.append(route.request.url)
+        (pg.upstream if host in upstream else pg.blocked).append(route.request.url)
         return route.abort()  # no web fonts or CDNs: the machine is offline
 
     ctx.route("**/*", _route)
@@ -247,6 +276,7 @@ def new_page(browser, viewport=None):
     pg.on("pageerror", lambda e: errors.append(str(e)))
     pg.js_errors = errors
     pg.blocked = []
+    pg.upstream = []
     return ctx, pg
 
 

@@ -70,7 +70,8 @@ def test_the_first_tab_works_with_every_speed_up_off(upstream_server, page):
     # ... and the page is Panel's own: MathJax shipped, Vanilla's web font asked for (refused here: offline),
     # no page script, tooltips rendered by markdown-it
     assert any("mathjax" in s.lower() for s in pg.evaluate(SCRIPTS)), "MathJax missing: no_mathjax still applied"
-    assert pg.blocked and all("fonts.googleapis.com" in u or "fonts.gstatic.com" in u for u in pg.blocked), pg.blocked
+    asked = pg.blocked + pg.upstream
+    assert asked and all("fonts.googleapis.com" in u or "fonts.gstatic.com" in u for u in asked), asked
     assert "gv-ready" not in (pg.evaluate(SIDEBAR) or ""), "the page script ran"
     # a plain-text description: Panel's markdown-it HTML model (with plain_tooltips, the text itself)
     assert pg.evaluate(PLAIN_TIP, "Health condition whose pits you edit") == "model"

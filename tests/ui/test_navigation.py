@@ -15,7 +15,9 @@ from helpers import (
     LOAD_TIMEOUT,
     cds,
     click_tab,
+    compat_off,
     deep_text,
+    needs_page_script,
     no_traceback,
     open_dashboard,
     output,
@@ -127,6 +129,7 @@ def test_layout_at_900_1000_1400_px(page_factory, app_url):
 
 
 @pytest.mark.screenshots
+@needs_page_script
 def test_layout_at_800_px_sidebar_collapsed_and_openable(page_factory, app_url):
     pg = page_factory({"width": 800, "height": 900})
     open_dashboard(pg, app_url)
@@ -154,6 +157,7 @@ def nav(page_factory, app_url):
     return pg
 
 
+@needs_page_script
 def test_tab_headers_by_keyboard(nav):
     pg = nav
     pg.locator(".gv-status").first.click()           # start the Tab walk from the header, as a user would
@@ -226,15 +230,16 @@ def test_undo_brings_back_a_removed_condition(nav):
     wait_until(lambda: redo_btn.is_enabled(), 10, "redo enabled")
     redo_btn.click()
     wait_until(lambda: condition_names(pg) == ["perfect", "moderate", "severe"], 30, "redo to remove it again")
-    # Ctrl+Z from the page (not from a text box) is undo
-    pg.locator(".gv-status").first.click()
-    pg.keyboard.press("Control+z")
-    wait_until(lambda: condition_names(pg) == names, 30, "Ctrl+Z to undo")
-    # the browser knows there is something to redo once the server has enabled the button (a key pressed before
-    # that finds nothing to redo, as the button itself would)
-    wait_until(lambda: redo_btn.is_enabled(), 10, "redo enabled after Ctrl+Z")
-    pg.keyboard.press("Control+Shift+z")
-    wait_until(lambda: condition_names(pg) == ["perfect", "moderate", "severe"], 30, "Ctrl+Shift+Z to redo")
+    if not compat_off("page_script"):       # the shortcuts come with the page script
+        # Ctrl+Z from the page (not from a text box) is undo
+        pg.locator(".gv-status").first.click()
+        pg.keyboard.press("Control+z")
+        wait_until(lambda: condition_names(pg) == names, 30, "Ctrl+Z to undo")
+        # the browser knows there is something to redo once the server has enabled the button (a key pressed before
+        # that finds nothing to redo, as the button itself would)
+        wait_until(lambda: redo_btn.is_enabled(), 10, "redo enabled after Ctrl+Z")
+        pg.keyboard.press("Control+Shift+z")
+        wait_until(lambda: condition_names(pg) == ["perfect", "moderate", "severe"], 30, "Ctrl+Shift+Z to redo")
     undo_btn.click()
     wait_until(lambda: condition_names(pg) == names and redo_btn.is_enabled(), 30, "back to four conditions")
     no_traceback(pg)
