@@ -220,4 +220,5 @@ def scenario_report(res: StudyResult, damping: StudyTable, noise: StudyTable) ->
     stable = stable_features(noise)
     return report_html(res, table, damping, noise, stable, recommended_features(damping, noise),
                        table_title=f"Stiffness reduction per mesh period vs '{res.scenario.conditions[0].name}' "
-                                   "(Eq. 10; period p starts when tooth p − 1 enters mesh), %")
+                                   "(Eq. 10; period p starts when tooth p enters mesh, teeth counted from 1 as on the "
+                                   "dashboard), %")
