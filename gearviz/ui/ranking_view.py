@@ -196,7 +196,10 @@ class RankingView(pn.viewable.Viewer):
         pcc = "no score" if sc is None or sc.pcc_mean is None else (
             f"PCC {sc.pcc_mean:+.3f}" + (f" ± {sc.pcc_std:.3f} over {res.features.shape[0]} seeds"
                                          if res.features.shape[0] > 1 else ""))
-        return f"{feat} ({indicator_of(feat).name}): normalised trend, {pcc}"
+        # Eq. 20 maps the first condition to 0 and the last to 1 whatever the sign: say when the feature falls
+        falls = sc is not None and sc.pcc_mean is not None and sc.pcc_mean < 0
+        return (f"{feat} ({indicator_of(feat).name}): normalised trend, {pcc}"
+                + (" (the feature falls as the damage grows; Eq. 20 maps it onto 0 → 1)" if falls else ""))
 
     def _trend_dmap(self) -> hv.DynamicMap:
         # One DynamicMap updated in place (new data, title and ranges) instead of a new Bokeh figure per
