@@ -186,7 +186,7 @@ class PitEditor(FigureView):
         sc = res.scenario
         cond = sc.conditions[self._cond_index()]
         # short enough for a 900 px screen; the colour bar says what the colour is (pitted % of the flank)
-        titles = ((self._strip_fig, f"Teeth 1–{sc.geometry().pinion.Z} of '{cond.name}': tap one to edit it"),
+        titles = ((self._strip_fig, f"Pinion teeth 1–{sc.geometry().pinion.Z} of '{cond.name}': tap one to edit it"),
                   (self._flank_fig, self._flank_title(res)))
         for fig, title in titles:
             if fig.title.text != title:
