@@ -39,7 +39,6 @@ from .messages import humanise
 from .page_shim import NARROW_CSS, attach_page_script
 from .pit_editor import PitEditor
 from .player import PropagationPlayer
-from .reconnect import attach_reconnect_check
 from .scenario import ScenarioPanel
 from .state import SessionState
 from .text import PlainText, md
@@ -422,7 +421,6 @@ def serve(page: Dashboard) -> None:
             serve_own_stylesheets(doc)
             local_styles_for_detached_models()
             attach_page_script(doc)
-            attach_reconnect_check(doc)
     if doc.session_context is not None:
         state = page.state
         state.attach(lambda fn: doc.add_next_tick_callback(_one_patch(fn)))   # edits evaluated off the loop (state.py)
