@@ -107,7 +107,7 @@ def test_step_4_spectrum_orders(lesson_page, app_url):
     _open(pg, app_url, "4-spectrum")
     wait_sources(pg, ["spec:severe:source", "zoom:severe:source"], timeout=90)
     zoom = cds(pg, "zoom:severe:source")["line"]
-    assert min(zoom) >= 19 - 4 - 1e-9 and max(zoom) <= 19 + 4 + 1e-9    # orders around 19·h, h = 1, K = 3 markers
+    assert min(zoom) >= 19 - 4 - 1e-9 and max(zoom) <= 19 + 4 + 1e-9    # orders near 19·h, h = 1, K = 3 markers
     _shot(pg, "4-spectrum", ".gv-view-spectrum")
     no_traceback(pg)
 
