@@ -38,14 +38,14 @@ from ..pipeline import Condition, StudyResult
 from ..pitting import PAPER_FLANK_AREA_MM2, Pit, pitted_area_fraction
 from .figures import FigureView, angle_figure, hover, plain_figure
 from .messages import humanise, tooth_name
-from .pit_rows import NEW_PIT, PIT_COLUMNS, PIT_TITLES, _pits_from_columns, edited_pit, free_spot, pits_frame, pits_table
+from .pit_rows import NEW_PIT, PIT_COLUMNS, PIT_TITLES, edited_pit, free_spot, pits_frame, pits_from_columns, pits_table
 from .scenario import set_value
 from .state import SessionState
 from .text import PlainText, md
 
 log = logging.getLogger("gearviz.ui")
 
-__all__ = ["PitEditor", "pits_frame", "free_spot"]   # the table helpers live in pit_rows
+__all__ = ["PitEditor", "pits_frame", "free_spot"]
 
 COPY_PROMPT, COPY_ALL = "choose a tooth…", "every other tooth"
 STRIP_TOP = 60.0
@@ -344,7 +344,7 @@ class PitEditor(FigureView):
         """The point-draw tool's edit (a tap, the end of a drag, a deletion): one submit."""
         if self._writing or self._syncing or new is None:
             return
-        pits = _pits_from_columns(new)
+        pits = pits_from_columns(new)
         old = self._current_pits()
         kept = [(p.u_mm, p.z_mm) for p in pits[:-1]] == [(q.u_mm, q.z_mm) for q in old]
         if len(pits) == len(old) + 1 and kept:

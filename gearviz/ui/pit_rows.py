@@ -15,7 +15,8 @@ from ..errors import InputError
 from ..pitting import Pit
 from .fields import parse_number
 
-__all__ = ["PIT_COLUMNS", "PIT_TITLES", "PIT_WORDS", "NEW_PIT", "pits_frame", "pits_table", "edited_pit", "free_spot"]
+__all__ = ["PIT_COLUMNS", "PIT_TITLES", "PIT_WORDS", "NEW_PIT", "pits_frame", "pits_table", "edited_pit", "free_spot",
+           "pits_from_columns"]
 
 PIT_COLUMNS = ("u_mm", "z_mm", "radius_mm", "depth_mm")
 PIT_TITLES = {"u_mm": "u [mm]", "z_mm": "z [mm]", "radius_mm": "r [mm]", "depth_mm": "δ [mm]"}
@@ -70,7 +71,8 @@ def free_spot(pits: Sequence[Pit], u_mm: float, face_width_mm: float, radius_mm:
     return float(u_mm), mid
 
 
-def _pits_from_columns(data: dict[str, Sequence[float]], x: str = "z_mm", y: str = "u_mm") -> tuple[Pit, ...]:
+def pits_from_columns(data: dict[str, Sequence[float]], x: str = "z_mm", y: str = "u_mm") -> tuple[Pit, ...]:
+    """The pits in a point-draw source's columns (a missing or non-finite radius or depth: the new-pit size)."""
     zs, us = list(data.get(x, [])), list(data.get(y, []))
     n = len(zs)
     rs = list(data.get("radius_mm", [1.0] * n))
