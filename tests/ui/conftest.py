@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 
 import pytest
-from helpers import CHROMIUM, ROOT, PanelServer, free_port, new_page, wait_for_liveness
+from helpers import CHROMIUM, ROOT, PanelServer, free_port, new_page, output, wait_for_liveness
 
 __all__ = ["ROOT", "_free_port", "_new_page", "wait_for_liveness"]
 
@@ -18,6 +18,19 @@ _new_page = new_page
 def pytest_configure(config) -> None:
     config.addinivalue_line("markers", "screenshots: writes images of docs/ (under the same names) to the test "
                                        "output directory; tools/screenshots.py runs these and refreshes docs/")
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item, call):
+    """A failed browser test carries the tail of the shared server's log (``serve.log``), so a failure seen only on a
+    CI machine says what the server did at the time."""
+    report = yield
+    if report.failed and call.when == "call" and "app_url" in getattr(item, "fixturenames", ()):
+        log = output("serve.log")
+        if log.exists():
+            tail = log.read_text(errors="replace").splitlines()[-80:]
+            report.sections.append(("serve.log (last 80 lines)", "\n".join(tail)))
+    return report
 
 
 @pytest.fixture(scope="session")

@@ -248,9 +248,11 @@ def test_browser_record_in_the_models_views_and_removed(app_url: str, page, tmp_
     assert "Estimated position" in deep_text(page, ".gv-definition") or "No estimated" in deep_text(page, ".gv-definition")
     no_traceback(page)
     # remove: gone from every view
-    click_tab(page, "Measured record")
-    page.locator(".gv-measured-remove button").click()
-    wait_until(lambda: "removed" in deep_text(page, ".gv-measured-info"), 30, "the removal")
+    click_tab(page, "Measured record")       # a dynamic tab: its content is built again on the server
+    wait_until(lambda: "whole revolutions at" in deep_text(page, ".gv-measured-info"), 60, "the record's tab again")
+    settle(page)                             # the rebuilt tab at rest before its button is pressed
+    page.locator(".gv-measured-remove button:not([disabled])").click()
+    wait_until(lambda: "removed" in deep_text(page, ".gv-measured-info"), 60, "the removal")
     click_tab(page, "Feature ranking")
     wait_until(lambda: "Measured record" not in deep_text(page, ".gv-definition"), 30, "the definition without it")
     wait_until(lambda: all(not e["data"]["normalised"] for e in page.evaluate(LEGEND_DATA, "measured")[:1]), 30,
