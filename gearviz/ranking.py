@@ -22,8 +22,8 @@ from numpy.typing import ArrayLike
 
 from .errors import InputError, excerpt
 
-__all__ = ["FeatureScore", "Score", "check_labels", "rank_features", "normalised_trend", "monotonicity", "pearson",
-           "average_ranks"]
+__all__ = ["FeatureScore", "Score", "check_labels", "rank_features", "normalised_trend", "monotonicity",
+           "monotonicity_rows", "pearson", "average_ranks"]
 
 
 @dataclass(frozen=True)
@@ -77,10 +77,10 @@ def pearson(v: np.ndarray, y: np.ndarray) -> float:
 
 def monotonicity(v: np.ndarray, y: np.ndarray) -> float:
     """|#(Δv > 0) − #(Δv < 0)| / (n − 1) with the values taken in increasing label order."""
-    return float(_monotonicity_rows(np.asarray(v, dtype=float)[None, :], np.asarray(y, dtype=float))[0])
+    return float(monotonicity_rows(np.asarray(v, dtype=float)[None, :], np.asarray(y, dtype=float))[0])
 
 
-def _monotonicity_rows(v: np.ndarray, y: np.ndarray) -> np.ndarray:
+def monotonicity_rows(v: np.ndarray, y: np.ndarray) -> np.ndarray:
     """:func:`monotonicity` of every row of ``v`` against ``y``."""
     d = np.diff(v[:, np.argsort(y, kind="stable")], axis=1)
     return np.abs(np.sum(d > 0, axis=1) - np.sum(d < 0, axis=1)) / d.shape[1]
@@ -108,7 +108,7 @@ def rank_features(names: Sequence[str], values: np.ndarray, labels: Sequence[flo
         constant = np.ptp(safe, axis=1) <= 1e-12 * scale
     pcc = _pearson_rows(safe, y)
     rho = _pearson_rows(average_ranks(safe), average_ranks(y))
-    mono = _monotonicity_rows(safe, y)
+    mono = monotonicity_rows(safe, y)
     zero = np.zeros(len(names), bool) if negligible is None else np.asarray(negligible, bool)
     scores = []
     for i, n in enumerate(names):
