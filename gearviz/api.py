@@ -25,7 +25,7 @@ from .errors import InputError, check_int
 from .geometry import GearPair, PairGeometry
 from .pipeline import Pipeline, shared_pipeline
 from .pitting import LEVELS, PitLayout, preset_layout, validate_layout
-from .signals import SIGNAL_KEYS, SignalSet, order_resample
+from .signals import SIGNAL_KEYS, SignalSet, check_seed, check_signal_options, check_snr, order_resample
 from .stiffness import MeshStiffness
 
 __all__ = ["Simulation", "simulate"]
@@ -144,6 +144,8 @@ def simulate(pair: GearPair | PairGeometry | None = None, layout: PitLayout | st
         The :class:`~gearviz.pipeline.Pipeline` whose stages (and caches) compute it; default the process's
         shared one (:func:`~gearviz.pipeline.shared_pipeline`).
     """
+    n_harmonics, sideband_orders = check_signal_options(n_harmonics, sideband_orders)
+    snr_db, seed = check_snr(snr_db), check_seed(seed)
     geo = pair if isinstance(pair, PairGeometry) else (pair or GearPair()).geometry()
     lay = _layout(layout, geo, tooth)
     if isinstance(dynamics, DynamicsParams):

@@ -48,6 +48,7 @@ from .signals import (
     SIGNAL_LABELS,
     SNR_RANGE_DB,
     SignalSet,
+    check_signal_options,
     make_signals,
     noise_reference_var,
     unit_noise,
@@ -207,11 +208,11 @@ class Scenario:
             raise InputError("noise_reference", "must be 'each' (the noise scaled to each condition's own variance, "
                                                 "the paper's) or 'reference' (to the first, healthy condition's), got "
                                                 f"{excerpt(self.noise_reference)}")
-        if self.n_harmonics is not None:
-            set_(self, "n_harmonics", check_int("n_harmonics", self.n_harmonics, 1, 1000))
-        set_(self, "sideband_orders", check_int("sideband_orders", self.sideband_orders, 1, 100))
+        n_h, orders = check_signal_options(self.n_harmonics, self.sideband_orders)
+        set_(self, "n_harmonics", n_h)
+        set_(self, "sideband_orders", orders)
         set_(self, "flank_area_mm2", check_range("flank_area_mm2", self.flank_area_mm2, 0.01, 1e6, unit=" mm²"))
-        if isinstance(self.conditions, str | bytes | Mapping):
+        if not isinstance(self.conditions, list | tuple):
             raise InputError("conditions", f"must be a list of health conditions, got {excerpt(self.conditions)}")
         set_(self, "conditions", tuple(self.conditions))
         n = len(self.conditions)

@@ -83,6 +83,12 @@ class Pit:
     radius_mm: float = 1.0
     depth_mm: float = 1.0
 
+    def __post_init__(self) -> None:
+        # finite real numbers from the start, whoever builds the pit; their ranges depend on the gear pair
+        # (validate_layout names them with the tooth and the pit)
+        for k in _PIT_FIELDS:
+            object.__setattr__(self, k, check_range(f"pit.{k}", getattr(self, k), unit=" mm"))
+
     def to_dict(self) -> dict[str, float]:
         return {"u_mm": self.u_mm, "z_mm": self.z_mm, "radius_mm": self.radius_mm, "depth_mm": self.depth_mm}
 
@@ -130,8 +136,7 @@ class PitLayout:
 
     def with_tooth(self, j: int, pits: Iterable[Pit]) -> PitLayout:
         """A copy with tooth j's pits replaced."""
-        if not 0 <= j < self.Z1:
-            raise InputError("tooth", f"tooth index {j} is outside the allowed range [0, {self.Z1 - 1}]")
+        j = check_int("tooth", j, 0, self.Z1 - 1)
         teeth = list(self.teeth)
         teeth[j] = tuple(pits)
         return PitLayout(teeth=tuple(teeth), name=self.name)

@@ -57,7 +57,7 @@ def check_labels(labels: Sequence[float], n_conditions: int) -> np.ndarray:
     """Labels as a float array, or :class:`InputError` (wrong length, non-finite, all equal)."""
     try:
         y = np.asarray(labels, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError("labels", f"must be numbers, got {excerpt(labels)}") from None
     if y.ndim != 1 or len(y) != n_conditions:
         raise InputError("labels", f"need one label per health condition ({n_conditions}), got {y.size}")

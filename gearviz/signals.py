@@ -51,6 +51,9 @@ from .order_domain import Decomposition, _as_signal, _readonly, decompose, order
 from .spectra import amplitude_spectrum, envelope, envelope_from_rfft, one_sided_scale, order_spectrum
 
 __all__ = [
+    "check_seed",
+    "check_signal_options",
+    "check_snr",
     "Decomposition",
     "SignalSet",
     "SIGNAL_KEYS",
@@ -86,12 +89,25 @@ _TWO_PI = 2.0 * math.pi
 SNR_RANGE_DB: tuple[float, float] = (-60.0, 200.0)
 
 
-def _check_snr(snr_db: object) -> float | None:
+def check_snr(snr_db: object) -> float | None:
     return None if snr_db is None else check_range("snr_db", snr_db, *SNR_RANGE_DB, unit=" dB")
 
 
-def _check_seed(seed: object) -> int:
+def check_seed(seed: object) -> int:
     return check_int("seed", seed, 0, 2**32 - 1)
+
+
+#: Largest mesh-harmonic count and sideband order a request may name (the record's Nyquist order bounds them
+#: further, :func:`decompose`).
+MAX_HARMONICS: int = 1000
+MAX_SIDEBAND_ORDERS: int = 100
+
+
+def check_signal_options(n_harmonics: object, sideband_orders: object) -> tuple[int | None, int]:
+    """``n_harmonics`` (``None``: all below Nyquist) and ``sideband_orders`` as whole numbers in their ranges, else
+    :class:`InputError` naming the field; where a request enters (API, scenario), before any cache key is built."""
+    n_h = None if n_harmonics is None else check_int("n_harmonics", n_harmonics, 1, MAX_HARMONICS)
+    return n_h, check_int("sideband_orders", sideband_orders, 1, MAX_SIDEBAND_ORDERS)
 
 
 def add_noise(y: ArrayLike, snr_db: float | None, seed: int = 0, reference_var: float | None = None) -> NDArray[np.float64]:
@@ -116,8 +132,8 @@ def add_noise(y: ArrayLike, snr_db: float | None, seed: int = 0, reference_var: 
     ndarray
         ``y + n`` with ``n ~ N(0, var(y)/10^(snr_db/10))`` i.i.d.
     """
-    snr = _check_snr(snr_db)
-    seed = _check_seed(seed)
+    snr = check_snr(snr_db)
+    seed = check_seed(seed)
     a = _as_signal("y", y, min_len=1)
     if reference_var is not None:
         reference_var = check_range("reference_var", reference_var, 0.0, None)
@@ -230,7 +246,7 @@ def unit_noise(theta: ArrayLike, n_rev: int, Z1: int, seed: int, n_harmonics: in
                sideband_orders: int = 1, *, points_per_rev: int | None = None, method: str = "cubic") -> UnitNoise:
     """The :class:`UnitNoise` of ``seed`` on the record with pinion angles ``theta`` (options as :func:`make_signals`)."""
     th = _as_signal("theta", theta, min_len=4)
-    seed = _check_seed(seed)
+    seed = check_seed(seed)
     n = _unit_normal(seed, th.size)
     _, y_ang = order_resample(th, n, n_rev, points_per_rev, method=method)
     return UnitNoise(seed=seed, y_time=_readonly(n), decomposition=decompose(y_ang, n_rev, Z1, n_harmonics,
@@ -244,7 +260,7 @@ def with_noise(clean: SignalSet, noise: UnitNoise, snr_db: float, reference_var:
     ``reference_var/10^(SNR/10)``), as :func:`add_noise`; every signal is ``clean + σ·noise`` (to round-off what
     resampling and decomposing the noisy record gives).
     """
-    snr = _check_snr(snr_db)
+    snr = check_snr(snr_db)
     if snr is None:
         raise InputError("snr_db", "must be a number of dB (use the clean SignalSet for no noise)")
     if clean.snr_db is not None:
@@ -311,8 +327,8 @@ def make_signals(t: ArrayLike, theta: ArrayLike, y1: ArrayLike, n_rev: int = 4, 
     if np.max(np.abs(dt - dt_mean)) > 1e-6 * dt_mean:
         raise InputError("t", "must be uniformly sampled (steps equal within 1e-6 relative)")
     n_rev = check_int("n_rev", n_rev, 1)
-    snr = _check_snr(snr_db)
-    seed = _check_seed(seed)
+    snr = check_snr(snr_db)
+    seed = check_seed(seed)
 
     offset = float(np.mean(yy))
     y_time = yy - offset

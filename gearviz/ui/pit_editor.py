@@ -344,7 +344,11 @@ class PitEditor(FigureView):
         """The point-draw tool's edit (a tap, the end of a drag, a deletion): one submit."""
         if self._writing or self._syncing or new is None:
             return
-        pits = pits_from_columns(new)
+        try:
+            pits = pits_from_columns(new)
+        except InputError as e:
+            self._refuse(str(e))
+            return
         old = self._current_pits()
         kept = [(p.u_mm, p.z_mm) for p in pits[:-1]] == [(q.u_mm, q.z_mm) for q in old]
         if len(pits) == len(old) + 1 and kept:

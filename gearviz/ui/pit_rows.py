@@ -72,7 +72,8 @@ def free_spot(pits: Sequence[Pit], u_mm: float, face_width_mm: float, radius_mm:
 
 
 def pits_from_columns(data: dict[str, Sequence[float]], x: str = "z_mm", y: str = "u_mm") -> tuple[Pit, ...]:
-    """The pits in a point-draw source's columns (a missing or non-finite radius or depth: the new-pit size)."""
+    """The pits in a point-draw source's columns (a missing or non-finite radius or depth: the new-pit size); a
+    position that is not a finite number is an :class:`InputError` naming the pit."""
     zs, us = list(data.get(x, [])), list(data.get(y, []))
     n = len(zs)
     rs = list(data.get("radius_mm", [1.0] * n))
@@ -84,5 +85,11 @@ def pits_from_columns(data: dict[str, Sequence[float]], x: str = "z_mm", y: str 
         except (TypeError, ValueError):
             return default
         return f if math.isfinite(f) else default
-    return tuple(Pit(u_mm=num(us[i], float("nan")), z_mm=num(zs[i], float("nan")), radius_mm=num(rs[i], 1.0),
-                     depth_mm=num(ds[i], 1.0)) for i in range(n))
+    pits = []
+    for i in range(n):
+        try:
+            pits.append(Pit(u_mm=num(us[i], float("nan")), z_mm=num(zs[i], float("nan")), radius_mm=num(rs[i], 1.0),
+                            depth_mm=num(ds[i], 1.0)))
+        except InputError as e:
+            raise InputError(f"pit[{i}].{e.field.removeprefix('pit.')}", "the drawn position is not a number") from None
+    return tuple(pits)

@@ -74,7 +74,6 @@ def _one(pit: Pit, tooth: int = 5) -> PitLayout:
     (_one(Pit(2.5, 10.0, 1.0, 1.0)), "tooth[5].pit[0].u_mm"),               # below the base circle
     (_one(Pit(6.8, 10.0, 1.0, 1.0)), "tooth[5].pit[0].u_mm"),               # beyond the tip
     (_one(Pit(5.5, 10.0, 1.0, 3.2)), "tooth[5].pit[0].depth_mm"),           # cuts through the tooth
-    (_one(Pit(float("nan"), 10.0, 1.0, 1.0)), "tooth[5].pit[0].u_mm"),      # not a number
     (PitLayout.healthy(19).with_tooth(1, [Pit(4.0, 10, 1, 1), Pit(4.5, 11, 1, 1)]), "tooth[1].pit[1]"),  # overlap
     (PitLayout.healthy(17), "layout"),                                       # wrong number of teeth
 ])
@@ -82,6 +81,14 @@ def test_invalid_pits_are_refused_naming_the_field(layout, field):
     with pytest.raises(InputError) as e:
         validate_layout(layout, G)
     assert e.value.field == field
+
+
+@pytest.mark.parametrize("u", [float("nan"), float("inf"), "4", None, [4.0], True])
+def test_a_pit_is_made_of_finite_numbers(u):
+    """Refused where the pit is made, whoever makes it; its range on the flank is checked with the pair."""
+    with pytest.raises(InputError) as e:
+        Pit(u, 10.0, 1.0, 1.0)
+    assert e.value.field == "pit.u_mm"
 
 
 @pytest.mark.parametrize("text, field", [
