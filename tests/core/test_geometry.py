@@ -9,7 +9,7 @@ from gearviz.errors import InputError
 from gearviz.geometry import GearPair, derive, involute
 
 
-def test_default_pair_matches_spec():
+def test_default_pair_matches_the_independent_figures():
     g = derive()
     assert g.contact_ratio == pytest.approx(1.602, abs=1e-3)
     assert g.contact_ratio == pytest.approx(1.6022, abs=1e-4)

@@ -55,7 +55,7 @@ def test_eq7_is_the_single_depth_case_of_the_exact_second_moment():
     assert L * (2 * h[0]) ** 3 / 12 - I_rem == pytest.approx(dI[0], rel=1e-6)
 
 
-def test_healthy_mesh_stiffness_matches_spec_figures():
+def test_healthy_mesh_stiffness_matches_the_independent_figures():
     th = sample_revolution(512, G)
     k = mesh_stiffness(G)(th)
     assert k.max() == pytest.approx(1.860e9, rel=0.01)
