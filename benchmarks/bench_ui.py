@@ -21,10 +21,11 @@ Each change is timed two ways:
   change to the end of the first frame painted after the awaited sources and the status line have all received the
   new result (a ``requestAnimationFrame`` armed once the last of them changed, then a task after that frame). This
   is what the user sees, however the server splits the result into messages.
-* **data seen** (the figure of earlier rounds): from the Python side, until a 20 ms poll in the page finds the new
+* **data seen** (the figure of older measurements): from the Python side, until a 20 ms poll in the page finds the new
   data. The poll runs between the page's tasks, so it depends on how the update is split: a result sent as one
   message is applied and painted in one task before the poll can run, a result sent as several messages lets the
-  poll see the first data before the rest is received or painted. Kept for comparison with docs/notes.md.
+  poll see the first data before the rest is received or painted. Kept for comparison with the older figures of
+  docs/benchmarks.md.
 
 ``--compat`` sets ``GEARVIZ_COMPAT`` for the servers (gearviz/ui/compat, docs/internals.md): ``off`` measures Panel's
 and Bokeh's own behaviour throughout.

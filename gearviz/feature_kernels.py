@@ -72,7 +72,8 @@ _WS = _Workspace()
 
 # Order statistics (F6, F10, F11) by rank selection rather than np.sort + np.percentile + np.median: 2.5 ms
 # against 5.2 ms (2.1x; scipy.stats trim_mean + median_abs_deviation + iqr 13.4 ms) on the 16 stacked signals of
-# four conditions (benchmarks/bench_features.py, docs/notes.md). Tested against scipy.stats and np.percentile
+# four conditions (benchmarks/bench_features.py,
+# docs/benchmarks.md#hand-written-kernels-against-library-calls). Tested against scipy.stats and np.percentile
 # (tests/core/test_features.py).
 def _lerp(a: NDArray, b: NDArray, t: float) -> NDArray:
     """numpy's percentile interpolation ``_lerp`` (same rounding as ``np.percentile``)."""

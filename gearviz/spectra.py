@@ -87,7 +87,8 @@ def envelope_from_rfft(b: NDArray[np.float64], z: NDArray[np.complex128], *, spe
     transform of ``scipy.signal.hilbert`` (Marple 1999; checked against it in the tests), the record treated as
     periodic, as the order-domain records are. Reusing the forward transform of the spectral features and a
     real inverse transform, it takes 0.28 ms against 0.71 ms for ``abs(scipy.signal.hilbert(b))`` (2.5x, the
-    four FSB rows of a scenario; ``benchmarks/bench_features.py``, docs/notes.md) and spares importing
+    four FSB rows of a scenario; ``benchmarks/bench_features.py``,
+    docs/benchmarks.md#hand-written-kernels-against-library-calls) and spares importing
     ``scipy.signal`` (≈ 0.9 s). ``spec``, ``out``, ``square``: optional scratch arrays (shapes of ``z``, ``b``, ``b``).
     """
     n = b.shape[-1]

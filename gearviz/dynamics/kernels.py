@@ -156,7 +156,8 @@ def _cheb_nodes(n: int) -> NDArray[np.float64]:
 
     Kept as the defining cosine rather than ``numpy.polynomial.chebyshev.chebpts1`` (a sine, 1 ulp apart): the
     node round-off reaches the records at ~1e-16 and flips the sign of features that are zero by symmetry
-    (e.g. FSB skewness), reordering the tail of the ranking; the cost is nil either way (docs/notes.md).
+    (e.g. FSB skewness), reordering the tail of the ranking; the cost is nil either way
+    (docs/validation.md#dynamics).
     """
     return np.cos(np.pi * (np.arange(n) + 0.5) / n)
 

@@ -1,7 +1,8 @@
 """Plain Bokeh figures for the views, and the base class of a view that owns them.
 
 Why not HoloViews here: a browser session builds its figures afresh, and turning HoloViews elements into
-Bokeh models was most of the first tab's build time per session (figures in docs/notes.md). The
+Bokeh models was most of the first tab's build time per session (figures in
+docs/benchmarks.md#first-render-where-the-time-goes). The
 views below build the same figures with ``bokeh.plotting``, far faster, and update them by writing new
 columns into their named data sources (cheap, and the user's zoom is kept).
 

@@ -321,8 +321,9 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     scenario = ScenarioPanel(state)
     pits, stiff, wave, spec = PitEditor(state), StiffnessView(state), WaveformView(state), SpectrumView(state)
     # A StaticText, not a Markdown pane: a Markdown update re-sends its stylesheets, which makes Bokeh
-    # recompute the whole document's model graph (docs/notes.md). Updated once per accepted/refused change,
-    # not per pipeline stage (a synchronous change is over before the browser could show the stages).
+    # recompute the whole document's model graph (docs/benchmarks.md#figures-behind-code-comments).
+    # Updated once per accepted/refused change, not per pipeline stage (a synchronous change is over before the
+    # browser could show the stages).
     # in the header: a root of its own, so a new status text re-lays out the header only, not the main area
     status_line = PlainText(value=_status_text(state), css_classes=["gv-status"], margin=(12, 10),
                                         sizing_mode="stretch_width", styles={"color": "white", "font-size": "13px"})
@@ -381,7 +382,8 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
             view_note.visible = False
         state.param.watch(hide_view_note, ["scenario"])
     undo, redo = undo_redo_buttons(state)
-    # Vanilla, not Fast: the same page renders sooner (no FAST web components; docs/notes.md), and it loads no web font
+    # Vanilla, not Fast: the same page renders sooner (no FAST web components;
+    # docs/benchmarks.md#first-render-where-the-time-goes), and it loads no web font
     template = OfflineVanilla(
         title="gearviz — spur-gear pitting lab",
         sidebar=[pn.Column(scenario, css_classes=["gv-view-scenario"], sizing_mode="stretch_width"), _downloads(state)],
@@ -400,7 +402,7 @@ def _one_patch(fn: Callable[[], None]) -> Callable[[], None]:
 
     Without it each view's write, the status line and the ranking list went out as separate messages, and Bokeh
     builds each message's serializer over every model of the document (``synced_references``): the per-edit cost
-    grew with the page, not with what changed (docs/notes.md, "one patch per result").
+    grew with the page, not with what changed (docs/benchmarks.md#edits-what-is-sent-and-redone, "one patch per result").
     """
     def run() -> None:
         with unlocked():

@@ -85,7 +85,8 @@ class PitEditor(FigureView):
                                        description="Replace the pits of another tooth of this condition (or of every "
                                                    "other tooth) by a copy of this tooth's pits")
         self._copy.param.watch(self._on_copy, "value")
-        # StaticText, not Markdown: a Markdown update makes Bokeh recompute the whole document (slow, docs/notes.md)
+        # StaticText, not Markdown: a Markdown update makes Bokeh recompute the whole document (slow,
+        # docs/benchmarks.md#figures-behind-code-comments)
         self._info = PlainText(value="", margin=(0, 10), sizing_mode="stretch_width")
         self._alert = pn.pane.Alert("", alert_type="danger", visible=False, sizing_mode="stretch_width",
                                     css_classes=["gv-pit-error"])

@@ -203,7 +203,8 @@ class RankingView(pn.viewable.Viewer):
 
     def _trend_dmap(self) -> hv.DynamicMap:
         # One DynamicMap updated in place (new data, title and ranges) instead of a new Bokeh figure per
-        # selection, several times faster (docs/notes.md). The layers are the same for every frame.
+        # selection, several times faster (docs/benchmarks.md#figures-behind-code-comments). The layers are the
+        # same for every frame.
         stream = hv.streams.Params(self, ["feature", "revision"])
         return hv.DynamicMap(lambda feature, revision: self._trend_overlay(), streams=[stream]).opts(
             hv.opts.Overlay(legend_position="top_left", responsive=True, height=340, show_grid=True,

@@ -126,7 +126,7 @@ class TopFeatures:
 
     A canvas, not an HTML table: a new result only rewrites two data sources, which the browser repaints in that
     plot alone. A changed text of an HTML pane makes Bokeh lay out the whole main area again (every figure of the
-    tab), which cost 50–80 ms of every edit in bench_ui (docs/notes.md).
+    tab), which cost 50–80 ms of every edit in bench_ui (docs/benchmarks.md#edits-what-is-sent-and-redone).
     """
 
     def __init__(self, state: SessionState, n: int = TOP_N) -> None:

@@ -15,7 +15,8 @@ shared_pipeline().run(Scenario())
 
 def _build_one_page() -> None:
     """Build and serialise one throw-away page: the first page of a process costs ≈ 0.4 s more than later ones
-    (Panel's and Bokeh's first uses: templates, style sheets, property defaults; docs/notes.md)."""
+    (Panel's and Bokeh's first uses: templates, style sheets, property defaults;
+    docs/benchmarks.md#the-classroom-command-each-lever)."""
     from bokeh.document import Document
     from panel.io.state import set_curdoc
 
@@ -37,6 +38,7 @@ from gearviz.ui.compat import accept_one_connection_per_wakeup  # noqa: E402
 accept_one_connection_per_wakeup()
 
 # Bokeh re-validates every document it sends (a development check of model references): ≈ 10 % of a page's cost on
-# the server (docs/notes.md). gearviz's documents are built by Panel; a user can still set BOKEH_VALIDATE_DOC=true.
+# the server (docs/benchmarks.md#the-classroom-command-each-lever). gearviz's documents are built by Panel; a user
+# can still set BOKEH_VALIDATE_DOC=true.
 os.environ.setdefault("BOKEH_VALIDATE_DOC", "false")
 
