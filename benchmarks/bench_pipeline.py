@@ -1,4 +1,4 @@
-"""Benchmark the cached pipeline and `gearviz reproduce` (issue: features, ranking, studies).
+"""Benchmark the cached pipeline (features, ranking, studies) and `gearviz reproduce`.
 
 Prints: the median wall time of a change of SNR through the pipeline end to end (noise → signals →
 features → ranking; the simulations are cached), of a change of damping ratio (4 re-simulations), of a

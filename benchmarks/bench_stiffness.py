@@ -1,4 +1,4 @@
-"""Benchmark: mesh stiffness k_t over one revolution for the severe preset (issue: Core I).
+"""Benchmark: mesh stiffness k_t over one revolution for the severe preset (docs/model.md §4).
 
 Prints median times of the fast path cold (per-tooth cache empty), warm with one tooth edited, and
 a naive evaluation that calls ``scipy.integrate.quad`` for every compliance term at every angle,

@@ -1,5 +1,5 @@
-"""The former home of gearviz's Panel/Bokeh internals, kept as an alias: they are registered and guarded in
-:mod:`gearviz.ui.compat` now (docs/internals.md)."""
+"""An alias of :mod:`gearviz.ui.compat` under the module name that older imports use; the Panel, Bokeh and Tornado
+internals are registered and guarded there (docs/internals.md)."""
 
 from .compat import (  # noqa: F401 - re-exported
     OfflineVanilla,
