@@ -221,8 +221,9 @@ def _add_features(sub: argparse._SubParsersAction) -> None:
                                         "beside the model study",
                        description="Read a measured record, order-track it, write the 114 features as "
                                    "feature,value rows and set them beside the default model study.")
-    p.add_argument("file", help="record: .csv (header row, time column t or --fs), .wav (channels ch0, ch1, …), "
-                                ".mat (MATLAB v4–v7) or .npz (as gearviz simulate --out writes)")
+    p.add_argument("file", nargs="+", help="record: .csv (header row, time column t or --fs), .wav (channels ch0, "
+                                           "ch1, …), .mat (MATLAB v4–v7) or .npz (as gearviz simulate --out writes); "
+                                           "several records, or a folder, for an ensemble (--labels)")
     p.add_argument("--channel", default=None, metavar="NAME", help="vibration channel (default: y1, or the only other channel)")
     p.add_argument("--fs", type=_positive_float, default=None, metavar="HZ",
                    help="sampling rate [Hz] of a file without a time column")
@@ -237,11 +238,17 @@ def _add_features(sub: argparse._SubParsersAction) -> None:
                    help="healthy record (same channels and options) normalising the starred gear metrics")
     p.add_argument("--tsa", action="store_true", help="time-synchronous average over the revolutions first")
     p.add_argument("--out", default=None, metavar="FILE.csv", help="write the feature,value rows here (default stdout)")
+    __import__("gearviz.ensemble_cli", fromlist=["_"]).add_ensemble_arguments(p)   # several records (ensemble_cli)
     p.error = _one_line_error(p.prog)  # one line, exit 2, as the command's other errors
     p.set_defaults(func=_cmd_features)
 
 
 def _cmd_features(args: argparse.Namespace) -> int:
+    from .ensemble_cli import is_ensemble, run_ensemble  # several records: a run-to-failure ensemble
+
+    if is_ensemble(args):
+        return run_ensemble(args)
+    args.file = args.file[0]
     try:
         return run_features(args)
     except OSError as e:
