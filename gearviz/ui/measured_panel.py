@@ -38,6 +38,7 @@ from ..ordertrack import Analysis, analyse, record_features
 from ..ranking import normalised_trend
 from ..signals import amplitude_spectrum, order_spectrum
 from .figures import angle_figure, hover, padded, plain_figure, set_range
+from .measured_ensemble import MeasuredEnsemble
 from .measured_overlay import MEASURED_COLOR, TOP, MeasuredRecord, estimate
 from .text import md
 from .views import SIGNAL_LABELS, condition_color
@@ -103,6 +104,7 @@ class MeasuredPanel(pn.viewable.Viewer):
         self._fs.param.watch(lambda *_: self._on_upload(), ["value"])
         self._go.on_click(lambda *_: self.run())
         self._figs = self._build()
+        self.ensemble = MeasuredEnsemble(state)    # several records: gearviz/ui/measured_ensemble.py
         self.param.watch(lambda *_: self._redraw(), ["analysis", "unit"])
         state.param.watch(lambda *_: self._redraw(), ["signal", "result"])
 
@@ -338,4 +340,4 @@ class MeasuredPanel(pn.viewable.Viewer):
             sizing_mode="stretch_width")
         return pn.Column(pn.pane.Markdown(HELP, sizing_mode="stretch_width", css_classes=["gv-help"]), controls,
                          self._alert, self._info, *[pn.pane.Bokeh(f, sizing_mode="stretch_width") for f in self._figs],
-                         sizing_mode="stretch_width", css_classes=["gv-view-measured"])
+                         self.ensemble, sizing_mode="stretch_width", css_classes=["gv-view-measured"])
