@@ -87,7 +87,7 @@ def test_records_of_a_propagation_rank_as_the_model(run, model, tmp_path, capsys
     compared = [s for s in model_scored if noise_free[FEATURE_NAMES.index(s.feature)]]
     assert len(compared) >= 100
     worst = max(abs(pcc[s.feature] - s.pcc_mean) for s in compared)
-    assert worst < 0.01, worst                                   # measured: below 1e-6
+    assert worst < 0.01, worst                                   # measured: 3e-10
     assert {r["feature"] for r in ranking if not r["pcc"]} == {s.feature for s in model.ranking if s.pcc is None}
     # features.csv: the model's values (the starred metrics normalised by the perfect record, as the model's), the
     # trend Eq. 20 of them, units of a record in m

@@ -45,7 +45,7 @@ def test_records_ranked_beside_the_model_in_process(state: SessionState, records
     assert e._channel.value == "y1" and e._unit.value == "m"
     labels = [float(v) for v in state.result.labels]
     e.set_labels(labels)
-    e._tsa.value = False            # the model's records as they are (a pinion revolution is not their period)
+    e._tsa.value = False            # as the model: the averaged revolution's fewer samples move the order statistics
     assert e.run(), e.message
     # the core's numbers, computed here independently of the panel
     analyses = [analyse(read_record(r), "y1", angle="angle") for r in records]
