@@ -39,7 +39,7 @@ from .features import FEATURE_NAMES, feature_info
 from .ordertrack import Analysis, record_features
 from .pipeline import negligible_features
 from .prognostics import prognostic_metrics
-from .ranking import FeatureScore, rank_features
+from .ranking import FeatureScore, normalised_trend, rank_features
 
 __all__ = ["MIN_RECORDS", "MAX_RECORDS", "MAX_LABELS_FILE_BYTES", "Ensemble", "LabelRow", "parse_labels",
            "parse_members", "read_labels_file", "check_ensemble", "ensemble_features", "feature_unit",
@@ -264,9 +264,7 @@ def ensemble_features(analyses: Sequence[Analysis], labels: Sequence[float], mem
         idx = np.array([i for i in range(n) if mem[i] == g])
         idx = idx[np.argsort(y[idx], kind="stable")]
         v = feats[:, idx]
-        span = v[:, -1:] - v[:, :1]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            trend[:, idx] = np.where(span != 0, (v - v[:, :1]) / span, np.nan)   # Eq. 20 within the member
+        trend[:, idx] = normalised_trend(v)        # Eq. 20 within the member
         runs.append(v)
     prog = None
     if len(runs) > 1:

@@ -170,7 +170,7 @@ def run_ensemble(args: argparse.Namespace, out: TextIO | None = None, err: TextI
     err = sys.stderr if err is None else err
     from .ensemble import check_ensemble, ensemble_features, features_csv, ranking_csv
     from .outpaths import check_out_dir
-    from .pipeline import Pipeline, Scenario
+    from .pipeline import Scenario, shared_pipeline
 
     if args.tach is None and args.pulses_per_rev is not None:
         raise InputError("--pulses-per-rev", "is the tachometer's pulses per revolution: give it with --tach NAME")
@@ -197,7 +197,7 @@ def run_ensemble(args: argparse.Namespace, out: TextIO | None = None, err: TextI
         say = out
     else:
         out.write(ranking_csv(ens, unit))
-    lines = _summary(ens, analyses, Pipeline().run(Scenario()), unit)
+    lines = _summary(ens, analyses, shared_pipeline().run(Scenario()), unit)
     if out_dir is not None:
         lines.append(f"wrote {len(ens.names)} × 114 feature rows -> {out_dir / 'features.csv'}, the ranking -> "
                      f"{out_dir / 'ranking.csv'}")

@@ -38,6 +38,7 @@ from ..features import FEATURE_NAMES
 from ..measured import FORMATS, Record, read_record
 from ..ordertrack import Analysis, analyse
 from ..palette import condition_color
+from ..ranking import normalised_trend
 from .figures import hover, padded, plain_figure, set_range
 from .text import PlainText, md
 
@@ -337,7 +338,7 @@ class MeasuredEnsemble(pn.viewable.Viewer):
                 v = res.mean_features[FEATURE_NAMES.index(f)][order]
                 if v[-1] != v[0]:
                     mx.append(x.tolist())
-                    my.append(((v - v[0]) / (v[-1] - v[0])).tolist())
+                    my.append(normalised_trend(v).tolist())
                     mf.append(f)
                     mc.append(condition_color(k + 1))
         self._sources["ensemble-model-trend"].data = {"xs": mx, "ys": my, "feature": mf, "color": mc}

@@ -144,6 +144,36 @@ def test_labels_file_of_a_folder_and_members(run, model, tmp_path, capsys) -> No
     assert list(csv.DictReader(io.StringIO(csv_out))) == _read(out / "ranking.csv")
 
 
+def test_lifetime_order_is_the_labels_and_the_reference_option(run, model, tmp_path, capsys) -> None:
+    """Files given in any order rank alike (each member runs in label order); --members a,a,b,b normalise b's starred
+    metrics by its lowest label, --reference FILE every record's by that file."""
+    lab = [float(v) for v in model.labels]
+    order = [2, 0, 3, 1]
+    outs = {}
+    for key, files, labels, extra in [("given", run, lab, []), ("shuffled", [run[i] for i in order], [lab[i] for i in order], []),
+                                      ("members", run, lab, ["--members", "a,a,b,b"]),
+                                      ("reference", run, lab, ["--members", "a,a,b,b", "--reference", str(run[0])])]:
+        outs[key] = tmp_path / key
+        assert main(["features", *map(str, files), "--labels", _labels(labels), "--out", str(outs[key]), *extra]) == 0
+    capsys.readouterr()
+    a, b = _read(outs["given"] / "ranking.csv"), _read(outs["shuffled"] / "ranking.csv")
+    assert [r["feature"] for r in a] == [r["feature"] for r in b]
+    np.testing.assert_allclose([float(r["pcc"] or "nan") for r in a], [float(r["pcc"] or "nan") for r in b], rtol=1e-12)
+    key = lambda r: (r["file"], r["feature"])   # noqa: E731
+    assert sorted(_read(outs["given"] / "features.csv"), key=key) == sorted(_read(outs["shuffled"] / "features.csv"), key=key)
+    refs = {r["file"]: r["reference"] for r in _read(outs["members"] / "features.csv")}
+    assert refs == {"perfect.npz": "perfect.npz", "slight.npz": "perfect.npz", "moderate.npz": "moderate.npz",
+                    "severe.npz": "moderate.npz"}
+    rows = _read(outs["reference"] / "features.csv")
+    assert {r["reference"] for r in rows} == {"perfect.npz"}
+    # with the perfect record as every reference the values are the one-member run's again; the trend is per member
+    given = {key(r): r for r in _read(outs["given"] / "features.csv")}
+    assert all(r["value"] == given[key(r)]["value"] for r in rows)
+    severe = {r["feature"]: r["trend"] for r in rows if r["file"] == "severe.npz"}
+    moderate = {r["feature"]: r["trend"] for r in rows if r["file"] == "moderate.npz"}
+    assert severe["RAW-F10"] == "1.0" and moderate["RAW-F10"] in ("0.0", "-0.0")
+
+
 def test_mixed_sampling_rates_are_allowed(run, tmp_path, capsys) -> None:
     fast = tmp_path / "moderate-150k.npz"
     assert main(["simulate", "--level", "moderate", "--revs", str(REVS), "--fs", "150e3", "--out", str(fast)]) == 0
@@ -257,6 +287,23 @@ def test_any_labels_text_is_parsed_or_refused_naming_the_flag(text, n) -> None:
         assert e.field == "--labels"
         return
     assert got.shape == (n,) and np.all(np.isfinite(got)) and n >= MIN_RECORDS and np.ptp(got) > 0
+
+
+_WORD = st.text(alphabet="abcXYZ019_-. ", min_size=1, max_size=12).filter(lambda w: w.strip())
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(_WORD, finite, _WORD), min_size=3, max_size=12).filter(lambda rows: len({r[1] for r in rows}) > 1))
+def test_labels_file_round_trip(tmp_path_factory, rows) -> None:
+    f = tmp_path_factory.mktemp("lab") / "labels.csv"
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["file", "label", "member"])
+    w.writerows([f"{i}-{name}", repr(v), m] for i, (name, v, m) in enumerate(rows))
+    f.write_text(buf.getvalue())
+    got = read_labels_file(f)
+    assert [(r.file, r.label, r.member) for r in got] == [(f"{i}-{n}".strip(), float(v), m.strip())
+                                                          for i, (n, v, m) in enumerate(rows)]
 
 
 @settings(max_examples=200, deadline=None)
