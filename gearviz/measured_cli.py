@@ -238,7 +238,9 @@ def _add_features(sub: argparse._SubParsersAction) -> None:
                    help="healthy record (same channels and options) normalising the starred gear metrics")
     p.add_argument("--tsa", action="store_true", help="time-synchronous average over the revolutions first")
     p.add_argument("--out", default=None, metavar="FILE.csv", help="write the feature,value rows here (default stdout)")
-    __import__("gearviz.ensemble_cli", fromlist=["_"]).add_ensemble_arguments(p)   # several records (ensemble_cli)
+    from .ensemble_cli import add_ensemble_arguments  # several records: a run-to-failure ensemble
+
+    add_ensemble_arguments(p)
     p.error = _one_line_error(p.prog)  # one line, exit 2, as the command's other errors
     p.set_defaults(func=_cmd_features)
 
