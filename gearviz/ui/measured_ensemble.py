@@ -123,6 +123,7 @@ class MeasuredEnsemble(pn.viewable.Viewer):
         naming the file, if one is refused (then none is kept)."""
         self._alert.visible, self.message = False, ""
         self._records, self._go.disabled = [], True
+        self._clear()
         if not 3 <= len(files) <= MAX_UPLOAD_RECORDS:
             return self._refuse(f"{len(files)} record{'s' if len(files) != 1 else ''} uploaded: give 3 to "
                                 f"{MAX_UPLOAD_RECORDS} records at once (a ranking needs at least 3)")
@@ -163,6 +164,15 @@ class MeasuredEnsemble(pn.viewable.Viewer):
         self._info.object = (f"{len(recs)} records loaded: give each its damage label (and member, for several runs), "
                              "then *rank the records*.")
         return True
+
+    def _clear(self) -> None:
+        """Forget the ranked records (a new upload replaces them): empty tables and trends, no downloads."""
+        self.ensemble, self._analyses = None, []
+        for src in self._sources.values():
+            src.data = {c: [] for c in src.data}
+        for d in self._downloads:
+            d.disabled = True
+        self._rows[:] = []
 
     def _read(self, data: bytes, name: str) -> Record | None:
         suffix = Path(name or "").suffix.lower()

@@ -70,6 +70,9 @@ def test_records_ranked_beside_the_model_in_process(state: SessionState, records
     ranking = e._csv("ranking").getvalue().decode()
     assert ranking.splitlines()[1].split(",")[1] == rows["feature"][0]
     assert HOSTILE.split(">")[0] not in e._info.object
+    # a new upload replaces the ranked records: nothing stale stays on screen
+    assert not e.load([(r.read_bytes(), r.name) for r in records[:2]])
+    assert e.ensemble is None and e._sources["ensemble-ranking"].data["feature"] == [] and e._downloads[0].disabled
 
 
 def test_refusals_name_the_file(state: SessionState, records: list[Path], tmp_path: Path) -> None:
@@ -88,9 +91,9 @@ def test_refusals_name_the_file(state: SessionState, records: list[Path], tmp_pa
     assert not e.run() and "member" in e.message and HOSTILE in e.message
     e.set_labels([0.0, 1.0, 2.0, 3.0], ["a", "a", "a", "b"])
     assert not e.run() and "member 'b' has 1 record" in e.message
-    e.set_labels([0.0, 1.0, 2.0, 3.0], ["a", "a", "b", "b"])
+    e.set_labels([0.0, 1.0, 2.0, 3.0], ["<i>a", "<i>a", "b", "b"])
     assert e.run(), e.message
-    assert e.ensemble.prognostics is not None and "2 members (a, b)" in e._info.object
+    assert e.ensemble.prognostics is not None and "2 members (\\<i\\>a, b)" in e._info.object   # text, not markup
     # a record that fails the analysis is named: too short for a constant speed's two revolutions
     t = np.arange(300) / 10e3
     short = "t,y1\n" + "".join(f"{a:.12g},{np.sin(a):.12g}\n" for a in t)
