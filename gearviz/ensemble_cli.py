@@ -55,9 +55,10 @@ def is_ensemble(args: argparse.Namespace) -> bool:
                                                              for k in ("labels", "labels_file", "members")))
 
 
-def _folder_records(folder: Path, skip: Path | None) -> list[Path]:
+def _folder_records(folder: Path, skip: Path) -> list[Path]:
+    """The records of ``folder`` in name order: its files of a known format, but ``skip`` (its labels file)."""
     return sorted(p for p in folder.iterdir() if p.is_file() and p.suffix.lower() in FORMATS
-                  and (skip is None or p.resolve() != skip.resolve()))
+                  and p.resolve() != skip.resolve())
 
 
 def resolve_records(files: list[str], labels: str | None, labels_file: str | None,
@@ -81,7 +82,7 @@ def resolve_records(files: list[str], labels: str | None, labels_file: str | Non
             raise InputError("--labels-file", f"{folder} has no {LABELS_FILE} (rows file,label[,member]): write one, "
                                               "or give --labels-file FILE.csv or --labels L1,L2,…")
     if labels is not None:
-        paths = _folder_records(folder, None) if folder is not None else [Path(f) for f in files]
+        paths = _folder_records(folder, folder / LABELS_FILE) if folder is not None else [Path(f) for f in files]
         if len(paths) > MAX_RECORDS:
             raise InputError("file", f"{len(paths)} records; at most {MAX_RECORDS} are analysed at once")
         y = [float(v) for v in parse_labels(labels, len(paths))]

@@ -142,6 +142,15 @@ def test_labels_file_of_a_folder_and_members(run, model, tmp_path, capsys) -> No
                              "--members", ",".join(["run-a"] * 4 + ["run-b"] * 4))
     assert code2 == 0
     assert list(csv.DictReader(io.StringIO(csv_out))) == _read(out / "ranking.csv")
+    # the folder with --labels: its records in name order (moderate, perfect, severe, slight, then z10-…), its
+    # labels.csv not among them
+    by_name = sorted(names)
+    code3, csv_folder, _ = _cli(capsys, "features", str(folder), "--labels",
+                                _labels([lab[names.index(n) % 4] for n in by_name]),
+                                "--members", ",".join("run-b" if n.startswith("z10-") else "run-a" for n in by_name))
+    assert code3 == 0
+    got = list(csv.DictReader(io.StringIO(csv_folder)))
+    assert [r["feature"] for r in got] == [r["feature"] for r in _read(out / "ranking.csv")]
 
 
 def test_lifetime_order_is_the_labels_and_the_reference_option(run, model, tmp_path, capsys) -> None:
