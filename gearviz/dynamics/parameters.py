@@ -14,6 +14,7 @@ from typing import Any
 import param
 
 from ..errors import InputError, check_range
+from ..geometry import GearPair
 from ..params import Integer, Number, Schema, check_param
 
 __all__ = ["MAX_RECORD_SAMPLES", "DynamicsConfig", "DynamicsParams", "record_grid"]
@@ -84,8 +85,9 @@ class _PairInputs(Schema):
 
     Rb1 = Number(0.0304 * math.cos(math.radians(20.0)), bounds=(1e-4, 10.0), unit="m", doc="Pinion base radius [m]")
     Rb2 = Number(0.0496 * math.cos(math.radians(20.0)), bounds=(1e-4, 10.0), unit="m", doc="Gear base radius [m]")
-    Z1 = Integer(19, bounds=(8, 400), doc="Pinion number of teeth [-]")
-    Z2 = Integer(31, bounds=(8, 400), doc="Gear number of teeth [-]")
+    # the tooth counts as the gear pair's schema declares them (one set of bounds)
+    Z1 = Integer(GearPair.param["Z1"].default, bounds=GearPair.param["Z1"].bounds, doc=GearPair.param["Z1"].doc)
+    Z2 = Integer(GearPair.param["Z2"].default, bounds=GearPair.param["Z2"].bounds, doc=GearPair.param["Z2"].doc)
 
 
 #: The snapshot's inertias for the paper's pair: solid discs at the pitch radii 30.4 and 49.6 mm (I = m R²/2).

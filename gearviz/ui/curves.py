@@ -26,11 +26,13 @@ from ..signals import SIGNAL_LABELS as _SIGNAL_LABELS
 from ..signals import amplitude_spectrum, order_spectrum
 from ..stiffness import MeshStiffness, ReductionTable, reduction_table, sample_revolution
 
-__all__ = ["PALETTE", "SIGNAL_LABELS", "POINTS_PER_PERIOD", "condition_color", "stiffness_curve", "reduction",
+__all__ = ["PALETTE", "SIGNAL_LABELS", "SIGNAL_BUTTONS", "POINTS_PER_PERIOD", "condition_color", "stiffness_curve", "reduction",
            "signal_curve", "spectrum", "on_grid", "signal_difference", "stiffness_difference", "contact_intervals",
            "emphasised", "teeth_text"]
 
 SIGNAL_LABELS: dict[str, str] = {"y1": "y1 − y1,static", **_SIGNAL_LABELS}
+#: The short name of each signal on its button (the one signal-name map of the views; axis titles above).
+SIGNAL_BUTTONS: dict[str, str] = {"y1": "y1", **_SIGNAL_LABELS}
 
 POINTS_PER_PERIOD = 64
 

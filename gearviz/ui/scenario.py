@@ -25,7 +25,8 @@ from ..errors import InputError, range_text
 from ..geometry import GearPair, derive
 from ..pipeline import MAX_SEEDS, Condition, Scenario
 from ..pitting import LEVELS, PitLayout, carry_layout, preset_layout
-from ..signals import SIGNAL_LABELS, SNR_RANGE_DB
+from ..signals import SNR_RANGE_DB
+from .curves import SIGNAL_BUTTONS
 from .fields import UI_LIMITS, FieldMessage, check_bounds, parse_number, remove_button, set_value
 from .fields import fmt as _fmt
 from .fields import param_range_text as _range_text
@@ -47,7 +48,7 @@ ZETA_SLIDER: tuple[float, float] = (0.0, 0.3)
 """Range of the ζ slider (the paper's damping study and some margin); the box beside it takes the model's range."""
 
 SNR_LEVELS = {"none": None, "10 dB": 10.0, "0 dB": 0.0, "−10 dB": -10.0}
-SIGNAL_NAMES = {"y1": "y1", **{label: key for key, label in SIGNAL_LABELS.items()}}
+SIGNAL_NAMES = {label: key for key, label in SIGNAL_BUTTONS.items()}
 
 
 

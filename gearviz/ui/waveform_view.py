@@ -12,9 +12,8 @@ import param
 from bokeh.models import LegendItem
 
 from ..pipeline import StudyResult
-from ..signals import SIGNAL_LABELS as _SIGNAL_LABELS
 from . import measured_overlay
-from .curves import SIGNAL_LABELS, condition_color, signal_curve, signal_difference
+from .curves import SIGNAL_BUTTONS, SIGNAL_LABELS, condition_color, signal_curve, signal_difference
 from .figures import FigureView, angle_figure, follow_window, hover, shared_data_range
 from .lesson import (
     BAND_COLUMNS,
@@ -31,7 +30,6 @@ from .text import tip
 
 __all__ = ["WaveformView", "SIGNAL_BUTTONS"]
 
-SIGNAL_BUTTONS = {"y1": "y1", **_SIGNAL_LABELS}
 
 
 class WaveformView(FigureView):
