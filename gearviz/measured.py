@@ -83,9 +83,9 @@ class Record:
         Channel name → float array (same length as ``t``).
     time_from_file
         True when ``t`` came from a time column of the file.
-    blank_rows
-        CSV: for each blank line skipped, the number of data rows before it (sorted), so that
-        :meth:`where` names the file's line.
+    gaps
+        CSV: the blank lines skipped, one row per run of them: the data rows before the run and the blank
+        lines up to its end (so that :meth:`where` names the file's line); shape (runs, 2).
     """
 
     name: str
@@ -94,7 +94,7 @@ class Record:
     fs: float
     channels: dict[str, NDArray[np.float64]] = field(default_factory=dict)
     time_from_file: bool = False
-    blank_rows: NDArray[np.int64] = field(default_factory=lambda: np.empty(0, dtype=np.int64))
+    gaps: NDArray[np.int64] = field(default_factory=lambda: np.empty((0, 2), dtype=np.int64))
 
     @property
     def n(self) -> int:
@@ -108,7 +108,7 @@ class Record:
 
     def where(self, i: int) -> str:
         """How the messages name sample ``i`` (0-based): CSV data row and file line, else the sample index."""
-        return _where(self.fmt, i, self.blank_rows)
+        return _where(self.fmt, i, self.gaps)
 
     def field_of(self, column: str) -> str:
         """The :class:`InputError` field for ``column`` of this file."""
@@ -122,10 +122,11 @@ class Record:
             raise InputError(self.field_of(name), f"no such channel; the file has {names_text(self.channels)}") from None
 
 
-def _where(fmt: str, i: int, blank_rows: NDArray[np.int64]) -> str:
+def _where(fmt: str, i: int, gaps: NDArray[np.int64]) -> str:
     if fmt != "csv":
         return f"sample {i}"
-    line = i + 2 + int(np.searchsorted(blank_rows, i, side="right"))
+    k = int(np.searchsorted(gaps[:, 0], i, side="right"))
+    line = i + 2 + (int(gaps[k - 1, 1]) if k else 0)
     return f"row {i + 1} (line {line})"
 
 
@@ -170,13 +171,13 @@ def _check_file(path: Path, max_bytes: int) -> tuple[str, int]:
     return fmt, size
 
 
-def _checked(name: str, fmt: str, column: str, a: NDArray, blank_rows: NDArray) -> NDArray[np.float64]:
+def _checked(name: str, fmt: str, column: str, a: NDArray, gaps: NDArray) -> NDArray[np.float64]:
     """``a`` as float if every value is finite and within ±MAX_ABS_VALUE, else the first bad one named."""
     a = np.asarray(a, dtype=float)
     bad = np.flatnonzero(~(np.abs(a) <= MAX_ABS_VALUE))
     if bad.size:
         i = int(bad[0])
-        where = _where(fmt, i, blank_rows)
+        where = _where(fmt, i, gaps)
         if not math.isfinite(a[i]):
             n = int(np.count_nonzero(~np.isfinite(a)))
             raise InputError(column_field(name, column), f"{where}: {a[i]} (NaN and inf are refused; "
@@ -208,7 +209,7 @@ def _assemble(name: str, fmt: str, got: Columns, fs: float | None, max_samples: 
     n = lengths[first]
     if n < 4:
         raise InputError(name, f"needs at least 4 samples, got {n}")
-    chans = {k: _checked(name, fmt, k, v, got.blank_rows) for k, v in cols.items()}
+    chans = {k: _checked(name, fmt, k, v, got.gaps) for k, v in cols.items()}
     if fs is not None:
         fs = check_range("fs", fs, FS_RANGE[0], FS_RANGE[1], unit=" Hz")
     t_name = next((k for k in TIME_NAMES if k in chans), None)
@@ -218,7 +219,7 @@ def _assemble(name: str, fmt: str, got: Columns, fs: float | None, max_samples: 
         bad = np.flatnonzero(~(steps > 0))
         if bad.size:
             i = int(bad[0]) + 1
-            raise InputError(column_field(name, t_name), f"{_where(fmt, i, got.blank_rows)}: time {t[i]:.9g} s does "
+            raise InputError(column_field(name, t_name), f"{_where(fmt, i, got.gaps)}: time {t[i]:.9g} s does "
                                                          f"not increase (previous {t[i - 1]:.9g} s); times must be "
                                                          "strictly increasing")
         fs_t = _check_fs(column_field(name, t_name), (t.size - 1) / float(t[-1] - t[0]),
@@ -229,14 +230,14 @@ def _assemble(name: str, fmt: str, got: Columns, fs: float | None, max_samples: 
                                                              f"{given:.6g} Hz; give one or make them agree")
         if not chans:
             raise InputError(name, f"no channel besides the time column {t_name!r}")
-        return Record(name=name, fmt=fmt, t=t, fs=fs_t, channels=chans, time_from_file=True, blank_rows=got.blank_rows)
+        return Record(name=name, fmt=fmt, t=t, fs=fs_t, channels=chans, time_from_file=True, gaps=got.gaps)
     if fs is not None and fs_file is not None and abs(fs - fs_file) > 1e-6 * fs_file:
         raise InputError("fs", f"the file {name} is sampled at {fs_file:.6g} Hz; the given {fs:.6g} Hz disagrees")
     rate = fs_file if fs_file is not None else fs
     if rate is None:
         raise InputError(column_field(name, "t"), "no time column: give the sampling rate (--fs HZ)")
     return Record(name=name, fmt=fmt, t=np.arange(n, dtype=float) / rate, fs=float(rate), channels=chans,
-                  blank_rows=got.blank_rows)
+                  gaps=got.gaps)
 
 
 def read_record(path: str | os.PathLike, channels: Sequence[str] | None = None, fs: float | None = None, *,

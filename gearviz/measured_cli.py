@@ -8,12 +8,19 @@ Writes ``feature,value`` rows (the 114 features in the order of :data:`gearviz.f
 summary says how the record was tracked, what normalised the starred gear metrics, and, for the
 top-ranked features of the default model study (``Pipeline().run(Scenario())``), the record's value beside
 the model's value per condition and the nearest condition. Errors: one line on stderr, exit status 2.
+
+Checked before any work: the flags' ranges, and that ``--out`` is a writable file other than the record and the
+reference (paths resolved, symlinks followed). Refused after reading: a vibration channel (of the record or the
+reference) without usable variation (:func:`gearviz.measured.check_variation`), and features that come out NaN or
+inf where the definitions allow none. F23 (mean spectral amplitude) is written at the default model study's record
+length (:func:`at_model_length`, ``docs/measured.md``), so records of any length compare.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -22,14 +29,23 @@ from typing import TextIO
 import numpy as np
 
 from .errors import InputError
+from .readers.common import FS_RANGE
 
-__all__ = ["run_features", "model_comparison", "damage_position", "SCALE_FREE"]
+__all__ = ["run_features", "model_comparison", "damage_position", "at_model_length", "SCALE_FREE", "MODEL_LINES"]
 
 #: Indicators whose value does not depend on the record's units or scale (ratios, shape factors). The starred
 #: gear metrics (F28, F30, F32, F34, F36) are left out: the model's are normalised by its own perfect record.
 SCALE_FREE: frozenset[int] = frozenset({12, 13, 14, 15, 16, 17, 18, 22, 27, 29, 31, 33, 35})
 
 _GEARVIZ_ANGLE = "angle"   # the shaft angle channel of `gearviz simulate --out` records
+
+#: Spectral lines K₀ = N₀/2 + 1 of the default model study's signals (N₀ = 4 revolutions × 3375 points): F23 of a
+#: measured record is expressed for a record of this length (:func:`at_model_length`).
+MODEL_LINES: int = 6751
+#: Features whose definitions allow a non-finite value (F5, the literal harmonic mean, on zero-mean signals).
+_MAY_BE_NONFINITE = ("-F5",)
+#: Ranges of the flags (the --z1 range is the geometry's, pulses per revolution the tracker's).
+Z1_RANGE, PPR_RANGE, SHAFT_HZ_RANGE = (8, 200), (1, 10000), (1e-3, 1e5)
 
 
 def _indicator(name: str) -> int:
@@ -47,7 +63,7 @@ def _default_channel(channels: Sequence[str], exclude: Sequence[str]) -> str:
 
 
 def _analyse(path: str, args: argparse.Namespace):
-    from .measured import read_record
+    from .measured import check_variation, read_record
     from .ordertrack import analyse
 
     if args.tach is None and args.shaft_hz is None:
@@ -62,8 +78,75 @@ def _analyse(path: str, args: argparse.Namespace):
         rec = read_record(path, want, args.fs)
         channel = args.channel or _default_channel(list(rec.channels), [args.tach] if args.tach else [])
         angle = None
+    check_variation(rec, channel)
     return analyse(rec, channel, tach=args.tach, pulses_per_rev=args.pulses_per_rev, shaft_hz=args.shaft_hz,
                    angle=angle, Z1=args.z1, tsa=args.tsa)
+
+
+def at_model_length(values: np.ndarray, lines: int, model_lines: int = MODEL_LINES) -> np.ndarray:
+    """The 114 features with F23 (mean spectral amplitude) expressed for a record of ``model_lines`` lines.
+
+    F23 = ΣX/K (docs/model.md §7) averages the one-sided amplitude spectrum X = 2|FFT|/N over its K lines. For a
+    signal periodic in the shaft revolution the amplitude sits on the shaft orders, so ΣX does not depend on the
+    record's length or its points per revolution while K does: 39 revolutions give 39/4 = 9.75 times fewer than
+    4 of the same signal. ``values`` with F23 replaced by ΣX/K₀ = F23·K/K₀ (K = ``lines`` of the analysed
+    signals, K₀ = ``model_lines``) compare with the model's F23 whatever the record's length (and after a TSA);
+    for a record of the model's length it is the identity. A copy; the other features are unchanged.
+    """
+    from .features import FEATURE_NAMES
+
+    out = np.array(values, dtype=float, copy=True)
+    for i, name in enumerate(FEATURE_NAMES):
+        if name.endswith("-F23"):
+            out[i] *= lines / model_lines
+    return out
+
+
+def _lines(signals) -> int:
+    return int(signals.angle.size) // 2 + 1
+
+
+def _check_finite(values: np.ndarray, reference: bool, field: str) -> None:
+    from .features import FEATURE_NAMES
+
+    bad = [n for n, v in zip(FEATURE_NAMES, values, strict=True)
+           if not math.isfinite(float(v)) and not n.endswith(_MAY_BE_NONFINITE)]
+    if bad:
+        starred = all(_indicator(n) in (28, 30, 32, 34, 36) for n in bad)
+        where = ("--reference" if reference and starred else field)
+        raise InputError(where, f"the features {', '.join(bad[:6])}{' …' if len(bad) > 6 else ''} are not finite: "
+                                + ("the reference's signals have no variation" if where == "--reference" else
+                                   "the channel's signals (RAW/RES/DIFF/FSB) have no usable variation"))
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a.resolve() == b.resolve() or (a.exists() and b.exists() and os.path.samefile(a, b))
+    except (OSError, ValueError, RuntimeError):
+        return False
+
+
+def check_out(out: str, inputs: Sequence[str | None]) -> Path:
+    """``--out`` as a path: not empty, not a folder, in an existing writable folder, and not one of ``inputs`` (the
+    record, the reference; compared after resolving symlinks), or :class:`InputError` before any work."""
+    if not out.strip() or "\x00" in out:
+        raise InputError("--out", f"needs a file name, got {out[:60]!r}")
+    path = Path(out)
+    for name in inputs:
+        if name is not None and _same_file(path, Path(name)):
+            raise InputError("--out", f"{out[:200]} is the input file {name[:200]}: writing it would overwrite the "
+                                      "record; give another file")
+    try:
+        if path.is_dir():
+            raise InputError("--out", f"{out[:200]} is a folder; give a file name such as {path / 'features.csv'}")
+        parent = path.resolve().parent
+        if not parent.is_dir():
+            raise InputError("--out", f"cannot write {out[:200]}: the folder {parent} does not exist")
+        if not os.access(parent, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+            raise InputError("--out", f"{out[:200]} is not writable")
+    except OSError as e:
+        raise InputError("--out", f"cannot write {out[:200]}: {e.strerror or e}") from None
+    return path
 
 
 def damage_position(model: np.ndarray, labels: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, float, float, float]:
@@ -103,18 +186,19 @@ def damage_position(model: np.ndarray, labels: np.ndarray, values: np.ndarray) -
     return out, float(np.median(ok)), float(ok.min()), float(ok.max())
 
 
-def model_comparison(values: np.ndarray, top: int = 5) -> list[str]:
+def model_comparison(values: np.ndarray, top: int = 5, result=None) -> list[str]:
     """Lines setting ``values`` (114 features) beside the default model study's top-ranked features.
 
     Two tables: the ``top`` best-ranked features of ``Pipeline().run(Scenario())`` (model displacement in m:
     a record's values with units compare only if it is a displacement in m) and the ``top`` best-ranked
     scale-free ones (:data:`SCALE_FREE`), which compare whatever the record's units. For each: the PCC, the
-    record's value, the model's value per condition, and the condition whose value is nearest.
+    record's value, the model's value per condition, and the condition whose value is nearest. ``result``: the
+    default study if already run.
     """
     from .features import FEATURE_NAMES
     from .pipeline import Pipeline, Scenario
 
-    res = Pipeline().run(Scenario())
+    res = result if result is not None else Pipeline().run(Scenario())
     names = [c.name for c in res.scenario.conditions]
     model = res.mean_features
     scored = [s for s in res.ranking if s.pcc is not None]
@@ -152,17 +236,23 @@ def run_features(args: argparse.Namespace, out: TextIO = sys.stdout, err: TextIO
     if args.tach is None and args.pulses_per_rev is not None:
         raise InputError("--pulses-per-rev", "is the tachometer's pulses per revolution: give it with --tach NAME")
     args.pulses_per_rev = 1 if args.pulses_per_rev is None else args.pulses_per_rev
+    out_path = None if args.out is None else check_out(args.out, [args.file, args.reference])
     a = _analyse(args.file, args)
     ref = None
     if args.reference is not None:
-        ref = _analyse(args.reference, args)
+        try:
+            ref = _analyse(args.reference, args)
+        except InputError as e:
+            raise InputError(f"--reference {e.field}", e.message) from None
     values = record_features(a.signals, None if ref is None else ref.signals)
+    _check_finite(values, ref is not None, a.record.field_of(a.channel))
+    values = at_model_length(values, _lines(a.signals))
 
     text = "feature,value\n" + "".join(f"{n},{float(v)!r}\n" for n, v in zip(FEATURE_NAMES, values, strict=True))
     say = out if args.out else err
-    if args.out:
+    if out_path is not None:
         try:
-            Path(args.out).write_text(text)
+            out_path.write_text(text)
         except OSError as e:
             raise InputError("--out", f"cannot write {args.out}: {e.strerror or e}") from None
     else:
@@ -183,29 +273,35 @@ def run_features(args: argparse.Namespace, out: TextIO = sys.stdout, err: TextIO
                 else "the record itself (no --reference): each equals its unstarred metric")]
     if args.out:
         lines.append(f"wrote {len(FEATURE_NAMES)} features -> {args.out}")
+    lines.append(f"F23 (mean spectral amplitude) at the model's record length ({MODEL_LINES} spectral lines; the "
+                 f"record's signals have {_lines(sig)})")
     lines += model_comparison(values)
     say.write("\n".join(lines) + "\n")
     return 0
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
-    return v
+def _whole(lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a whole number in [{lo}, {hi}], got {text[:40]!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be a whole number in [{lo}, {hi}], got {v}")
+        return v
+    return parse
 
 
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return v
+def _number(lo: float, hi: float, unit: str):
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number in [{lo:g}, {hi:g}] {unit}, got {text[:40]!r}") from None
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise argparse.ArgumentTypeError(f"must be a number in [{lo:g}, {hi:g}] {unit}, got {text[:40]!r}")
+        return v
+    return parse
 
 
 def _one_line_error(prog: str):
@@ -224,15 +320,15 @@ def _add_features(sub: argparse._SubParsersAction) -> None:
     p.add_argument("file", help="record: .csv (header row, time column t or --fs), .wav (channels ch0, ch1, …), "
                                 ".mat (MATLAB v4–v7) or .npz (as gearviz simulate --out writes)")
     p.add_argument("--channel", default=None, metavar="NAME", help="vibration channel (default: y1, or the only other channel)")
-    p.add_argument("--fs", type=_positive_float, default=None, metavar="HZ",
+    p.add_argument("--fs", type=_number(*FS_RANGE, "Hz"), default=None, metavar="HZ",
                    help="sampling rate [Hz] of a file without a time column")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--tach", default=None, metavar="NAME", help="tachometer pulse-train channel (rising edges)")
-    g.add_argument("--shaft-hz", type=_positive_float, default=None, metavar="F",
+    g.add_argument("--shaft-hz", type=_number(*SHAFT_HZ_RANGE, "Hz"), default=None, metavar="F",
                    help="constant shaft (pinion) speed [Hz], when there is no tachometer")
-    p.add_argument("--pulses-per-rev", type=_positive_int, default=None, metavar="N",
+    p.add_argument("--pulses-per-rev", type=_whole(*PPR_RANGE), default=None, metavar="N",
                    help="tachometer pulses per shaft revolution (default 1)")
-    p.add_argument("--z1", type=_positive_int, default=19, metavar="N", help="pinion teeth (mesh order; default 19)")
+    p.add_argument("--z1", type=_whole(*Z1_RANGE), default=19, metavar="N", help="pinion teeth (mesh order; default 19)")
     p.add_argument("--reference", default=None, metavar="FILE",
                    help="healthy record (same channels and options) normalising the starred gear metrics")
     p.add_argument("--tsa", action="store_true", help="time-synchronous average over the revolutions first")

@@ -48,12 +48,12 @@ class Limits:
 
 @dataclass
 class Columns:
-    """What a reader gives back: the channels read, the file's own rate, and (CSV) the data rows after which a
-    blank line was skipped (so that messages name the file's line)."""
+    """What a reader gives back: the channels read, the file's own rate, and (CSV) the runs of blank lines skipped
+    (``Record.gaps``, so that messages name the file's line)."""
 
     cols: dict[str, NDArray]
     fs_file: float | None = None
-    blank_rows: NDArray[np.int64] = field(default_factory=lambda: np.empty(0, dtype=np.int64))
+    gaps: NDArray[np.int64] = field(default_factory=lambda: np.empty((0, 2), dtype=np.int64))
 
 
 def names_text(names: Sequence[str] | dict) -> str:
@@ -75,5 +75,5 @@ def check_count(name: str, sizes: dict[str, int], limits: Limits, what: str = "s
             raise InputError(column_field(name, k), f"{n} {what} is more than the limit of {limits.max_samples} {what}")
     total = sum(sizes.values())
     if total > limits.max_values:
-        raise InputError(name, f"the channels read hold {total:,} values in all, more than the limit of "
-                               f"{limits.max_values:,} ({limits.max_values * 8 / 2**20:.0f} MiB as float64)")
+        raise InputError(name, f"the channels read hold {total} values in all, more than the limit of "
+                               f"{limits.max_values} ({limits.max_values * 8 / 2**20:.0f} MiB as float64)")

@@ -130,7 +130,7 @@ def _catalog4(path: Path, size: int) -> list[MatVar]:
             f.seek(pos)
             head = f.read(20)
             if len(head) < 20:
-                raise _refuse(path, f"the file ends inside the header of the matrix at byte {pos:,}")
+                raise _refuse(path, f"the file ends inside the header of the matrix at byte {pos:,}: it is truncated")
             end = "<" if 0 <= struct.unpack("<i", head[:4])[0] < 5000 else ">"
             mopt, rows, cols, imag, namlen = struct.unpack(end + "5i", head)
             m, o, p, t = mopt // 1000, mopt // 100 % 10, mopt // 10 % 10, mopt % 10

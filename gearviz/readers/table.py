@@ -10,11 +10,14 @@ chunk, so nothing larger than the limits is ever allocated.
 from __future__ import annotations
 
 import csv
+import io
 import operator
+import re
 import unicodedata
 from collections.abc import Sequence
 from itertools import repeat
 from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 
@@ -25,6 +28,7 @@ __all__ = ["read_csv", "csv_header"]
 
 _CHUNK_BYTES = 1 << 22          # lines are read and parsed about 4 MiB at a time
 _DELIMITERS = (",", ";", "\t")
+_OTHER_BREAKS = re.compile("[\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029]")   # str.splitlines ends lines there too
 
 
 def _is_number(text: str) -> bool:
@@ -85,6 +89,16 @@ def _why_not_a_number(cell: str) -> str:
     return f"{c[:40]!r} is not a number"
 
 
+def _block(f: TextIO) -> str:
+    """About :data:`_CHUNK_BYTES` of text from ``f``, ending at a line end (or the end of the file)."""
+    block = f.read(_CHUNK_BYTES)
+    if block.endswith("\r"):
+        block += f.read(1)                  # a "\r\n" is not split
+    if block and not block.endswith(("\n", "\r")):
+        block += f.readline(MAX_LINE_BYTES + 1)
+    return block
+
+
 class _Chunks:
     """The data lines of one CSV file, checked and cleaned, chunk by chunk (module docstring)."""
 
@@ -92,7 +106,25 @@ class _Chunks:
         self.path, self.names, self.delim, self.idx, self.limits = path, names, delim, idx, limits
         self.n_fields = len(names)
         self.rows = 0               # data rows kept so far
-        self.blank_rows: list[int] = []
+        self.gap_rows: list[int] = []      # blank lines: the data rows before each run of them ...
+        self.gap_lines: list[int] = []     # ... and the blank lines up to the end of that run
+
+    def _blank(self, rows_before: int, count: int) -> None:
+        if self.gap_rows and self.gap_rows[-1] == rows_before:
+            self.gap_lines[-1] += count
+        else:
+            self.gap_rows.append(rows_before)
+            self.gap_lines.append((self.gap_lines[-1] if self.gap_lines else 0) + count)
+
+    def gaps(self) -> np.ndarray:
+        """(runs, 2): data rows before each run of blank lines, blank lines up to its end (``Record.gaps``)."""
+        return np.array([self.gap_rows, self.gap_lines], dtype=np.int64).T.reshape(-1, 2)
+
+    def _check_lines(self, line: int) -> None:
+        most = 2 * self.limits.max_samples + 1      # blank lines are skipped, but each costs a pass
+        if line - 1 > most:
+            raise InputError(self.path.name, f"{line - 1} lines or more: more than the limit of "
+                                             f"{self.limits.max_samples} rows even if every other line were blank")
 
     def _error(self, row: int, line: int, text: str, column: int | None = None) -> InputError:
         field = self.path.name if column is None else column_field(self.path.name, self.names[column])
@@ -101,7 +133,7 @@ class _Chunks:
     def _odd(self, row: int, line_no: int, line: str) -> str | None:
         """A line that is blank, too long, quoted or of another field count: cleaned, None if blank, else refused."""
         if not line.strip():
-            self.blank_rows.append(row - 1)
+            self._blank(row - 1, 1)
             return None
         if len(line) > MAX_LINE_BYTES:
             raise self._error(row, line_no, f"the line is longer than {MAX_LINE_BYTES // 1024} KiB")
@@ -155,11 +187,17 @@ class _Chunks:
         line = 1                    # the file line of the last line read (the header is line 1)
         with open(self.path, encoding="utf-8-sig", errors="replace", newline="") as f:
             f.readline(MAX_LINE_BYTES + 1)
-            while True:
-                lines = f.readlines(_CHUNK_BYTES)
-                if not lines:
-                    break
+            while block := _block(f):
+                if block.isspace():                                     # a run of blank lines, counted in C
+                    n = block.count("\n") + block.count("\r") - block.count("\r\n")
+                    self._blank(self.rows, n)
+                    line += n
+                    self._check_lines(line)
+                    continue
+                lines = (io.StringIO(block, newline="").readlines() if _OTHER_BREAKS.search(block)
+                         else block.splitlines(keepends=True))     # the same lines when only \n and \r end them
                 first, line = line + 1, line + len(lines)
+                self._check_lines(line)
                 counts = list(map(str.count, lines, repeat(self.delim)))     # C loops: the usual case is clean
                 clean = (counts.count(nd) == len(lines) and not any(map(operator.contains, lines, repeat('"')))
                          and max(map(len, lines)) <= MAX_LINE_BYTES and (nd > 0 or all(map(str.strip, lines))))
@@ -185,18 +223,6 @@ class _Chunks:
         return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
-def _check_lines(path: Path, limits: Limits) -> None:
-    """Refuse, from a count of its line ends (fast, in bytes), a file of more than twice the row limit of lines."""
-    most = 2 * limits.max_samples + 1          # blank lines are skipped, but they cost a pass each
-    n = 0
-    with open(path, "rb") as f:
-        while block := f.read(1 << 24):
-            n += block.count(b"\n") + block.count(b"\r") - block.count(b"\r\n")
-            if n > most:
-                raise InputError(path.name, f"{n} lines or more: more than the limit of {limits.max_samples} rows "
-                                            "even if every other line were blank")
-
-
 def read_csv(path: Path, columns: Sequence[str] | None, limits: Limits) -> Columns:
     """The columns ``columns`` (all if None; the time column always) of a CSV record (module docstring)."""
     names, delim = csv_header(path)
@@ -208,8 +234,7 @@ def read_csv(path: Path, columns: Sequence[str] | None, limits: Limits) -> Colum
     missing = [c for c in want if c not in index]
     if missing:
         raise InputError(column_field(path.name, missing[0]), f"no such column; the header has {names_text(names)}")
-    _check_lines(path, limits)
     chunks = _Chunks(path, names, delim, [index[c] for c in want], limits)
     data = chunks.read()
     return Columns(cols={c: np.ascontiguousarray(data[:, k]) for k, c in enumerate(want)},
-                   blank_rows=np.asarray(chunks.blank_rows, dtype=np.int64))
+                   gaps=chunks.gaps())

@@ -40,7 +40,7 @@ import gearviz
 from gearviz.errors import InputError
 from gearviz.features import FEATURE_NAMES, feature_matrix
 from gearviz.measured import Record, read_record
-from gearviz.measured_cli import run_features  # noqa: F401  (the command's entry point is importable)
+from gearviz.measured_cli import at_model_length, run_features  # noqa: F401  (the command's entry point is importable)
 from gearviz.ordertrack import (
     JITTER_TOLERANCE,
     analyse,
@@ -572,7 +572,8 @@ def test_cli_contract_on_every_format(fmt: str, files: dict, hard: dict, tmp_pat
     assert rows[0] == ["feature", "value"] and [n for n, _ in rows[1:]] == list(FEATURE_NAMES)
     values = np.array([float(v) for _, v in rows[1:]])
     rec = read_record(files[fmt], names, fs=50e3 if fmt == "mat" else None)
-    np.testing.assert_array_equal(values, record_features(analyse(rec, names[0], tach=names[1], tsa=True).signals))
+    sig = analyse(rec, names[0], tach=names[1], tsa=True).signals
+    np.testing.assert_array_equal(values, at_model_length(record_features(sig), sig.angle.size // 2 + 1))
     n_rev = hard["tau"].size - 1
     assert "normalised by the record itself" in r.stdout and f"{n_rev} whole revolutions" in r.stdout
     assert f"time-synchronous average over {n_rev} revolutions" in r.stdout
@@ -611,7 +612,7 @@ def test_cli_on_a_gearviz_simulate_record(tmp_path: Path) -> None:
     (["{csv}", "--channel", "nope", "--tach", "tach"], ["column 'nope'", "no such column"]),
     (["{csv}", "--channel", "vib", "--tach", "tach", "--shaft-hz", "3"], ["not allowed with argument --tach"]),
     (["{csv}", "--channel", "vib", "--pulses-per-rev", "2", "--shaft-hz", "3"], ["--pulses-per-rev", "--tach"]),
-    (["{csv}", "--channel", "vib", "--tach", "tach", "--pulses-per-rev", "0"], ["must be at least 1"]),
+    (["{csv}", "--channel", "vib", "--tach", "tach", "--pulses-per-rev", "0"], ["--pulses-per-rev", "[1, 10000]"]),
     (["{csv}", "--channel", "vib"], ["--tach NAME --pulses-per-rev N or --shaft-hz F"]),
     (["{csv}", "--channel", "vib", "--tach", "tach", "--out", "/nonexistent/dir/f.csv"], ["--out", "cannot write"]),
 ])
