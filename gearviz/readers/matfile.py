@@ -124,6 +124,8 @@ def _catalog4(path: Path, size: int) -> list[MatVar]:
     out: list[MatVar] = []
     pos = 0
     with open(path, "rb") as f:
+        first = struct.unpack("<i", f.read(4).ljust(4, b"\0"))[0]
+        end = "<" if 0 <= first <= 5000 else ">"     # once, from the first type, as scipy.io.loadmat does
         while pos < size:
             if len(out) >= MAX_COLUMNS:
                 raise InputError(path.name, f"more than {MAX_COLUMNS} variables; at most {MAX_COLUMNS} are read")
@@ -131,7 +133,6 @@ def _catalog4(path: Path, size: int) -> list[MatVar]:
             head = f.read(20)
             if len(head) < 20:
                 raise _refuse(path, f"the file ends inside the header of the matrix at byte {pos:,}: it is truncated")
-            end = "<" if 0 <= struct.unpack("<i", head[:4])[0] < 5000 else ">"
             mopt, rows, cols, imag, namlen = struct.unpack(end + "5i", head)
             m, o, p, t = mopt // 1000, mopt // 100 % 10, mopt // 10 % 10, mopt % 10
             if not (0 <= mopt < 5000 and m in (0, 1) and o == 0 and p in _V4_SIZE and t in (0, 1, 2)):
@@ -156,6 +157,8 @@ def mat_catalog(path: Path, size: int) -> list[MatVar]:
     files are refused with how to save a readable one."""
     with open(path, "rb") as f:
         head = f.read(128)
+    if 0 in head[:4]:                   # as scipy.io.loadmat tells them apart: a level-4 type has zero bytes
+        return _catalog4(path, size)
     if len(head) == 128 and head[126:128] in (b"IM", b"MI"):
         version = struct.unpack(("<" if head[126:128] == b"IM" else ">") + "H", head[124:126])[0]
         if version == 0x0200:
@@ -163,6 +166,4 @@ def mat_catalog(path: Path, size: int) -> list[MatVar]:
         if version != 0x0100:
             raise _refuse(path, f"unknown level-5 version {version:#06x}")
         return _catalog5(path, size, head)
-    if head[:4].count(0) == 0:
-        raise _refuse(path, "neither a level-5 (v5–v7) nor a level-4 header")
-    return _catalog4(path, size)
+    raise _refuse(path, "neither a level-5 (v5–v7) nor a level-4 header")
