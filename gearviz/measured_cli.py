@@ -31,7 +31,8 @@ import numpy as np
 from .errors import InputError
 from .readers.common import FS_RANGE
 
-__all__ = ["run_features", "model_comparison", "damage_position", "at_model_length", "SCALE_FREE", "MODEL_LINES"]
+__all__ = ["run_features", "model_comparison", "damage_position", "at_model_length", "comparable_features", "check_out",
+           "SCALE_FREE", "MODEL_LINES"]
 
 #: Indicators whose value does not depend on the record's units or scale (ratios, shape factors). The starred
 #: gear metrics (F28, F30, F32, F34, F36) are left out: the model's are normalised by its own perfect record.
@@ -104,6 +105,18 @@ def at_model_length(values: np.ndarray, lines: int, model_lines: int = MODEL_LIN
 
 def _lines(signals) -> int:
     return int(signals.angle.size) // 2 + 1
+
+
+def comparable_features(signals, reference=None, field: str = "channel") -> np.ndarray:
+    """The 114 features of a measured record's signals (:func:`gearviz.ordertrack.record_features`, the starred
+    metrics normalised by ``reference`` if given), refused (:class:`InputError` naming ``field``, or
+    ``--reference``) if any is NaN or inf where the definitions allow none, with F23 at the model's record length
+    (:func:`at_model_length`): what ``gearviz features`` writes and the dashboard shows."""
+    from .ordertrack import record_features
+
+    values = record_features(signals, reference)
+    _check_finite(values, reference is not None, field)
+    return at_model_length(values, _lines(signals))
 
 
 def _check_finite(values: np.ndarray, reference: bool, field: str) -> None:
@@ -231,7 +244,6 @@ def model_comparison(values: np.ndarray, top: int = 5, result=None) -> list[str]
 def run_features(args: argparse.Namespace, out: TextIO = sys.stdout, err: TextIO = sys.stderr) -> int:
     """The ``features`` command (see the module docstring)."""
     from .features import FEATURE_NAMES
-    from .ordertrack import record_features
 
     if args.tach is None and args.pulses_per_rev is not None:
         raise InputError("--pulses-per-rev", "is the tachometer's pulses per revolution: give it with --tach NAME")
@@ -244,9 +256,7 @@ def run_features(args: argparse.Namespace, out: TextIO = sys.stdout, err: TextIO
             ref = _analyse(args.reference, args)
         except InputError as e:
             raise InputError(f"--reference {e.field}", e.message) from None
-    values = record_features(a.signals, None if ref is None else ref.signals)
-    _check_finite(values, ref is not None, a.record.field_of(a.channel))
-    values = at_model_length(values, _lines(a.signals))
+    values = comparable_features(a.signals, None if ref is None else ref.signals, a.record.field_of(a.channel))
 
     text = "feature,value\n" + "".join(f"{n},{float(v)!r}\n" for n, v in zip(FEATURE_NAMES, values, strict=True))
     say = out if args.out else err

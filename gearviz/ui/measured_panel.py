@@ -12,9 +12,12 @@ core only (:func:`gearviz.measured.read_record`, :func:`gearviz.ordertrack.analy
   record's value of each (a line at its height) and the estimated position on the damage scale (median over
   those features, with their range).
 
-The upload is limited to :data:`UPLOAD_LIMIT_BYTES` (checked on the server; Bokeh's websocket refuses
-messages over 20 MB anyway). Named data sources (``measured-wave:source``, ``measured-spec:source``,
-``measured-marks:source``, ``measured-trend:source``, ``measured-value:source``) for the browser tests.
+The upload is limited to :data:`UPLOAD_LIMIT_BYTES`, checked on the server from the length of the base64 text the
+browser sends, before it is decoded (Bokeh's websocket refuses messages over 20 MB anyway), and the record read from
+it to :data:`UPLOAD_VALUES` values, checked from the file's headers before anything is loaded or decompressed. The
+file's name and its column names are shown as text (:func:`gearviz.ui.text.md`), never as markup. Named data
+sources (``measured-wave:source``, ``measured-spec:source``, ``measured-marks:source``, ``measured-trend:source``,
+``measured-value:source``) for the browser tests.
 """
 
 from __future__ import annotations
@@ -32,9 +35,9 @@ from bokeh.models import ColumnDataSource, Range1d
 
 from ..errors import InputError
 from ..features import FEATURE_NAMES
-from ..measured import FORMATS, Record, read_record
-from ..measured_cli import SCALE_FREE
-from ..ordertrack import Analysis, analyse, record_features
+from ..measured import FORMATS, Record, check_variation, read_record
+from ..measured_cli import SCALE_FREE, comparable_features
+from ..ordertrack import Analysis, analyse
 from ..ranking import normalised_trend
 from ..signals import amplitude_spectrum, order_spectrum
 from .figures import angle_figure, hover, padded, plain_figure, set_range
@@ -44,10 +47,38 @@ from .views import SIGNAL_LABELS, condition_color
 
 log = logging.getLogger("gearviz.ui")
 
-__all__ = ["MeasuredPanel", "UPLOAD_LIMIT_BYTES"]
+__all__ = ["MeasuredPanel", "LimitedFileInput", "UPLOAD_LIMIT_BYTES", "UPLOAD_VALUES"]
 
 #: Largest upload accepted [bytes]: 16 MiB (a 10 s, 50 kHz, 2-channel CSV is ≈ 12 MiB, the WAV 2 MiB).
 UPLOAD_LIMIT_BYTES: int = 16 * 2**20
+#: Most values read from an upload, all channels together (8 Mi: 64 MiB as float64; a compressed NPZ or MAT file of
+#: 16 MiB could otherwise declare gigabytes).
+UPLOAD_VALUES: int = 8 * 2**20
+
+
+class LimitedFileInput(pn.widgets.FileInput):
+    """A ``FileInput`` that drops an upload over ``limit`` bytes before decoding it: the browser sends the file as
+    base64 text, 4 characters per 3 bytes, so its length gives the size. ``oversize`` counts the uploads dropped and
+    ``oversize_bytes`` holds the size of the last one."""
+
+    limit = param.Integer(default=UPLOAD_LIMIT_BYTES, bounds=(1, None), doc="Largest upload kept [bytes]")
+    oversize = param.Integer(default=0, doc="Uploads dropped for their size")
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        self.oversize_bytes = 0
+
+    def _process_property_change(self, props: dict[str, Any]) -> dict[str, Any]:
+        value = props.get("value")
+        size = len(value) // 4 * 3 if isinstance(value, str) else 0
+        if size > self.limit:
+            props = {k: v for k, v in props.items() if k != "value"}
+        params = super()._process_property_change(props)
+        if size > self.limit:
+            self.oversize_bytes = size
+            params["value"] = None
+            params["oversize"] = self.oversize + 1
+        return params
 NO_TACH = "(none: constant shaft speed)"
 
 HELP = """**A measured record beside the model.** Upload a record (CSV with a header row and a time column `t`,
@@ -79,8 +110,8 @@ class MeasuredPanel(pn.viewable.Viewer):
         self.state = state
         self._record: Record | None = None
         self._sources: dict[str, ColumnDataSource] = {}
-        self._file = pn.widgets.FileInput(accept=",".join(sorted(FORMATS)), multiple=False, label="record",
-                                          css_classes=["gv-measured-file"])
+        self._file = LimitedFileInput(accept=",".join(sorted(FORMATS)), multiple=False, label="record",
+                                      css_classes=["gv-measured-file"], limit=UPLOAD_LIMIT_BYTES)
         self._fs = pn.widgets.FloatInput(label="sampling rate [Hz] (files without a time column)", value=None,
                                          start=1.0, width=300)
         self._channel = pn.widgets.Select(label="vibration channel", options=[], width=220)
@@ -100,6 +131,7 @@ class MeasuredPanel(pn.viewable.Viewer):
                                     sizing_mode="stretch_width")
         self._info = pn.pane.Markdown("", css_classes=["gv-measured-info"], sizing_mode="stretch_width")
         self._file.param.watch(self._on_upload, ["value"])
+        self._file.param.watch(self._on_oversize, ["oversize"])
         self._fs.param.watch(lambda *_: self._on_upload(), ["value"])
         self._go.on_click(lambda *_: self.run())
         self._figs = self._build()
@@ -122,27 +154,35 @@ class MeasuredPanel(pn.viewable.Viewer):
         self._refuse(text + ". Upload another file")
         return False
 
+    def _too_big(self, filename: str, size: int) -> bool:
+        return self._refuse_upload(f"{filename}: {size / 2**20:.1f} MiB is more than the upload limit of "
+                                   f"{UPLOAD_LIMIT_BYTES / 2**20:.0f} MiB")
+
+    def _on_oversize(self, *_: Any) -> None:
+        self._alert.visible, self.message = False, ""
+        self._too_big(self._file.filename or "record", self._file.oversize_bytes)
+
     def load(self, data: bytes, filename: str) -> bool:
         """Read an uploaded file (its bytes and name); fill the channel choices. False, with a message, if refused."""
         self._alert.visible, self.message = False, ""
         suffix = Path(filename or "").suffix.lower()
         if len(data) > UPLOAD_LIMIT_BYTES:
-            return self._refuse_upload(f"{filename}: {len(data) / 2**20:.1f} MiB is more than the upload limit of "
-                                       f"{UPLOAD_LIMIT_BYTES / 2**20:.0f} MiB")
+            return self._too_big(filename, len(data))
         if suffix not in FORMATS:
             return self._refuse_upload(f"{filename}: unknown format {suffix!r}; one of {', '.join(sorted(FORMATS))}")
         try:
             with tempfile.TemporaryDirectory(prefix="gearviz-upload-") as tmp:
                 path = Path(tmp) / ("record" + suffix)
                 path.write_bytes(data)
-                rec = read_record(path, None, self._fs.value or None, max_bytes=UPLOAD_LIMIT_BYTES)
+                rec = read_record(path, None, self._fs.value or None, max_bytes=UPLOAD_LIMIT_BYTES,
+                                  max_values=UPLOAD_VALUES)
         except InputError as e:
             return self._refuse_upload(str(e).replace("record" + suffix, filename))
         except Exception as e:  # noqa: BLE001 - the page must never see a traceback
             log.exception("measured record upload failed")
             return self._refuse_upload(f"{filename} could not be read ({type(e).__name__})")
         rec = Record(name=filename, fmt=rec.fmt, t=rec.t, fs=rec.fs, channels=rec.channels,
-                     time_from_file=rec.time_from_file)
+                     time_from_file=rec.time_from_file, gaps=rec.gaps)
         self._record = rec
         names = list(rec.channels)
         self._channel.options = names
@@ -174,9 +214,10 @@ class MeasuredPanel(pn.viewable.Viewer):
         try:
             if tach is None and shaft is None and angle is None:
                 raise InputError("tachometer", "choose a tachometer channel or give the shaft speed [Hz]")
+            check_variation(rec, self._channel.value)
             a = analyse(rec, self._channel.value, tach=tach, pulses_per_rev=self._ppr.value or 1, shaft_hz=shaft,
                         angle=angle, Z1=self.state.scenario.geometry().pinion.Z, tsa=self._tsa.value)
-            feats = record_features(a.signals)
+            feats = comparable_features(a.signals, field=rec.field_of(a.channel))
         except InputError as e:
             self._refuse(str(e))
             return False

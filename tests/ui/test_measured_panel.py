@@ -15,10 +15,11 @@ import pytest
 
 from gearviz.features import FEATURE_NAMES
 from gearviz.measured import read_record
+from gearviz.measured_cli import at_model_length
 from gearviz.ordertrack import analyse, record_features
 from gearviz.pipeline import Scenario
 from gearviz.ui.measured_overlay import MeasuredRecord, record_curve, record_spectrum
-from gearviz.ui.measured_panel import UPLOAD_LIMIT_BYTES, MeasuredPanel
+from gearviz.ui.measured_panel import UPLOAD_LIMIT_BYTES, UPLOAD_VALUES, MeasuredPanel
 from gearviz.ui.state import SessionState
 
 
@@ -48,7 +49,7 @@ def test_upload_and_analyse_in_process(state: SessionState, tmp_path: Path) -> N
     assert p._channel.value == "acc" and p._tach.value == "tach"
     assert p.run(), p.message
     a = analyse(read_record(path, ["acc", "tach"]), "acc", tach="tach", tsa=True)
-    np.testing.assert_array_equal(p.features, record_features(a.signals))
+    np.testing.assert_array_equal(p.features, at_model_length(record_features(a.signals), a.signals.angle.size // 2 + 1))
     wave = p._sources["measured-wave"].data
     assert len(wave["angle"]) == a.signals.points_per_rev
     np.testing.assert_allclose(np.sort(wave["w"]), np.sort(a.signals.raw))   # RAW of the averaged revolution
@@ -78,6 +79,54 @@ def test_refusals_name_the_uploaded_file(state: SessionState, tmp_path: Path) ->
     p._shaft.value = 25.0
     assert p.run(), p.message
     assert p.analysis.tracking.method == "constant speed"
+
+
+SCRIPT_NAME = "<img src=x onerror=alert(1)><script>window.__xss=1</script>.csv"
+
+
+def test_upload_names_are_text_and_sizes_are_checked_before_decoding(state: SessionState, tmp_path: Path) -> None:
+    """A file name with markup is escaped in the refusal and the record's details; an upload over the limit is dropped
+    from its base64 length, never decoded; a compressed NPZ declaring more values than the upload budget is refused
+    from its headers."""
+    import base64
+    import time
+    import zipfile
+
+    p = MeasuredPanel(state)
+    p.__panel__()
+    bad = _csv(tmp_path / "r.csv").read_text().splitlines()
+    bad[20] += ",1"                                              # a row with one field too many
+    assert not p.load("\n".join(bad).encode(), SCRIPT_NAME)
+    assert "row 20 (line 21)" in p.message and "4 fields" in p.message
+    for shown in (p._alert.object, p._info.object):
+        assert not re.search(r"(?<!\\)<", shown), shown             # every "<" backslash-escaped: no tag
+    assert "\\<img src=x onerror=alert(1)\\>" in p._alert.object
+    ok = _csv(tmp_path / "ok.csv").read_text().replace("t,acc,tach", 't,"<b onmouseover=x>acc</b>",tach', 1)
+    assert p.load(ok.encode(), SCRIPT_NAME), p.message
+    assert "\\<b onmouseover=x\\>" in p._info.object and "\\<img" in p._info.object
+    assert not re.search(r"(?<!\\)<(?!/?code>)", p._info.object), p._info.object      # only the panel's own <code>
+    # over the limit: dropped before decoding (the base64 text would decode to limit + 3 bytes)
+    text = "A" * ((UPLOAD_LIMIT_BYTES // 3 + 1) * 4)
+    params = p._file._process_property_change({"value": text, "filename": "huge.csv"})
+    assert params["value"] is None and p._file.oversize_bytes > UPLOAD_LIMIT_BYTES
+    p._file.param.update(filename="huge.csv", **{k: v for k, v in params.items() if k in ("oversize",)})
+    assert "huge.csv: 16.0 MiB is more than the upload limit of 16 MiB" in p.message
+    small = base64.b64encode(b"t,v\n").decode()
+    assert p._file._process_property_change({"value": small})["value"] == b"t,v\n"
+    # a compressed bomb within the byte limit: refused from the members' headers
+    path = tmp_path / "bomb.npz"
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name in ("t", "vib", "tach"):
+            with zf.open(name + ".npy", "w", force_zip64=True) as f:
+                n = UPLOAD_VALUES // 2
+                np.lib.format.write_array_header_1_0(f, {"descr": "<f8", "fortran_order": False, "shape": (n,)})
+                for _ in range(n * 8 // 2**20):
+                    f.write(bytes(2**20))
+    data = path.read_bytes()
+    assert len(data) < UPLOAD_LIMIT_BYTES
+    t0 = time.perf_counter()
+    assert not p.load(data, "bomb.npz")
+    assert time.perf_counter() - t0 < 1.0 and "values in all" in p.message and "bomb.npz" in p.message
 
 
 def test_record_is_a_condition_of_the_models_views_in_process(tmp_path: Path) -> None:
