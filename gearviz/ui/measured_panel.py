@@ -64,6 +64,8 @@ class LimitedFileInput(pn.widgets.FileInput):
     limit = param.Integer(default=UPLOAD_LIMIT_BYTES, bounds=(1, None), doc="Largest upload kept [bytes]")
     oversize = param.Integer(default=0, doc="Uploads dropped for their size")
 
+    _rename = {**pn.widgets.FileInput._rename, "limit": None, "oversize": None}   # server-side only
+
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
         self.oversize_bytes = 0

@@ -128,7 +128,8 @@ def test_csv_blank_lines_are_skipped_and_messages_name_the_files_line(tmp_path: 
     rec = read_record(_write(tmp_path / "ok.csv", ok), ["vib", "tach"])
     np.testing.assert_array_equal(rec.channels["vib"], d["vib"])
     assert rec.where(8) == "row 9 (line 10)" and rec.where(9) == "row 10 (line 12)"
-    assert rec.where(198) == "row 199 (line 201)" and rec.where(199) == "row 200 (line 204)" and rec.where(200) == "row 201 (line 205)"
+    assert rec.where(198) == "row 199 (line 201)" and rec.where(199) == "row 200 (line 204)"
+    assert rec.where(200) == "row 201 (line 205)"
     # Windows line ends written through a text-mode file: every other line blank
     (tmp_path / "w.csv").write_bytes(("\r\r\n".join(_lines(d)) + "\r\r\n").encode())
     np.testing.assert_array_equal(read_record(tmp_path / "w.csv", ["vib"]).channels["vib"], d["vib"])

@@ -334,3 +334,33 @@ def test_browser_upload_shows_the_record_in_its_views(app_url: str, page, tmp_pa
     assert not page.js_errors, page.js_errors
     trend = cds(page, "measured-trend:source")
     assert len(trend["feature"]) == 5 and all(len(ys) == 4 for ys in trend["ys"])
+
+
+@pytest.mark.ui
+def test_browser_script_named_upload_is_plain_text(app_url: str, page, tmp_path: Path) -> None:
+    """An upload named with a script payload, refused (a row with a field too many) and then accepted: its name shows
+    as text in the refusal and in the record's details; nothing runs, no element carries the payload."""
+    from helpers import LOAD_TIMEOUT, click_tab, deep_text, wait_sources, wait_until
+
+    page.add_init_script("window.alert = () => { window.__xss = (window.__xss || 0) + 1; };")
+    page.goto(app_url, timeout=LOAD_TIMEOUT)
+    wait_sources(page, ["strip:source"], timeout=90)
+    click_tab(page, "Measured record")
+    upload = page.locator(".gv-measured-file input[type=file]")
+    upload.wait_for(state="attached", timeout=60_000)
+    lines = _csv(tmp_path / "r.csv").read_text().splitlines()
+    bad = lines.copy()
+    bad[20] += ",1"
+    upload.set_input_files({"name": SCRIPT_NAME, "mimeType": "text/csv", "buffer": ("\n".join(bad) + "\n").encode()})
+    wait_until(lambda: "4 fields" in deep_text(page, ".gv-measured-error"), 60, "the refusal")
+    assert "<img src=x onerror=alert(1)><script>window.__xss=1</script>.csv: row 20 (line 21)" in deep_text(
+        page, ".gv-measured-error")
+    upload.set_input_files({"name": SCRIPT_NAME, "mimeType": "text/csv", "buffer": ("\n".join(lines) + "\n").encode()})
+    wait_until(lambda: "<img src=x onerror=alert(1)>" in deep_text(page, ".gv-measured-info"), 60, "the upload")
+    injected = page.evaluate("""() => { const out = []; const walk = (root) => { for (const el of root.querySelectorAll('*')) {
+        if (['IMG', 'SCRIPT'].includes(el.tagName) && (el.outerHTML.includes('onerror') || el.outerHTML.includes('__xss')))
+          out.push(el.outerHTML.slice(0, 80));
+        if (el.shadowRoot) walk(el.shadowRoot); } }; walk(document); return out; }""")
+    assert injected == [], injected
+    assert page.evaluate("() => window.__xss || 0") == 0
+    assert not page.js_errors, page.js_errors
