@@ -51,6 +51,7 @@ from .readers.common import (
     Limits,
     column_field,
     names_text,
+    why,
 )
 from .readers.table import read_csv
 from .readers.wav import read_wav
@@ -285,5 +286,5 @@ def read_record(path: str | os.PathLike, channels: Sequence[str] | None = None, 
     except MemoryError:
         raise InputError(p.name, "not enough memory to read the file") from None
     except OSError as e:
-        raise InputError(p.name, f"cannot read: {e.strerror or e}") from None
+        raise InputError(p.name, f"cannot read: {e.strerror or why(e)}") from None
     return _assemble(p.name, fmt, got, fs, max_samples)

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .common import FS_RANGE, MAX_COLUMNS, TIME_NAMES, Columns, Limits, check_count, column_field, names_text
+from .common import FS_RANGE, MAX_COLUMNS, TIME_NAMES, Columns, Limits, check_count, column_field, names_text, why
 from .matfile import MatVar, mat_catalog
 
 __all__ = ["read_npz", "read_mat", "is_channel_dtype"]
@@ -117,7 +117,7 @@ def read_npz(path: Path, columns: Sequence[str] | None, limits: Limits, size: in
     try:
         zf = zipfile.ZipFile(path)
     except Exception as e:  # noqa: BLE001 - zipfile raises assorted errors on broken archives
-        raise InputError(path.name, f"not a readable NPZ file: {e}") from None
+        raise InputError(path.name, f"not a readable NPZ file: {why(e)}") from None
     with zf:
         members = {i.filename[:-4]: i for i in zf.infolist() if i.filename.endswith(".npy")}
         wanted = _wanted(columns)
@@ -128,7 +128,7 @@ def read_npz(path: Path, columns: Sequence[str] | None, limits: Limits, size: in
             try:
                 shape, dtype, start = _npy_header(zf, info)
             except Exception as e:  # noqa: BLE001 - zipfile and numpy raise assorted errors on broken members
-                raise InputError(column_field(path.name, key), f"not a readable array: {e}") from None
+                raise InputError(column_field(path.name, key), f"not a readable array: {why(e)}") from None
             n = math.prod(shape)
             if info.file_size < start + n * dtype.itemsize:
                 raise InputError(column_field(path.name, key), f"its header declares {n:,} values of {dtype.itemsize} "
@@ -143,7 +143,7 @@ def read_npz(path: Path, columns: Sequence[str] | None, limits: Limits, size: in
                 with zf.open(members[key]) as f:
                     arrays[key] = np.lib.format.read_array(io.BufferedReader(f), allow_pickle=False)
             except Exception as e:  # noqa: BLE001
-                raise InputError(column_field(path.name, key), f"not a readable array: {e}") from None
+                raise InputError(column_field(path.name, key), f"not a readable array: {why(e)}") from None
     return _columns(path.name, arrays)
 
 
@@ -164,7 +164,7 @@ def read_mat(path: Path, columns: Sequence[str] | None, limits: Limits, size: in
     try:
         mat = loadmat(path, variable_names=load)
     except Exception as e:  # noqa: BLE001 - scipy.io raises assorted errors on broken files
-        raise InputError(path.name, f"not a readable MATLAB file: {e}") from None
+        raise InputError(path.name, f"not a readable MATLAB file: {why(e)}") from None
     arrays = {k: np.asarray(mat[k]) for k in load if k in mat}
     for k, a in arrays.items():
         if not is_channel_dtype(a.dtype):

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from ..errors import InputError
 
 __all__ = ["Limits", "Columns", "MAX_FILE_BYTES", "MAX_SAMPLES", "MAX_VALUES", "MAX_COLUMNS", "MAX_LINE_BYTES",
-           "FS_RANGE", "MAX_ABS_VALUE", "TIME_NAMES", "names_text", "check_count", "column_field"]
+           "FS_RANGE", "MAX_ABS_VALUE", "TIME_NAMES", "names_text", "check_count", "column_field", "why"]
 
 #: Largest file read [bytes] (256 MiB): a CSV of 500,000 samples and 3 columns is about 20 MB.
 MAX_FILE_BYTES: int = 256 * 2**20
@@ -61,6 +61,12 @@ def names_text(names: Sequence[str] | dict) -> str:
     names = list(names)
     shown = ", ".join(repr(n) if len(n) <= 40 else repr(n[:40] + "…") for n in names[:20])
     return (shown + (f" and {len(names) - 20} more" if len(names) > 20 else "")) or "none"
+
+
+def why(e: BaseException, limit: int = 120) -> str:
+    """A library's error text for a message, cut to ``limit`` characters (it may quote the file's bytes)."""
+    text = " ".join(str(e).split()) or type(e).__name__
+    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 def column_field(name: str, column: str) -> str:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError
-from .common import MAX_COLUMNS
+from .common import MAX_COLUMNS, why
 
 __all__ = ["MatVar", "mat_catalog"]
 
@@ -103,7 +103,7 @@ def _catalog5(path: Path, size: int, head: bytes) -> list[MatVar]:
                 try:
                     inner = zlib.decompressobj().decompress(raw, _HEADER_BYTES)
                 except zlib.error as e:
-                    raise _refuse(path, f"the compressed element at byte {pos:,}: {e}") from None
+                    raise _refuse(path, f"the compressed element at byte {pos:,}: {why(e)}") from None
                 if len(inner) < 8:
                     raise _refuse(path, f"the compressed element at byte {pos:,} is empty or cut short")
                 t2, n2 = struct.unpack(end + "II", inner[:8])

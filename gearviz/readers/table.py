@@ -22,7 +22,7 @@ from typing import TextIO
 import numpy as np
 
 from ..errors import InputError
-from .common import MAX_COLUMNS, MAX_LINE_BYTES, TIME_NAMES, Columns, Limits, check_count, column_field, names_text
+from .common import MAX_COLUMNS, MAX_LINE_BYTES, TIME_NAMES, Columns, Limits, check_count, column_field, names_text, why
 
 __all__ = ["read_csv", "csv_header"]
 
@@ -58,7 +58,7 @@ def csv_header(path: Path) -> tuple[list[str], str]:
     try:
         fields = next(csv.reader([line.rstrip("\r\n")], delimiter=delim, strict=True), [])
     except csv.Error as e:
-        raise InputError(path.name, f"line 1 (the header): {e}") from None
+        raise InputError(path.name, f"line 1 (the header): {why(e)}") from None
     names = [c.strip() for c in fields]
     if len(names) > MAX_COLUMNS:
         raise InputError(path.name, f"the header has {len(names):,} columns, more than the limit of {MAX_COLUMNS}")
@@ -141,7 +141,7 @@ class _Chunks:
             try:
                 fields = next(csv.reader([line.rstrip("\r\n")], delimiter=self.delim, strict=True))
             except csv.Error as e:
-                raise self._error(row, line_no, f"a quote that does not close on its line ({e}); a quoted cell "
+                raise self._error(row, line_no, f"a quote that does not close on its line ({why(e)}); a quoted cell "
                                                 "must end on the line it starts") from None
         else:
             fields = line.rstrip("\r\n").split(self.delim)
