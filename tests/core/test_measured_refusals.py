@@ -487,13 +487,25 @@ def test_cli_refuses_an_all_zero_reference(good: Path, tmp_path: Path) -> None:
     _cli_refused(_args(good, reference=str(tmp_path / "zero.npz")), "--reference zero.npz, column 'vib'", "constant")
 
 
-def test_cli_refuses_features_that_are_not_finite(tmp_path: Path) -> None:
-    """A pure mesh tone: RES, DIFF and FSB are round-off, their normalised moments 0/0 or noise."""
-    d = _record(revs=8.5)
-    th = 2 * math.pi * F0 * d["t"]
-    np.savez(tmp_path / "tone.npz", **{**d, "vib": np.zeros_like(th)})
-    with pytest.raises(InputError):
-        _run(_args(tmp_path / "tone.npz", tach=None, shaft_hz=F0))
+def test_features_that_are_not_finite_are_refused_but_f5(good: Path, monkeypatch) -> None:
+    """NaN or inf in a feature whose definition allows none is refused, naming the channel (or the reference, when
+    only starred metrics are hit); F5, the literal harmonic mean, may be non-finite on a zero-mean signal."""
+    import gearviz.ordertrack as ordertrack
+    from gearviz.measured_cli import comparable_features
+
+    a = analyse(read_record(good), "vib", tach="tach")
+    true = record_features(a.signals)
+    for name, ref, field in (("DIFF-F29", False, "ch"), ("RES-F28", True, "--reference"), ("RAW-F23", True, "ch")):
+        bad = true.copy()
+        bad[FEATURE_NAMES.index(name)] = math.nan
+        monkeypatch.setattr(ordertrack, "record_features", lambda s, r=None, v=bad: v)
+        with pytest.raises(InputError) as e:
+            comparable_features(a.signals, a.signals if ref else None, "ch")
+        assert e.value.field == field and name in e.value.message
+    f5 = true.copy()
+    f5[FEATURE_NAMES.index("RES-F5")] = math.inf
+    monkeypatch.setattr(ordertrack, "record_features", lambda s, r=None: f5)
+    assert math.isinf(comparable_features(a.signals)[FEATURE_NAMES.index("RES-F5")])
 
 
 @pytest.mark.parametrize("flag, value, words", [
