@@ -49,6 +49,7 @@ from .readers.common import (
     TIME_NAMES,
     Columns,
     Limits,
+    check_fs,
     column_field,
     names_text,
     why,
@@ -188,13 +189,6 @@ def _checked(name: str, fmt: str, column: str, a: NDArray, gaps: NDArray) -> NDA
     return a
 
 
-def _check_fs(field: str, value: float, what: str) -> float:
-    lo, hi = FS_RANGE
-    if not (math.isfinite(value) and lo <= value <= hi):
-        raise InputError(field, f"{what} is {value:.6g} Hz, outside the allowed range [{lo:g}, {hi:g}] Hz")
-    return value
-
-
 def _assemble(name: str, fmt: str, got: Columns, fs: float | None, max_samples: int) -> Record:
     """Check lengths, values and the time base; build the :class:`Record`."""
     cols, fs_file = got.cols, got.fs_file
@@ -223,7 +217,7 @@ def _assemble(name: str, fmt: str, got: Columns, fs: float | None, max_samples: 
             raise InputError(column_field(name, t_name), f"{_where(fmt, i, got.gaps)}: time {t[i]:.9g} s does "
                                                          f"not increase (previous {t[i - 1]:.9g} s); times must be "
                                                          "strictly increasing")
-        fs_t = _check_fs(column_field(name, t_name), (t.size - 1) / float(t[-1] - t[0]),
+        fs_t = check_fs(column_field(name, t_name), (t.size - 1) / float(t[-1] - t[0]),
                          "the sampling rate its times give")
         for given, what in ((fs, "the given fs"), (fs_file, "the file's fs")):
             if given is not None and abs(given - fs_t) > 1e-3 * fs_t:

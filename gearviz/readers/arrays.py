@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .common import FS_RANGE, MAX_COLUMNS, TIME_NAMES, Columns, Limits, check_count, column_field, names_text, why
+from .common import MAX_COLUMNS, TIME_NAMES, Columns, Limits, check_count, check_fs, column_field, names_text, why
 from .matfile import MatVar, mat_catalog
 
 __all__ = ["read_npz", "read_mat", "is_channel_dtype"]
@@ -46,11 +46,7 @@ def _wanted(columns: Sequence[str] | None) -> list[str] | None:
 
 
 def _fs(name: str, value: np.ndarray) -> float:
-    lo, hi = FS_RANGE
-    v = float(value.reshape(-1)[0])
-    if not (math.isfinite(v) and lo <= v <= hi):
-        raise InputError(f"{name}, variable 'fs'", f"{v:g} Hz is outside the allowed range [{lo:g}, {hi:g}] Hz")
-    return v
+    return check_fs(f"{name}, variable 'fs'", float(value.reshape(-1)[0]), "the file's fs")
 
 
 def _choose(name: str, found: dict[str, tuple[tuple[int, ...], bool, str]], columns: Sequence[str] | None

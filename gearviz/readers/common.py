@@ -8,6 +8,7 @@ its headers.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -17,7 +18,7 @@ from numpy.typing import NDArray
 from ..errors import InputError
 
 __all__ = ["Limits", "Columns", "MAX_FILE_BYTES", "MAX_SAMPLES", "MAX_VALUES", "MAX_COLUMNS", "MAX_LINE_BYTES",
-           "FS_RANGE", "MAX_ABS_VALUE", "TIME_NAMES", "names_text", "check_count", "column_field", "why"]
+           "FS_RANGE", "MAX_ABS_VALUE", "TIME_NAMES", "names_text", "check_count", "check_fs", "column_field", "why"]
 
 #: Largest file read [bytes] (256 MiB): a CSV of 500,000 samples and 3 columns is about 20 MB.
 MAX_FILE_BYTES: int = 256 * 2**20
@@ -61,6 +62,15 @@ def names_text(names: Sequence[str] | dict) -> str:
     names = list(names)
     shown = ", ".join(repr(n) if len(n) <= 40 else repr(n[:40] + "…") for n in names[:20])
     return (shown + (f" and {len(names) - 20} more" if len(names) > 20 else "")) or "none"
+
+
+def check_fs(field: str, value: float, what: str) -> float:
+    """``value`` [Hz] if it is a sampling rate in :data:`FS_RANGE`, else :class:`InputError` naming ``field`` and
+    saying that ``what`` (e.g. "the WAV header's sampling rate") is outside the range."""
+    lo, hi = FS_RANGE
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise InputError(field, f"{what} is {value:.6g} Hz, outside the allowed range [{lo:g}, {hi:g}] Hz")
+    return float(value)
 
 
 def why(e: BaseException, limit: int = 120) -> str:

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .common import FS_RANGE, MAX_COLUMNS, Columns, Limits, check_count, column_field, names_text
+from .common import MAX_COLUMNS, Columns, Limits, check_count, check_fs, column_field, names_text
 
 __all__ = ["read_wav", "WavLayout", "wav_layout"]
 
@@ -96,9 +96,7 @@ def _layout(path: Path, fmt: tuple[int, int, int, int, int], end: str, offset: i
     if align != channels * bits // 8:
         raise _refuse(path, f"the block align is {align} bytes, but {channels} channel(s) of {bits} bits need "
                             f"{channels * bits // 8}")
-    lo, hi = FS_RANGE
-    if not lo <= rate <= hi:
-        raise InputError(path.name, f"the WAV header's sampling rate is {rate} Hz; allowed [{lo:g}, {hi:g}] Hz")
+    check_fs(path.name, rate, "the WAV header's sampling rate")
     if n > size - offset:
         raise _refuse(path, f"the data chunk declares {n:,} bytes but only {max(0, size - offset):,} follow its "
                             "header: the file is truncated")
