@@ -42,7 +42,9 @@ def _is_number(text: str) -> bool:
 def csv_header(path: Path) -> tuple[list[str], str]:
     """The column names of a CSV record and its separator (``,``, ``;`` or tab, the first found in the header)."""
     with open(path, "rb") as f:
-        raw = f.readline(MAX_LINE_BYTES + 1)
+        raw = f.read(MAX_LINE_BYTES + 1)
+    ends = [i for i in (raw.find(b"\n"), raw.find(b"\r")) if i >= 0]    # any line end: \n, \r\n or \r alone
+    raw = raw[: min(ends) + 1] if ends else raw
     if len(raw) > MAX_LINE_BYTES:
         raise InputError(path.name, f"the first line is longer than {MAX_LINE_BYTES // 1024} KiB: it must be a "
                                     "header of column names")

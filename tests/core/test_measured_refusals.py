@@ -135,6 +135,17 @@ def test_csv_blank_lines_are_skipped_and_messages_name_the_files_line(tmp_path: 
     np.testing.assert_array_equal(read_record(tmp_path / "w.csv", ["vib"]).channels["vib"], d["vib"])
 
 
+@pytest.mark.parametrize("end", ["\n", "\r\n", "\r"])
+def test_csv_line_ends(tmp_path: Path, end: str) -> None:
+    d = _record()
+    lines = _lines(d)
+    (tmp_path / "e.csv").write_bytes((end.join(lines) + end).encode())
+    np.testing.assert_array_equal(read_record(tmp_path / "e.csv", ["vib"]).channels["vib"], d["vib"])
+    lines[40] = "0.1,1,abc"
+    (tmp_path / "b.csv").write_bytes((end.join(lines) + end).encode())
+    _refused(tmp_path / "b.csv", "column 'vib'", "row 40 (line 41)", "'abc' is not a number")
+
+
 def test_csv_time_scaled_out_of_the_physical_range(tmp_path: Path) -> None:
     d = _record()
     for scale, words in ((1e-200, ["column 't'", "outside the allowed range [1, 1e+08] Hz"]),
