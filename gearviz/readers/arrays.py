@@ -6,8 +6,9 @@ vector ``t`` holds the sample times, a real scalar ``fs`` the sampling rate. Wit
 channel-like array is read and the rest skipped unread; an array asked for by name that is not a numeric
 vector is refused.
 
-Sizes are taken from what the file declares — an NPZ member's ZIP entry (``file_size``) and ``.npy`` header
-(shape × itemsize), a MAT element's header (:mod:`gearviz.readers.matfile`) — and checked against the limits
+Sizes are taken from what the file declares — an NPZ member's ZIP entry (``file_size``; the end of central directory
+record of PKWARE's APPNOTE for the member count) and ``.npy`` header (shape × itemsize; numpy's NEP 1), a MAT
+element's header (:mod:`gearviz.readers.matfile`) — and checked against the limits
 before anything is decompressed or loaded, so a compressed bomb costs the reading of its headers only.
 """
 

@@ -1,5 +1,9 @@
 """WAV records: the RIFF chunks are walked and checked, then the samples read through a memory map.
 
+The layout is that of the RIFF/WAVE specification (IBM and Microsoft, *Multimedia Programming Interface and Data
+Specifications 1.0*, 1991; ``WAVE_FORMAT_EXTENSIBLE`` for the sub-format tag): a ``RIFF`` (little-endian) or
+``RIFX`` (big-endian) header, then chunks of a 4-byte id, a 4-byte size and the data, padded to an even length.
+
 The header is checked against the file before any sample is read: a ``fmt `` chunk of PCM (8, 16, 24, 32 or
 64 bits) or IEEE float (32, 64 bits) with ``block align = channels × bytes per sample``, and a ``data`` chunk
 that lies inside the file and holds whole sample frames — a truncated file, an empty data chunk or a partial
