@@ -89,8 +89,10 @@ def _catalog5(path: Path, size: int, head: bytes) -> list[MatVar]:
     out: list[MatVar] = []
     pos = 128
     with open(path, "rb") as f:
+        elements = 0
         while pos + 8 <= size:
-            if len(out) >= MAX_COLUMNS:
+            elements += 1
+            if elements > MAX_COLUMNS:          # empty elements too: each costs a pass
                 raise InputError(path.name, f"more than {MAX_COLUMNS} variables; at most {MAX_COLUMNS} are read")
             f.seek(pos)
             t, n = struct.unpack(end + "II", f.read(8))

@@ -390,6 +390,8 @@ def test_mat_cells_structs_and_many_variables(tmp_path: Path) -> None:
         _refused(tmp_path / "c.mat", f"column '{name}'", "not a numeric vector", what, channels=[name])
     scipy.io.savemat(tmp_path / "many.mat", {f"v{i}": 1.0 for i in range(MAX_COLUMNS + 1)})
     _quick(lambda: _refused(tmp_path / "many.mat", f"more than {MAX_COLUMNS} variables"), 1.0)
+    (tmp_path / "empty.mat").write_bytes(_mat5_header() + struct.pack("<II", 14, 0) * 2**20)   # 1 Mi empty elements
+    _quick(lambda: _refused(tmp_path / "empty.mat", f"more than {MAX_COLUMNS} variables"), 0.5)
 
 
 def test_mat_v4_read_and_truncated(tmp_path: Path) -> None:
