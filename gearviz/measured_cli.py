@@ -24,12 +24,15 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
 from .errors import InputError
 from .readers.common import FS_RANGE
+
+if TYPE_CHECKING:
+    from .signals import SignalSet
 
 __all__ = ["run_features", "model_comparison", "damage_position", "at_model_length", "comparable_features", "check_out",
            "SCALE_FREE", "MODEL_LINES"]
@@ -89,8 +92,8 @@ def at_model_length(values: np.ndarray, lines: int, model_lines: int = MODEL_LIN
 
     F23 = ΣX/K (docs/model.md §7) averages the one-sided amplitude spectrum X = 2|FFT|/N over its K lines. For a
     signal periodic in the shaft revolution the amplitude sits on the shaft orders, so ΣX does not depend on the
-    record's length or its points per revolution while K does: 39 revolutions give 39/4 = 9.75 times fewer than
-    4 of the same signal. ``values`` with F23 replaced by ΣX/K₀ = F23·K/K₀ (K = ``lines`` of the analysed
+    record's length or its points per revolution while K does: the same signal over 39 revolutions has an F23
+    39/4 = 9.75 times smaller than over 4. ``values`` with F23 replaced by ΣX/K₀ = F23·K/K₀ (K = ``lines`` of the analysed
     signals, K₀ = ``model_lines``) compare with the model's F23 whatever the record's length (and after a TSA);
     for a record of the model's length it is the identity. A copy; the other features are unchanged.
     """
@@ -103,11 +106,11 @@ def at_model_length(values: np.ndarray, lines: int, model_lines: int = MODEL_LIN
     return out
 
 
-def _lines(signals) -> int:
+def _lines(signals: SignalSet) -> int:
     return int(signals.angle.size) // 2 + 1
 
 
-def comparable_features(signals, reference=None, field: str = "channel") -> np.ndarray:
+def comparable_features(signals: SignalSet, reference: SignalSet | None = None, field: str = "channel") -> np.ndarray:
     """The 114 features of a measured record's signals (:func:`gearviz.ordertrack.record_features`, the starred
     metrics normalised by ``reference`` if given), refused (:class:`InputError` naming ``field``, or
     ``--reference``) if any is NaN or inf where the definitions allow none, with F23 at the model's record length
