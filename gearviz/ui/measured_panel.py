@@ -81,6 +81,8 @@ class LimitedFileInput(pn.widgets.FileInput):
             params["value"] = None
             params["oversize"] = self.oversize + 1
         return params
+
+
 NO_TACH = "(none: constant shaft speed)"
 
 HELP = """**A measured record beside the model.** Upload a record (CSV with a header row and a time column `t`,
