@@ -1,4 +1,4 @@
-"""Command line: ``gearviz table2 | simulate | reproduce`` (argparse; files and progress only, no physics)."""
+"""Command line: ``gearviz table2 | simulate | reproduce | features | sweep`` (argparse; files and progress only, no physics)."""
 
 from __future__ import annotations
 
@@ -96,7 +96,14 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=lambda a: __import__("gearviz.reproduce", fromlist=["main"]).main(a))
 
 
-_EXTRA_COMMANDS: list = [_add_simulate, _add_reproduce, __import__("gearviz.measured_cli", fromlist=["_"])._add_features]
+def _add_sweep(sub: argparse._SubParsersAction) -> None:
+    from .sweep.cli import add_sweep
+
+    add_sweep(sub)
+
+
+_EXTRA_COMMANDS: list = [_add_simulate, _add_reproduce, __import__("gearviz.measured_cli", fromlist=["_"])._add_features,
+                         _add_sweep]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
