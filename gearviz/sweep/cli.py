@@ -87,11 +87,12 @@ def _out_dir(path: str, force: bool) -> Path:
 
 
 def main(args: argparse.Namespace) -> int:
+    from ..cluster import check_scheduler
     from .run import run_spec
 
     spec = _spec(args)
+    scheduler = check_scheduler(None if str(args.scheduler).lower() == "none" else args.scheduler)
     out = _out_dir(args.out, args.force)
-    scheduler = None if str(args.scheduler).lower() == "none" else args.scheduler
     t0 = time.perf_counter()
     last = [0.0]
 

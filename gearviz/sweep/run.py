@@ -175,7 +175,7 @@ def run_spec(spec: SweepSpec, scheduler: str | None = None, progress: Progress |
     """Run a :class:`SweepSpec` (see :func:`sweep`)."""
     scheduler = check_scheduler(scheduler)
     n = spec.n_grid()
-    spec.check_budget(n, min(n, spec.budget.records))   # before the points are even listed
+    spec.check_budget(n, spec.n_records())   # before the points are even listed
     points = spec.points()
     tasks, members, area, refs, n_refs = record_tasks(spec, points)
     n_f = len(FEATURE_NAMES)

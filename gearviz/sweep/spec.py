@@ -136,6 +136,13 @@ class SweepSpec:
     def n_grid(self) -> int:
         return grid_size(self.axes) if self.method == "grid" else int(self.n_points)
 
+    def n_records(self) -> int:
+        """Simulated records of the grid (the product of the non-noise axes' lengths); at most ``n_points`` for a
+        Latin hypercube (points sharing all non-noise values share a record)."""
+        if self.method == "lhs":
+            return int(self.n_points)
+        return grid_size([a for a in self.axes if a.name not in NOISE_FIELDS])
+
     def points(self) -> list[dict[str, float]]:
         """Every point ``{axis: value}``: the grid in axis order (the last axis fastest) or the hypercube's."""
         if self.method == "lhs":
