@@ -277,28 +277,37 @@ class SweepResult:
         return run_spec(SweepSpec.from_json(text, budget), scheduler, **run)
 
     def summary(self, snr: float | None = None, top: int = 10) -> str:
-        """A short text: the ``top`` features by smallest detectable pit at ``snr`` (each SNR of the axis if
-        ``None`` and the sweep is a grid with a size axis), else by their best AUC distance from chance."""
+        """A short text: at ``snr`` (every SNR of the axis if ``None``), the ``top`` features by smallest detectable
+        pit, or, where none reaches the POD level, the best PODs at the largest pit; without a size line, the
+        features by their largest distance of the AUC from chance."""
         lines = [f"sweep of {len(self.points)} points × {self.spec.seeds} seeds over "
                  + ", ".join(f"{a.name} ({len(a.values)} values)" for a in self.axes)
                  + ("" if self.complete else f"; {int(self.done.sum())} points done")]
         snr_ax = next((a for a in self.axes if a.name == "snr_db"), None)
         levels = [snr] if snr is not None else (list(snr_ax.values) if snr_ax else [None])
+        level = f"POD >= {detect.POD_LEVEL:g} at {detect.FALSE_ALARM:.0%} false alarm"
         try:
             for s in levels:
-                rows = self.detectable_table(s)[:top]
                 at = f"{s:g} dB" if s is not None else f"{self.spec.scenario.snr_db:g} dB"
-                lines.append(f"smallest pit area fraction with POD >= {detect.POD_LEVEL:g} "
-                             f"(false alarm {detect.FALSE_ALARM:.0%}) at {at}:")
-                for r in rows:
-                    a = r["area_fraction"]
-                    lines.append(f"  {r['feature']:<10} " + ("never" if a is None else f"{a * 100:7.3f} %"))
+                rows = [r for r in self.detectable_table(s) if r["area_fraction"] is not None][:top]
+                if rows:
+                    lines.append(f"at {at}, smallest pit area fraction with {level}:")
+                    lines += [f"  {r['feature']:<10} {r['area_fraction'] * 100:7.3f} %" for r in rows]
+                    continue
+                _, idx = self._line(None, s, None)
+                last = idx[-1]
+                order = np.argsort(-np.nan_to_num(self.pod[last], nan=-1.0))[:min(top, 5)]
+                lines.append(f"at {at}, no feature reaches {level} up to {self.area_fraction[last] * 100:.3f} % "
+                             "(the largest pit); best POD there: "
+                             + ", ".join(f"{FEATURE_NAMES[j]} {self.pod[last, j]:.2f}" for j in order))
         except InputError as e:
-            sep = np.nanmax(np.abs(self.auc - 0.5), axis=0)
-            order = np.argsort(-np.nan_to_num(sep, nan=-1))[:top]
+            dist = np.abs(self.auc - 0.5)
+            best = np.nanargmax(np.where(np.isnan(dist), -1.0, dist), axis=0)
+            sep = self.auc[best, np.arange(len(FEATURE_NAMES))]
+            order = np.argsort(-np.nan_to_num(np.abs(sep - 0.5), nan=-1.0))[:top]
             lines.append(f"(no detectability line: {e.message})")
-            lines.append("features by their best |AUC − 0.5| over the points:")
-            lines += [f"  {FEATURE_NAMES[j]:<10} {sep[j] + 0.5:.3f}" for j in order]
+            lines.append("features by the AUC farthest from chance (0.5) over the points:")
+            lines += [f"  {FEATURE_NAMES[j]:<10} {sep[j]:.3f}" for j in order]
         return "\n".join(lines)
 
 

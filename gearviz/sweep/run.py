@@ -33,7 +33,7 @@ from ..errors import InputError
 from ..features import FEATURE_NAMES, feature_matrix
 from ..pipeline import NOISE_REFERENCES, Pipeline, Scenario
 from ..pitting import pitted_area_fraction
-from ..signals import SignalSet, UnitNoise, noise_reference_var, unit_noise, with_noise
+from ..signals import SIGNAL_KEYS, SignalSet, UnitNoise, _noise_sigma, noise_reference_var, unit_noise
 from .axes import Axis
 from .results import SweepResult
 from .spec import DEFAULT_BUDGET, SweepBudget, SweepSpec
@@ -51,9 +51,13 @@ _STAR = tuple((FEATURE_NAMES.index(s), FEATURE_NAMES.index(u)) for s, u in (
 _STARRED = np.array([s for s, _ in _STAR])
 _UNSTARRED = np.array([u for _, u in _STAR])
 
+#: Noisy sets per :func:`~gearviz.features.feature_matrix` call, besides the reference leading each (measured on a
+#: 2-core machine: 4–5 sets a call cost ≈ 2 ms a set, a stack of 20 more than twice that, as it leaves the caches).
+BATCH = 5
+
 _PIPE: Pipeline | None = None
 _NOISE = BoundedCache(max_entries=256, max_bytes=256 * 2**20, name="sweep unit noise")
-_HEALTHY = BoundedCache(max_entries=64, max_bytes=64 * 2**20, name="sweep healthy features")
+_HEALTHY = BoundedCache(max_entries=64, max_bytes=256 * 2**20, name="sweep healthy sets and features")
 
 
 def _pipeline() -> Pipeline:
@@ -71,6 +75,22 @@ def _unit_noises(sig: SignalSet, theta: np.ndarray, seeds: Sequence[int], nh: in
     grid = hashlib.blake2b(np.ascontiguousarray(theta).tobytes(), digest_size=16).hexdigest()
     return [_NOISE.get_or_compute((grid, sig.n_rev, sig.Z1, s, nh, sb),
                                   lambda s=s: unit_noise(theta, sig.n_rev, sig.Z1, s, nh, sb)) for s in seeds]
+
+
+def _noisy(clean: SignalSet, noises: Sequence[UnitNoise], snr: float, ref_var: float | None) -> list[dict]:
+    """The four analysed signals of ``clean`` plus each seed's noise at ``snr``: the sum
+    :func:`~gearviz.signals.with_noise` forms (same σ, same expression ``clean + σ·noise``, so the same bits),
+    for RAW/RES/DIFF/FSB only and with σ computed once for all seeds."""
+    sigma = _noise_sigma(float(np.var(clean.y_time)) if ref_var is None else ref_var, snr)
+    c = clean.decomposition
+    return [{k: getattr(c, k) + sigma * getattr(u.decomposition, k) for k in SIGNAL_KEYS} for u in noises]
+
+
+def _features(reference: dict, sets: list[dict], fs: float) -> np.ndarray:
+    """``(114, len(sets))``: the features of ``sets``, starred metrics referred to ``reference``, in batches of
+    :data:`BATCH` (a larger stack runs slower per set: it leaves the caches), each led by ``reference``."""
+    return np.concatenate([feature_matrix([reference] + sets[k:k + BATCH], fs)[:, 1:]
+                           for k in range(0, len(sets), BATCH)], axis=1)
 
 
 def record_features(task: dict[str, Any]) -> dict[str, np.ndarray]:
@@ -91,18 +111,18 @@ def record_features(task: dict[str, Any]) -> dict[str, np.ndarray]:
     seeds = sc.noise_seeds()
     noises = _unit_noises(clean_h, rec_h.theta, seeds, nh, sb)
     ref_var = noise_reference_var(rec_h.y1)
-    hkey = (geo, lay_h, dyn)
+    fs = clean_h.fs
     out_h, out_d = [], []
     for snr, ref in task["noise"]:
         rv = ref_var if ref == "reference" else None
-        raw_h = _HEALTHY.get_or_compute(
-            (hkey, snr, rv, seeds, nh, sb),
-            lambda snr=snr, rv=rv: feature_matrix([with_noise(clean_h, u, snr, rv) for u in noises], clean_h.fs))
-        first = with_noise(clean_h, noises[0], snr, rv)
-        raw_d = feature_matrix([first] + [with_noise(clean_d, u, snr, rv) for u in noises], clean_h.fs)[:, 1:]
+        sets_h = _HEALTHY.get_or_compute(("sets", geo, lay_h, dyn, snr, rv, seeds, nh, sb),
+                                         lambda snr=snr, rv=rv: _noisy(clean_h, noises, snr, rv))
+        # the healthy seeds referred to the first one (cached: every record of this pair shares them)
+        raw_h = _HEALTHY.get_or_compute(("features", geo, lay_h, dyn, snr, rv, seeds, nh, sb),
+                                        lambda sets_h=sets_h: _features(sets_h[0], sets_h, fs))
+        raw_d = _features(sets_h[0], _noisy(clean_d, noises, snr, rv), fs)
         with np.errstate(all="ignore"):
-            scale = raw_h[_UNSTARRED, 1:] / raw_h[_STARRED, 1:]
-        raw_d[_STARRED, 1:] *= scale
+            raw_d[_STARRED, 1:] *= raw_h[_UNSTARRED, 1:] / raw_h[_STARRED, 1:]
         own_h = raw_h.copy()
         own_h[_STARRED] = raw_h[_UNSTARRED]
         out_h.append(own_h.T)

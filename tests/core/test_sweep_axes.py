@@ -79,7 +79,7 @@ def test_cli_sweep_writes_csv_json_and_summary(tmp_path, capsys):
                "--scheduler", "none"])
     assert rc == 0
     text = capsys.readouterr().out
-    assert "smallest pit area fraction with POD >= 0.9" in text and "at 40 dB" in text
+    assert "at 40 dB" in text and "POD >= 0.9 at 5% false alarm" in text
     rows = list(csv.reader((out / "sweep.csv").open(encoding="utf-8")))
     assert len(rows) == 1 + 4 * len(FEATURE_NAMES)
     spec = SweepSpec.from_json((out / "sweep.json").read_text(encoding="utf-8"))
