@@ -56,8 +56,8 @@ _UNSTARRED = np.array([u for _, u in _STAR])
 BATCH = 5
 
 _PIPE: Pipeline | None = None
-_NOISE = BoundedCache(max_entries=256, max_bytes=256 * 2**20, name="sweep unit noise")
-_HEALTHY = BoundedCache(max_entries=64, max_bytes=256 * 2**20, name="sweep healthy sets and features")
+_NOISE = BoundedCache(max_entries=256, max_bytes=128 * 2**20, name="sweep unit noise")
+_HEALTHY = BoundedCache(max_entries=64, max_bytes=128 * 2**20, name="sweep healthy sets and features")
 
 
 def _pipeline() -> Pipeline:
