@@ -268,6 +268,13 @@ def studies_view(state: SessionState) -> Any:
     return StudiesView(state)
 
 
+def explore_view(state: SessionState, open_first: Callable[[], None]) -> Any:
+    """The sweeps and detectability maps (imported when its tab is first opened); ``open_first`` shows the first
+    tab (a tapped sweep point is submitted as the session's scenario)."""
+    from .explore_view import ExploreView
+    return ExploreView(state, open_first=open_first)
+
+
 def measured_view(state: SessionState) -> Any:
     """The measured-record view (imported when its tab is first opened)."""
     from .measured_panel import MeasuredPanel
@@ -365,6 +372,8 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
                   name="Feature ranking", sizing_mode="stretch_width"),
         pn.Column(later(lambda: _safe(studies and (lambda: studies(state)), "studies")), css_classes=["gv-studies"],
                   name="Studies", sizing_mode="stretch_width"),
+        pn.Column(later(lambda: _safe(lambda: explore_view(state, lambda: setattr(tabs, "active", 0)), "explore")),
+                  css_classes=["gv-explore"], name="Explore", sizing_mode="stretch_width"),
         pn.Column(later(lambda: _safe(lambda: measured_view(state), "measured record")), css_classes=["gv-measured"],
                   name="Measured record", sizing_mode="stretch_width"),
         dynamic=True, sizing_mode="stretch_width", css_classes=["gv-tabs"])

@@ -5,7 +5,7 @@ lecturer hands out one link per exercise.
 key        what                                                                example
 =========  ==================================================================  =============================
 ``tab``    the tab shown: ``teeth``, ``spectrum``, ``ranking``, ``studies``,    ``tab=spectrum``
-           ``measured`` (the tab's title is accepted too)
+           ``explore``, ``measured`` (the tab's title is accepted too)
 ``signal`` the signal of the waveform and spectrum views (``state.signal``)     ``signal=res``
 ``cond``   the condition the pit editor edits                                  ``cond=slight``
 ``tooth``  the pit editor's tooth, 1-based as the page shows it (1 … Z1)       ``tooth=4``
@@ -36,7 +36,7 @@ log = logging.getLogger("gearviz.ui")
 
 __all__ = ["TAB_KEYS", "VIEW_KEYS", "link_args", "parse_view", "apply_view", "view_query", "sync_view"]
 
-TAB_KEYS = ("teeth", "spectrum", "ranking", "studies", "measured")
+TAB_KEYS = ("teeth", "spectrum", "ranking", "studies", "explore", "measured")
 """The ``tab`` values, in the order of the dashboard's tabs."""
 
 VIEW_KEYS = ("tab", "signal", "cond", "tooth", "h", "unit", "focus", "diff")
