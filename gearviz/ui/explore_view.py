@@ -72,10 +72,10 @@ class AxisRow:
 
     def __init__(self, i: int, name: str | None, start: str, stop: str, n: str, optional: bool) -> None:
         self.optional = optional
-        self.field = pn.widgets.Select(name=f"axis {i + 1}", width=250, css_classes=[f"gv-explore-axis{i + 1}"])
-        self.start = pn.widgets.TextInput(name="start", value=start, width=80, css_classes=[f"gv-explore-start{i + 1}"])
-        self.stop = pn.widgets.TextInput(name="stop", value=stop, width=80, css_classes=[f"gv-explore-stop{i + 1}"])
-        self.n = pn.widgets.TextInput(name="values", value=n, width=60, css_classes=[f"gv-explore-n{i + 1}"])
+        self.field = pn.widgets.Select(label=f"axis {i + 1}", width=250, css_classes=[f"gv-explore-axis{i + 1}"])
+        self.start = pn.widgets.TextInput(label="start", value=start, width=80, css_classes=[f"gv-explore-start{i + 1}"])
+        self.stop = pn.widgets.TextInput(label="stop", value=stop, width=80, css_classes=[f"gv-explore-stop{i + 1}"])
+        self.n = pn.widgets.TextInput(label="values", value=n, width=60, css_classes=[f"gv-explore-n{i + 1}"])
         self.range = PlainText(value="", styles={"font-size": "12px", "color": "#555"}, margin=(28, 5, 0, 5))
         self.message = PlainText(value="", styles=FIELD_ERROR_STYLE, visible=False, sizing_mode="stretch_width",
                                  css_classes=[f"gv-explore-axis{i + 1}-error"])
@@ -164,11 +164,11 @@ class ExploreView(pn.viewable.Viewer):
         self._syncing = False
         self._sources: dict[str, Any] = {}
         self._figs: dict[str, Any] = {}
-        self.base = pn.widgets.Select(name="base scenario", options=list(BASES), width=330,
+        self.base = pn.widgets.Select(label="base scenario", options=list(BASES), width=330,
                                       css_classes=["gv-explore-base"])
         self.rows = [AxisRow(0, "radius_mm", "0.25", "1.75", "7", optional=False),
                      AxisRow(1, "snr_db", "0", "40", "3", optional=True)]
-        self.seeds = pn.widgets.IntInput(name="noise seeds per point", value=10, start=2, end=MAX_SEEDS, width=160,
+        self.seeds = pn.widgets.IntInput(label="noise seeds per point", value=10, start=2, end=MAX_SEEDS, width=160,
                                          css_classes=["gv-explore-seeds"])
         self.cost = PlainText(value="", sizing_mode="stretch_width", css_classes=["gv-explore-cost"],
                               styles={"font-size": "13px"})
@@ -181,10 +181,10 @@ class ExploreView(pn.viewable.Viewer):
                                 styles={"font-size": "13px"}, margin=(14, 10))
         self.message = PlainText(value="", styles=FIELD_ERROR_STYLE, visible=False, sizing_mode="stretch_width",
                                  css_classes=["gv-explore-error"])
-        self.at = pn.widgets.Select(name="other axis at", options=[], width=200, visible=False,
+        self.at = pn.widgets.Select(label="other axis at", options=[], width=200, visible=False,
                                     css_classes=["gv-explore-at"])
-        self.top = pn.widgets.Select(name="features in the heat map", options=[10, 20, 40, 114], value=20, width=170)
-        self.features = pn.widgets.MultiChoice(name="features of the curves and the map (default: the 3 best)",
+        self.top = pn.widgets.Select(label="features in the heat map", options=[10, 20, 40, 114], value=20, width=170)
+        self.features = pn.widgets.MultiChoice(label="features of the curves and the map (default: the 3 best)",
                                                options=list(FEATURE_NAMES), max_items=8, width=420,
                                                css_classes=["gv-explore-features"])
         kw: dict[str, Any] = {"embed": False, "width": 200, "disabled": True}
@@ -242,7 +242,17 @@ class ExploreView(pn.viewable.Viewer):
     def spec(self) -> SweepSpec:
         """The sweep the controls define, checked and priced against the budget (InputError otherwise)."""
         base, cond = self._base()
-        axes = [r.axis(base, cond) for r in self.rows if r.name is not None]
+        axes, seen = [], set()
+        for row in self.rows:
+            if row.name is None:
+                continue
+            try:
+                if row.name in seen:
+                    raise InputError(f"axis {row.name}", "is already swept by the axis above; choose another field")
+                seen.add(row.name)
+                axes.append(row.axis(base, cond))
+            except InputError as e:
+                raise _RowRefusal(row, e) from None
         spec = SweepSpec(scenario=base, axes=tuple(axes), seeds=self.seeds.value, condition=cond, budget=self.budget)
         spec.check_budget(spec.n_grid(), spec.n_records(), base.dynamics_params().n_samples)
         return spec
@@ -271,9 +281,9 @@ class ExploreView(pn.viewable.Viewer):
     def _refuse(self, e: InputError) -> None:
         """Show ``e`` beside the axis it names (its label and range), else under the cost line."""
         self._clear_messages()
-        rows = [r for r in self.rows if r.name is not None and e.field == f"axis {r.name}"]
+        rows = [e.row] if isinstance(e, _RowRefusal) else [r for r in self.rows if e.field == f"axis {r.name}"]
         if rows:
-            row = rows[-1] if "twice" in e.message else rows[0]
+            row = rows[0]
             row.message.value = f"{row.label()}: {e.message}"
             row.message.visible = True
             self.cost.value = "refused: see the axis above"
@@ -436,7 +446,7 @@ class ExploreView(pn.viewable.Viewer):
                 opts = {f"{value_text(v)} {axes[1].unit}".strip(): v for v in axes[1].values}
                 keep = self.at.value if self.at.value in axes[1].values else axes[1].values[-1]
                 self.at.options, self.at.value = opts, keep
-                self.at.name = f"{axis_title(axes[1])} at"
+                self.at.label = f"{axis_title(axes[1])} at"
             self.at.visible = len(axes) > 1
         finally:
             self._syncing = False
@@ -546,6 +556,14 @@ class ExploreView(pn.viewable.Viewer):
         if self.result is None:
             return io.BytesIO(b"{}\n")
         return io.BytesIO(self.result.to_json(indent=2).encode("utf-8"))
+
+
+class _RowRefusal(InputError):
+    """A refusal of one axis row's values (shown beside that row)."""
+
+    def __init__(self, row: AxisRow, e: InputError) -> None:
+        super().__init__(e.field, e.message)
+        self.row = row
 
 
 def _unlocked(fn: Callable[[], None]) -> None:
