@@ -24,11 +24,11 @@ from bokeh.palettes import Category10_10, Cividis256
 from bokeh.plotting import figure
 
 from ..features import feature_index, feature_info
-from ..sweep import POD_LEVEL, Axis, SweepResult
+from ..sweep import POD_LEVEL, SIZE_AXES, Axis, SweepResult
 from .figures import hover, plain_figure
 from .text import tip
 
-__all__ = ["axis_title", "value_text", "feature_order", "heat_columns", "pair_columns", "curve_columns",
+__all__ = ["axis_title", "value_text", "crossing", "feature_order", "best_text", "heat_columns", "pair_columns", "curve_columns",
            "heat_figure", "pair_figure", "curve_figure", "line_points", "POD_TITLE", "MAX_LABELLED_CELLS"]
 
 POD_TITLE = "POD at 5 % false alarm"
@@ -62,10 +62,27 @@ def line_points(res: SweepResult, fixed: Mapping[str, float] | None = None) -> l
     return sorted(idx, key=lambda i: res.points[i][along])
 
 
+def crossing(pod: np.ndarray, level: float = POD_LEVEL) -> np.ndarray:
+    """``(F,)``: where each column of ``pod`` (points along a line × features) first reaches ``level``, as a
+    fractional point index (linear between the last point below and the first at or above, as
+    :meth:`SweepResult.smallest_detectable` interpolates); ``inf`` where it never does."""
+    out = np.full(pod.shape[1], np.inf)
+    for j in range(pod.shape[1]):
+        p = pod[:, j]
+        hit = np.flatnonzero(np.isfinite(p) & (p >= level))
+        if hit.size:
+            k = int(hit[0])
+            prev = p[k - 1] if k else np.nan
+            out[j] = k if not np.isfinite(prev) else k - 1 + (level - prev) / (p[k] - prev)
+    return out
+
+
 def feature_order(res: SweepResult, fixed: Mapping[str, float] | None = None) -> list[str]:
-    """The 114 features, the first to reach POD 0.9 along the first axis first (the smallest detectable pit when
-    it is a size axis, :meth:`SweepResult.detectable_table`), then by their best POD and AUC on that line; the
-    features with no metric (zero by construction, or nothing computed yet) last."""
+    """The 114 features, the first to reach POD 0.9 along the first axis first: by the smallest detectable pit
+    (:meth:`SweepResult.detectable_table`, the pitted-area fraction), then (where the area does not change along
+    the axis: depth, noise, damping) by where on the axis POD first reaches 0.9 (:func:`crossing`), then by their
+    best POD and AUC on the line; the features with no metric (zero by construction, or nothing computed yet)
+    last."""
     along = res.axes[0].name
     table = res.detectable_table(along=along, where=_line_where(res, fixed))
     idx = line_points(res, fixed)
@@ -73,12 +90,33 @@ def feature_order(res: SweepResult, fixed: Mapping[str, float] | None = None) ->
         pod = res.pod[idx]
         best = np.where(np.all(np.isnan(pod), axis=0), -1.0, np.nan_to_num(pod, nan=-1.0).max(axis=0))
         sep = np.nan_to_num(np.abs(res.auc[idx] - 0.5), nan=0.0).max(axis=0)
+    first = crossing(pod)
 
     def key(row: dict) -> tuple:
         j = feature_index(row["feature"])
         a = row["area_fraction"]
-        return (best[j] < 0, a is None, a or 0.0, -best[j], -sep[j])
+        return (best[j] < 0, a is None, a or 0.0, first[j], -best[j], -sep[j])
     return [r["feature"] for r in sorted(table, key=key)]
+
+
+def best_text(res: SweepResult, order: Sequence[str], fixed: Mapping[str, float] | None = None) -> str:
+    """One sentence on the best feature (``order[0]``) of the line along the first axis: its smallest detectable
+    pit (a size axis) or where on the axis its POD first reaches 0.9 (another axis)."""
+    if not order:
+        return ""
+    f, ax = order[0], res.axes[0]
+    idx = line_points(res, fixed)
+    k = crossing(res.pod[idx][:, [feature_index(f)]])[0]
+    if not np.isfinite(k):
+        return f"No feature reaches POD {POD_LEVEL:g} on this line; the best is {f}."
+    if ax.name in SIZE_AXES:
+        area = res.smallest_detectable(f, along=ax.name, where=_line_where(res, fixed))
+        return f"Smallest detectable pit on this line: {f} at {100 * area:.3g} % of the flank (POD ≥ {POD_LEVEL:g})."
+    lo = res.points[idx[int(math.floor(k))]][ax.name]
+    hi = res.points[idx[int(math.ceil(k))]][ax.name]
+    unit = f" {ax.unit}" if ax.unit else ""
+    return (f"First to reach POD {POD_LEVEL:g} on this line: {f}, at {ax.label or ax.name} ≈ "
+            f"{lo + (k - math.floor(k)) * (hi - lo):.3g}{unit}.")
 
 
 def _point_values(res: SweepResult, i: int) -> list[str]:
@@ -189,9 +227,9 @@ def heat_figure(axes: Sequence[Axis], features: Sequence[str], at: str) -> tuple
     a1 = axes[0]
     src = ColumnDataSource({k: [] for k in HEAT_COLUMNS}, name="explore-heat:source")
     rows = list(features)[::-1]
-    fig = plain_figure(f"Which feature sees the damage? POD by feature along {tip(a1.label or a1.name)}{at} "
-                       "(tap a cell to open that point in the first tab)", 80 + 20 * len(rows) + 60,
-                       axis_title(a1), "feature (smallest detectable pit first)", tools=_MAP_TOOLS,
+    fig = plain_figure(f"POD by feature along {tip(a1.label or a1.name)}{at}, the smallest detectable pit first "
+                       "(tap a cell to open it in the first tab)", 80 + 20 * len(rows) + 60,
+                       axis_title(a1), "feature", tools=_MAP_TOOLS,
                        x_range=FactorRange(*[value_text(v) for v in a1.values]), y_range=FactorRange(*rows),
                        min_border_left=90)
     mapper = _mapper()
@@ -232,7 +270,7 @@ def curve_figure(axes: Sequence[Axis], at: str) -> tuple[figure, ColumnDataSourc
     fig.add_layout(Span(location=POD_LEVEL, dimension="width", line_dash="dashed", line_color="#555",
                         line_width=1))
     fig.add_tools(hover([dots], [("feature", "@feature"), (tip(axis_title(a1)), "@x{0.000}")] + _hover_rows()))
-    fig.legend.location = "top_left"
+    fig.legend.location = "bottom_right"   # POD rises with the pit: the lower right stays free
     fig.legend.label_text_font_size = "11px"
     fig.legend.title = f"dashed: detectable (POD {POD_LEVEL:g})"
     fig.legend.title_text_font_size = "11px"

@@ -26,11 +26,18 @@ from panel.io.document import unlocked
 from ..cluster import env_scheduler
 from ..errors import InputError
 from ..features import FEATURE_NAMES, feature_info
-from ..pipeline import MAX_SEEDS, Scenario
-from ..sweep import NOISE_FIELDS, Axis, SweepBudget, SweepResult, SweepSpec, axis_fields, parse_axis, run_spec
-from ..sweep import single_pit_scenario as one_pit
+from ..sweep import (
+    NOISE_FIELDS,
+    Axis,
+    SweepBudget,
+    SweepResult,
+    SweepSpec,
+    run_spec,
+)
+from .explore_controls import SESSION_BUDGET, AxisRow, SweepControls
 from .explore_maps import (
     axis_title,
+    best_text,
     curve_columns,
     curve_figure,
     feature_order,
@@ -40,88 +47,23 @@ from .explore_maps import (
     pair_figure,
     value_text,
 )
-from .fields import FIELD_ERROR_STYLE, parse_number
+from .fields import FIELD_ERROR_STYLE
 from .figures import write_columns
 from .state import STUDY_POOL, SessionState
 from .text import PlainText
 
 log = logging.getLogger("gearviz.ui")
 
-__all__ = ["ExploreView", "SESSION_BUDGET", "BASES", "NO_AXIS"]
+__all__ = ["ExploreView", "SESSION_BUDGET", "PARTIAL_EVERY_S"]
 
-#: The work one dashboard session may ask of one sweep (docs/deploy.md, "Sweeps on a course server").
-SESSION_BUDGET = SweepBudget(points=2_000, records=200, sets=20_000, samples=300_000_000)
-#: The base scenarios offered: name → (scenario factory, damaged condition).
-BASES: dict[str, str] = {"one pit on tooth 4 (perfect → one pit → severe)": "pit",
-                         "the scenario on screen (damaged: its last condition)": "screen"}
-NO_AXIS = "(none)"
 #: Least time between two partial redraws while a sweep runs [s].
 PARTIAL_EVERY_S = 0.4
-#: Core-seconds per simulated record and per noisy feature set (docs/deploy.md), for the estimate shown before.
-RECORD_S, SET_S = 0.045, 0.002
 
 _HELP = """**Explore — how small a pit does each feature see, at which noise?** A sweep varies up to two fields (pit
 size, noise, damping, …) over a grid. At every point the damaged condition and the healthy reference are seen
 through *seeds* noise realisations; a feature *detects* the pit with probability **POD** if its value on the damaged
 gear lies beyond a threshold that only 5 % of the healthy seeds cross. The heat map sorts the features by the
 smallest pit they detect with POD ≥ 0.9; a tap on a cell opens that point in the first tab (docs/explore.md)."""
-
-
-class AxisRow:
-    """The controls of one axis: the field, start / stop / number of values, its allowed range and its message."""
-
-    def __init__(self, i: int, name: str | None, start: str, stop: str, n: str, optional: bool) -> None:
-        self.optional = optional
-        self.field = pn.widgets.Select(label=f"axis {i + 1}", width=250, css_classes=[f"gv-explore-axis{i + 1}"])
-        self.start = pn.widgets.TextInput(label="start", value=start, width=80, css_classes=[f"gv-explore-start{i + 1}"])
-        self.stop = pn.widgets.TextInput(label="stop", value=stop, width=80, css_classes=[f"gv-explore-stop{i + 1}"])
-        self.n = pn.widgets.TextInput(label="values", value=n, width=60, css_classes=[f"gv-explore-n{i + 1}"])
-        self.range = PlainText(value="", styles={"font-size": "12px", "color": "#555"}, margin=(28, 5, 0, 5))
-        self.message = PlainText(value="", styles=FIELD_ERROR_STYLE, visible=False, sizing_mode="stretch_width",
-                                 css_classes=[f"gv-explore-axis{i + 1}-error"])
-        self._initial = name
-        self.fields: dict[str, tuple] = {}
-
-    def set_fields(self, fields: dict[str, tuple]) -> None:
-        """The sweepable fields of the base (labels with units; the current choice kept)."""
-        self.fields = fields
-        opts = {(f"{f[0]} [{f[1]}]" if f[1] else f[0]): k for k, f in fields.items()}
-        if self.optional:
-            opts = {NO_AXIS: NO_AXIS, **opts}
-        keep = self.field.value if self.field.value in opts.values() else (self._initial or next(iter(opts.values())))
-        self.field.options = opts
-        self.field.value = keep
-        self.show_range()
-
-    @property
-    def name(self) -> str | None:
-        return None if self.field.value in (None, NO_AXIS) else str(self.field.value)
-
-    def show_range(self) -> None:
-        f = self.fields.get(self.name or "")
-        if f is None:
-            self.range.value = ""
-            return
-        unit = f" {f[1]}" if f[1] else ""
-        self.range.value = f"allowed {f[2]:.4g} … {f[3]:.4g}{unit}" + (" (whole numbers)" if f[4] else "")
-
-    def label(self) -> str:
-        f = self.fields.get(self.name or "")
-        return (f"{f[0]} [{f[1]}]" if f[1] else f[0]) if f else str(self.name)
-
-    def axis(self, base: Scenario, condition: int) -> Axis:
-        """The checked axis (``parse_axis``: the grid start:stop:n, the schema's range); InputError names it."""
-        name = self.name
-        try:
-            start = parse_number(self.start.value, field="start")
-            stop = parse_number(self.stop.value, field="stop")
-            n = parse_number(self.n.value, integer=True, field="values")
-        except InputError as e:
-            raise InputError(f"axis {name}", f"{e.field}: {e.message}") from None
-        return parse_axis(f"{name}={start!r}:{stop!r}:{n}", base, condition)
-
-    def widgets(self) -> list[Any]:
-        return [self.field, self.start, self.stop, self.n, self.range]
 
 
 class ExploreView(pn.viewable.Viewer):
@@ -164,14 +106,7 @@ class ExploreView(pn.viewable.Viewer):
         self._syncing = False
         self._sources: dict[str, Any] = {}
         self._figs: dict[str, Any] = {}
-        self.base = pn.widgets.Select(label="base scenario", options=list(BASES), width=330,
-                                      css_classes=["gv-explore-base"])
-        self.rows = [AxisRow(0, "radius_mm", "0.25", "1.75", "7", optional=False),
-                     AxisRow(1, "snr_db", "0", "40", "3", optional=True)]
-        self.seeds = pn.widgets.IntInput(label="noise seeds per point", value=10, start=2, end=MAX_SEEDS, width=160,
-                                         css_classes=["gv-explore-seeds"])
-        self.cost = PlainText(value="", sizing_mode="stretch_width", css_classes=["gv-explore-cost"],
-                              styles={"font-size": "13px"})
+        self.controls = SweepControls(state, budget)
         self.start_button = pn.widgets.Button(label="Start sweep", color="primary", width=140,
                                               css_classes=["gv-explore-start"])
         self.cancel_button = pn.widgets.Button(label="Cancel", color="warning", width=100, disabled=True,
@@ -198,23 +133,13 @@ class ExploreView(pn.viewable.Viewer):
         self._maps = pn.Column(sizing_mode="stretch_width", css_classes=["gv-explore-maps"])
         self.start_button.on_click(lambda _: self.start())
         self.cancel_button.on_click(lambda _: self.cancel())
-        self.base.param.watch(lambda _: self._on_base(), "value")
-        for row in self.rows:
-            row.field.param.watch(lambda _, r=row: (r.show_range(), self.preview()), "value")
-            for w in (row.start, row.stop, row.n):
-                w.param.watch(lambda _: self.preview(), "value")
-        self.seeds.param.watch(lambda _: self.preview(), "value")
         for w in (self.at, self.top):
             w.param.watch(lambda _: self.redraw(), "value")
         self.features.param.watch(self._on_features, "value")
-        state.param.watch(lambda _: self._on_base() if BASES[self.base.value] == "screen" else None, "scenario")
-        self._on_base()
         flex = {"sizing_mode": "stretch_width"}
         self._layout = pn.Column(
             pn.pane.Markdown(_HELP, sizing_mode="stretch_width", styles={"font-size": "13px"}),
-            pn.FlexBox(self.base, self.seeds, **flex),
-            *[pn.Column(pn.FlexBox(*r.widgets(), **flex), r.message, **flex) for r in self.rows],
-            self.cost, pn.FlexBox(self.start_button, self.cancel_button, self.progress, **flex), self.status,
+            *self.controls.panels(), pn.FlexBox(self.start_button, self.cancel_button, self.progress, **flex), self.status,
             self.message, pn.FlexBox(self.at, self.top, self.features, **flex), self.opened, self._maps,
             pn.FlexBox(self.csv_download, self.json_download, **flex), sizing_mode="stretch_width",
             css_classes=["gv-view-explore"])
@@ -222,79 +147,30 @@ class ExploreView(pn.viewable.Viewer):
     def __panel__(self) -> pn.viewable.Viewable:
         return self._layout
 
-    # --- the definition -------------------------------------------------------------------------------
-    def _base(self) -> tuple[Scenario, int]:
-        if BASES[self.base.value] == "pit":
-            return one_pit(), 1
-        return self.state.scenario, -1
+    # --- the definition (explore_controls.py) --------------------------------------------------------
+    @property
+    def rows(self) -> list[AxisRow]:
+        return self.controls.rows
 
-    def _on_base(self) -> None:
-        try:
-            base, cond = self._base()
-            fields = axis_fields(base, cond)
-        except InputError as e:     # e.g. the scenario on screen has only its healthy reference
-            self._refuse(e)
-            return
-        for row in self.rows:
-            row.set_fields(fields)
-        self.preview()
+    @property
+    def seeds(self) -> pn.widgets.IntInput:
+        return self.controls.seeds
 
-    def spec(self) -> SweepSpec:
-        """The sweep the controls define, checked and priced against the budget (InputError otherwise)."""
-        base, cond = self._base()
-        axes, seen = [], set()
-        for row in self.rows:
-            if row.name is None:
-                continue
-            try:
-                if row.name in seen:
-                    raise InputError(f"axis {row.name}", "is already swept by the axis above; choose another field")
-                seen.add(row.name)
-                axes.append(row.axis(base, cond))
-            except InputError as e:
-                raise _RowRefusal(row, e) from None
-        spec = SweepSpec(scenario=base, axes=tuple(axes), seeds=self.seeds.value, condition=cond, budget=self.budget)
-        spec.check_budget(spec.n_grid(), spec.n_records(), base.dynamics_params().n_samples)
-        return spec
+    @property
+    def cost(self) -> PlainText:
+        return self.controls.cost
+
+    @property
+    def base(self) -> pn.widgets.Select:
+        return self.controls.base
 
     def preview(self) -> SweepSpec | None:
-        """Check the controls and show the cost (or the refusal beside its field); the spec, or None if refused."""
-        if self._syncing:
-            return None
-        try:
-            spec = self.spec()
-        except InputError as e:
-            self._refuse(e)
-            return None
-        self._clear_messages()
-        points, records = spec.n_grid(), spec.n_records()
-        sets = points * spec.seeds
-        levels = points // max(records, 1)
-        core_s = records * RECORD_S + sets * SET_S
-        self.cost.value = (f"cost: {points:,} points ({records:,} simulated records × {levels} noise level"
-                           f"{'s' * (levels != 1)}) × {spec.seeds} seeds = {sets:,} noisy feature sets, "
-                           f"≈ {core_s:.1f} s of a core (this session's limit: {self.budget.sets:,} sets, "
-                           f"{self.budget.records:,} records)")
-        self.cost.styles = {"font-size": "13px", "color": "inherit"}
-        return spec
+        """Check the controls and show the cost, or the refusal beside its field (None)."""
+        return self.controls.preview()
 
     def _refuse(self, e: InputError) -> None:
-        """Show ``e`` beside the axis it names (its label and range), else under the cost line."""
-        self._clear_messages()
-        rows = [e.row] if isinstance(e, _RowRefusal) else [r for r in self.rows if e.field == f"axis {r.name}"]
-        if rows:
-            row = rows[0]
-            row.message.value = f"{row.label()}: {e.message}"
-            row.message.visible = True
-            self.cost.value = "refused: see the axis above"
-        else:
-            self.cost.value = f"refused ({e.field}): {e.message}"
-        self.cost.styles = {"font-size": "13px", **FIELD_ERROR_STYLE}
-
-    def _clear_messages(self) -> None:
-        for r in self.rows:
-            r.message.visible = False
         self.message.visible = False
+        self.controls.refuse(e)
 
     # --- running --------------------------------------------------------------------------------------
     def start(self) -> bool:
@@ -392,18 +268,8 @@ class ExploreView(pn.viewable.Viewer):
         if res.cancelled:
             self.status.value = f"cancelled after {n:,} of {len(res.points):,} points ({dt:.1f} s): partial result shown"
         else:
-            self.status.value = f"done: {n:,} points × {res.spec.seeds} seeds in {dt:.1f} s. {self._best(res)}"
-
-    def _best(self, res: SweepResult) -> str:
-        order = self._frames_order
-        if not order:
-            return ""
-        rows = res.detectable_table(along=res.axes[0].name, where=self._fixed(res))
-        best = next((r for r in rows if r["feature"] == order[0]), None)
-        if best is None or best["area_fraction"] is None:
-            return f"No feature reaches POD 0.9 on this line; the best is {order[0]}."
-        return (f"Smallest detectable pit on this line: {order[0]} at {100 * best['area_fraction']:.3g} % of the "
-                "flank (POD ≥ 0.9).")
+            best = best_text(res, self._frames_order, self._fixed(res))
+            self.status.value = f"done: {n:,} points × {res.spec.seeds} seeds in {dt:.1f} s. {best}"
 
     # --- drawing --------------------------------------------------------------------------------------
     def _fixed(self, res: SweepResult) -> dict[str, float]:
@@ -415,7 +281,7 @@ class ExploreView(pn.viewable.Viewer):
         return {ax.name: float(v) if v is not None and float(v) in ax.values else ax.values[-1]}
 
     def _chosen(self, order: list[str]) -> list[str]:
-        return list(self.features.value) if self.features.value else order[:3]
+        return list(self.features.value) if self._chosen_by_user and self.features.value else order[:3]
 
     def _frames(self, res: SweepResult) -> dict[str, Any]:
         """What the figures show for ``res`` (plain columns; computed off the loop while a sweep runs)."""
@@ -556,14 +422,6 @@ class ExploreView(pn.viewable.Viewer):
         if self.result is None:
             return io.BytesIO(b"{}\n")
         return io.BytesIO(self.result.to_json(indent=2).encode("utf-8"))
-
-
-class _RowRefusal(InputError):
-    """A refusal of one axis row's values (shown beside that row)."""
-
-    def __init__(self, row: AxisRow, e: InputError) -> None:
-        super().__init__(e.field, e.message)
-        self.row = row
 
 
 def _unlocked(fn: Callable[[], None]) -> None:

@@ -182,6 +182,19 @@ def test_progress_cancel_and_restart_on_the_sessions_loop(session, monkeypatch) 
     loop.run(until=lambda: not v.running)
     assert v.result.complete and not v.result.cancelled and len(calls) == 3
     assert all(math.isfinite(p) for p in v._sources["pair"].data["pod"])
+    best = feature_order(v.result, {"snr_db": 40.0})
+    assert v.features.value == best[:3] and v._sources["points"].data["feature"][0] == best[0]   # not the partial's
+
+
+def test_the_sweep_goes_to_the_dask_scheduler_the_server_names(session, monkeypatch) -> None:
+    """GEARVIZ_DASK_SCHEDULER sends the sweep to Dask, as the studies; a scheduler that does not answer is a message
+    (here a closed loopback port), the view ready for the next start."""
+    monkeypatch.setenv("GEARVIZ_DASK_SCHEDULER", "tcp://127.0.0.1:9")
+    v = ExploreView(session)
+    _small(v)
+    assert v.start() and not v.running and v.result is None
+    assert "refused (scheduler): no Dask scheduler answered at tcp://127.0.0.1:9" in v.cost.value
+    assert "refused before any work" in v.status.value and not v.start_button.disabled
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -257,11 +270,15 @@ def test_browser_sweep_progress_cancel_restart_and_tap(app_url: str, page) -> No
     wait_until(lambda: "done: 6 points" in deep_text(page, ".gv-explore-status"), 90, "the finished sweep")
     heat = wait_until(lambda: (d := cds(page, "explore-heat:source")) and len(d["pod"]) == 60 and d, 30, "the heat map")
     assert all(p == p for p in heat["pod"][:3]) and set(heat["x"]) == {"0.25", "1", "1.75"}
-    assert len(cds(page, "explore-pair:source")["pod"]) == 6 and len(cds(page, "explore-curve:source")["xs"]) == 3
+    assert len(cds(page, "explore-pair:source")["pod"]) == 6
+    top3 = list(dict.fromkeys(heat["feature"]))[:3]
+    assert [f.split(" ")[0] for f in cds(page, "explore-curve:source")["feature"]] == top3   # the best three
+    page.set_viewport_size({"width": 1400, "height": 2400})   # the whole tab on screen, so every figure paints
     view = page.locator(".gv-view-explore").first
     view.scroll_into_view_if_needed()
     settle(page)
     view.screenshot(path=str(output("screenshot_explore.png")))
+    page.set_viewport_size({"width": 1400, "height": 1000})
     no_traceback(page)
     # tap the heat map's cell of the top feature at radius 1 mm (40 dB): the first tab opens with that scenario
     k = next(k for k, x in enumerate(heat["x"]) if x == "1")
