@@ -197,6 +197,17 @@ def test_the_sweep_goes_to_the_dask_scheduler_the_server_names(session, monkeypa
     assert "refused before any work" in v.status.value and not v.start_button.disabled
 
 
+def test_the_tab_is_in_the_dashboard_and_in_links(session) -> None:
+    from gearviz.ui.layout import build_dashboard
+    from gearviz.ui.url_state import TAB_KEYS, parse_view
+
+    page = build_dashboard(session)
+    titles = [str(t.name) for t in page.tabs.objects]
+    assert titles[3:6] == ["Studies", "Explore", "Measured record"] and TAB_KEYS[titles.index("Explore")] == "explore"
+    values, problems = parse_view({"tab": "explore"}, titles, ["perfect"], 19, (1, 5))
+    assert values == {"tab": 4} and not problems
+
+
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.sampled_from(["start", "stop", "n"]), st.text(max_size=30) | st.sampled_from(["1e400", "nan", "-1", "0",
                                                                                           "1001", "2.5", "−0.3"]))

@@ -28,7 +28,7 @@ from helpers import (
 
 pytestmark = pytest.mark.ui
 
-TABS = ("Teeth → stiffness → vibration", "Spectrum", "Feature ranking", "Studies", "Measured record")
+TABS = ("Teeth → stiffness → vibration", "Spectrum", "Feature ranking", "Studies", "Explore", "Measured record")
 
 # geometry of the main area and its widest descendant (shadow roots included)
 MAIN_BOX = """() => { const m = document.getElementById('main'); const s = document.getElementById('sidebar');
