@@ -91,16 +91,18 @@ class ExploreView(pn.viewable.Viewer):
         super().__init__(**params)
         self.state, self.budget, self._open_first = state, budget, open_first or (lambda: None)
         doc = pn.state.curdoc
+        self._closed = False
         if schedule is None and doc is not None and doc.session_context is not None:
             def schedule(fn: Callable[[], None]) -> None:
-                doc.add_next_tick_callback(lambda: _unlocked(fn))
-            doc.on_session_destroyed(lambda ctx: self.cancel())
+                if not self._closed:      # nothing is applied to a closed session's page
+                    doc.add_next_tick_callback(lambda: _unlocked(fn))
+            doc.on_session_destroyed(self._session_closed)
         self._schedule = schedule
         self._token: object = object()
         self._cancel_ev = threading.Event()
         self._future: Future | None = None
         self._t0 = 0.0
-        self._last_draw = 0.0
+        self._next_draw = 0.0
         self._chosen_by_user = False
         self._frames_order: list[str] = []
         self._syncing = False
@@ -187,7 +189,7 @@ class ExploreView(pn.viewable.Viewer):
             return False
         token, cancel = object(), threading.Event()
         self._token, self._cancel_ev = token, cancel
-        self._t0 = self._last_draw = time.monotonic()
+        self._t0 = self._next_draw = time.monotonic()
         self.running = True
         self.start_button.disabled, self.cancel_button.disabled = True, False
         self.progress.value, self.progress.visible = 0, True
@@ -196,31 +198,40 @@ class ExploreView(pn.viewable.Viewer):
         self._build(spec.axes)
 
         def progress(done: int, total: int, partial: SweepResult) -> None:
-            now = time.monotonic()
-            frames = None
-            if done == total or now - self._last_draw >= PARTIAL_EVERY_S:
-                self._last_draw = now
+            # the maps' data are made here, off the loop, but in the sweep's own thread: a redraw waits at least
+            # four times its own cost, so drawing takes at most a fifth of the sweep's time
+            frames, now = None, time.monotonic()
+            if done < total and now >= self._next_draw:
                 frames = self._frames(partial)
+                self._next_draw = time.monotonic() + max(PARTIAL_EVERY_S, 4 * (time.monotonic() - now))
             self._later(lambda: self._progress(token, done, total, partial, frames))
+
+        def run() -> tuple[SweepResult, dict]:
+            res = run_spec(spec, scheduler, progress, cancel)
+            return res, self._frames(res)
 
         if self._schedule is None:
             try:
-                res, error = run_spec(spec, scheduler, progress, cancel), None
+                (res, frames), error = run(), None
             except Exception as e:  # noqa: BLE001 - shown, never raised into the page
-                res, error = None, e
-            self._finished(token, res, error)
+                res, frames, error = None, None, e
+            self._finished(token, res, frames, error)
             return True
-        fut = STUDY_POOL.submit(run_spec, spec, scheduler, progress, cancel)
+        fut = STUDY_POOL.submit(run)
         self._future = fut
 
         def done(f: Future) -> None:
             try:
-                res, error = f.result(), None
+                (res, frames), error = f.result(), None
             except Exception as e:  # noqa: BLE001
-                res, error = None, e
-            self._later(lambda: self._finished(token, res, error))
+                res, frames, error = None, None, e
+            self._later(lambda: self._finished(token, res, frames, error))
         fut.add_done_callback(done)
         return True
+
+    def _session_closed(self, ctx: Any) -> None:
+        self._closed = True
+        self._cancel_ev.set()
 
     def cancel(self) -> None:
         """Stop the running sweep between two records (the partial result stays on screen)."""
@@ -246,7 +257,8 @@ class ExploreView(pn.viewable.Viewer):
             self.result = partial
             self._write(frames)
 
-    def _finished(self, token: object, res: SweepResult | None, error: Exception | None) -> None:
+    def _finished(self, token: object, res: SweepResult | None, frames: dict | None,
+                  error: Exception | None) -> None:
         if token is not self._token:
             return
         self.running = False
@@ -262,7 +274,7 @@ class ExploreView(pn.viewable.Viewer):
                 self.status.value = f"the sweep failed ({type(error).__name__}); the last result is kept"
             return
         self.result = res
-        self._write(self._frames(res))
+        self._write(frames)
         self.csv_download.disabled = self.json_download.disabled = False
         n = int(res.done.sum())
         if res.cancelled:
