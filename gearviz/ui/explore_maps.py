@@ -29,7 +29,7 @@ from .figures import hover, plain_figure
 from .text import tip
 
 __all__ = ["axis_title", "value_text", "crossing", "feature_order", "best_text", "heat_columns", "pair_columns", "curve_columns",
-           "heat_figure", "pair_figure", "curve_figure", "line_points", "POD_TITLE", "MAX_LABELLED_CELLS"]
+           "heat_figure", "pair_figure", "pair_title", "curve_figure", "line_points", "POD_TITLE", "MAX_LABELLED_CELLS"]
 
 POD_TITLE = "POD at 5 % false alarm"
 #: Cells up to which the heat maps print their POD in the cell.
@@ -227,8 +227,8 @@ def heat_figure(axes: Sequence[Axis], features: Sequence[str], at: str) -> tuple
     a1 = axes[0]
     src = ColumnDataSource({k: [] for k in HEAT_COLUMNS}, name="explore-heat:source")
     rows = list(features)[::-1]
-    fig = plain_figure(f"POD by feature along {tip(a1.label or a1.name)}{at}, the smallest detectable pit first "
-                       "(tap a cell to open it in the first tab)", 80 + 20 * len(rows) + 60,
+    fig = plain_figure(f"POD by feature along {a1.label or a1.name}{at}: best first; tap a cell to open it",
+                       80 + 20 * len(rows) + 60,
                        axis_title(a1), "feature", tools=_MAP_TOOLS,
                        x_range=FactorRange(*[value_text(v) for v in a1.values]), y_range=FactorRange(*rows),
                        min_border_left=90)
@@ -240,14 +240,19 @@ def heat_figure(axes: Sequence[Axis], features: Sequence[str], at: str) -> tuple
     return fig, src
 
 
+def pair_title(feature: str, axes: Sequence[Axis]) -> str:
+    """The title of the axis × axis map of ``feature`` (a figure title is canvas text: nothing to escape)."""
+    return (f"POD of {feature} ({feature_info(feature)[1].name}) over {axes[0].label} × {axes[1].label}: "
+            "tap a cell to open it")
+
+
 def pair_figure(axes: Sequence[Axis], feature: str) -> tuple[figure, ColumnDataSource]:
     """First axis across × second axis up, the colour ``feature``'s POD."""
     a1, a2 = axes[0], axes[1]
     src = ColumnDataSource({k: [] for k in ("x", "y", "point", "pod", "auc", "d", "area", "text", "text_color")},
                            name="explore-pair:source")
-    fig = plain_figure(f"POD of {tip(feature)} ({tip(feature_info(feature)[1].name)}) over "
-                       f"{tip(a1.label)} × {tip(a2.label)} (tap a cell to open it)",
-                       max(260, 90 + 34 * len(a2.values) + 60), axis_title(a1), axis_title(a2), tools=_MAP_TOOLS,
+    fig = plain_figure(pair_title(feature, axes), max(260, 90 + 34 * len(a2.values) + 60), axis_title(a1),
+                       axis_title(a2), tools=_MAP_TOOLS,
                        x_range=FactorRange(*[value_text(v) for v in a1.values]),
                        y_range=FactorRange(*[value_text(v) for v in a2.values]), min_border_left=90)
     mapper = _mapper()
@@ -263,7 +268,7 @@ def curve_figure(axes: Sequence[Axis], at: str) -> tuple[figure, ColumnDataSourc
     lines = ColumnDataSource({"xs": [], "ys": [], "feature": [], "color": []}, name="explore-curve:source")
     pts = ColumnDataSource({k: [] for k in ("x", "pod", "auc", "d", "area", "feature", "color", "point")},
                            name="explore-points:source")
-    fig = plain_figure(f"Detection probability along {tip(a1.label or a1.name)}{at}", 340, axis_title(a1), POD_TITLE,
+    fig = plain_figure(f"Detection probability along {a1.label or a1.name}{at}", 340, axis_title(a1), POD_TITLE,
                        tools="pan,wheel_zoom,box_zoom,reset,save", y_range=(-0.03, 1.05), min_border_left=90)
     fig.multi_line(xs="xs", ys="ys", line_color="color", line_width=2, legend_field="feature", source=lines)
     dots = fig.scatter(x="x", y="pod", color="color", size=7, source=pts)

@@ -25,7 +25,7 @@ from panel.io.document import unlocked
 
 from ..cluster import env_scheduler
 from ..errors import InputError
-from ..features import FEATURE_NAMES, feature_info
+from ..features import FEATURE_NAMES
 from ..sweep import (
     NOISE_FIELDS,
     Axis,
@@ -45,6 +45,7 @@ from .explore_maps import (
     heat_figure,
     pair_columns,
     pair_figure,
+    pair_title,
     value_text,
 )
 from .fields import FIELD_ERROR_STYLE
@@ -357,13 +358,9 @@ class ExploreView(pn.viewable.Viewer):
         write_columns(self._sources["points"], frames["points"])
         if "pair" in frames and "pair" in self._sources:
             write_columns(self._sources["pair"], frames["pair"])
-            f = frames["feats"][0]
             ax = self.result.axes if self.result is not None else ()
-            if len(ax) > 1:
-                title = (f"POD of {f} ({feature_info(f)[1].name}) over {ax[0].label} × {ax[1].label} "
-                         "(tap a cell to open it)")
-                if self._figs["pair"].title.text != title:
-                    self._figs["pair"].title.text = title
+            if len(ax) > 1 and self._figs["pair"].title.text != (title := pair_title(frames["feats"][0], ax)):
+                self._figs["pair"].title.text = title
         if not self._chosen_by_user:
             self._syncing = True
             try:
