@@ -58,7 +58,8 @@ def _mode(mode: str, records: int, seeds: int, repeat: int) -> tuple[list[float]
         from dask.distributed import Client, LocalCluster
 
         n = int(mode[-1])
-        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+        with sweep_run.worker_malloc(), \
+                LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
                 Client(cluster) as client:
             client.run(lambda: __import__("gearviz.sweep.run"))      # workers import gearviz before the clock
             runs = [_one(mode, records, seeds, r, cluster.scheduler_address) for r in range(repeat)]

@@ -38,13 +38,13 @@ from .axes import Axis
 from .results import SweepResult
 from .spec import DEFAULT_BUDGET, SweepBudget, SweepSpec
 
-__all__ = ["sweep", "run_spec", "record_features", "record_tasks", "task_key", "SWEEP_STALL_S"]
+__all__ = ["sweep", "run_spec", "record_features", "record_tasks", "task_key", "worker_malloc", "SWEEP_STALL_S"]
 
 Progress = Callable[[int, int, SweepResult], None]
 
 #: Seconds a Dask sweep may go without a finished task before it is given up (no workers?).
 SWEEP_STALL_S = 300
-_POLL_S = 0.25
+_POLL_S = 0.02
 _STAR = tuple((FEATURE_NAMES.index(s), FEATURE_NAMES.index(u)) for s, u in (
     ("RES-F28", "RES-F27"), ("DIFF-F30", "DIFF-F29"), ("DIFF-F32", "DIFF-F31"), ("DIFF-F34", "DIFF-F33"),
     ("FSB-F36", "FSB-F35")))
@@ -230,32 +230,41 @@ def run_spec(spec: SweepSpec, scheduler: str | None = None, progress: Progress |
     return result(cancelled=stopped)
 
 
+def worker_malloc() -> Any:
+    """A Dask config context in which the worker processes a ``LocalCluster`` spawns keep glibc's adaptive
+    allocator: Dask sets ``MALLOC_TRIM_THRESHOLD_=65536`` for its workers by default, which also switches off
+    glibc's dynamic mmap threshold, so every feature stack of a few MB is mapped and unmapped anew — measured
+    about twice the time per sweep task (benchmarks/bench_sweep.py; docs/deploy.md for workers started by hand)."""
+    import dask
+
+    return dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None})
+
+
 def _run_dask(scheduler: str, tasks: list[dict], fill: Callable[[int, dict], None],
               cancel: threading.Event | None) -> bool:
     """Submit ``tasks`` to Dask and ``fill`` each as it finishes; True if ``cancel`` stopped it."""
-    from dask.distributed import wait
+    from dask.distributed import as_completed
 
     keys = [task_key(t) for t in tasks]
-    with dask_client(scheduler) as client:
+    with worker_malloc(), dask_client(scheduler) as client:
         futures = client.map(record_features, tasks, key=keys, pure=True, retries=2)
         where: dict[str, list[int]] = {}
         for t, f in enumerate(futures):
             where.setdefault(f.key, []).append(t)
-        pending = set(futures)
+        queue = as_completed(list({f.key: f for f in futures}.values()))
         last = time.monotonic()
-        while pending:
+        while not queue.is_empty():
             if cancel is not None and cancel.is_set():
-                client.cancel(list(pending))
+                client.cancel(futures)
                 return True
-            try:
-                finished, pending = wait(pending, timeout=_POLL_S, return_when="FIRST_COMPLETED")
-            except TimeoutError:
+            if not queue.has_ready():
                 if time.monotonic() - last > SWEEP_STALL_S:
-                    client.cancel(list(pending))
+                    client.cancel(futures)
                     raise InputError("scheduler", f"the Dask cluster at {scheduler} finished no sweep task within "
-                                                  f"{SWEEP_STALL_S} s (no workers?)") from None
+                                                  f"{SWEEP_STALL_S} s (no workers?)")
+                time.sleep(_POLL_S)
                 continue
-            for f in finished:
+            for f in queue.next_batch(block=False):
                 out = f.result()
                 for t in where[f.key]:
                     fill(t, out)
