@@ -40,30 +40,49 @@ def _axes(records: int, rep: int) -> tuple[Axis, Axis]:
     return Axis("radius_mm", tuple(radii)), Axis("snr_db", SNRS)
 
 
-def _one(mode: str, records: int, seeds: int, rep: int, address: str | None) -> tuple[float, int]:
+def _one(mode: str, records: int, seeds: int, rep: int, client) -> tuple[float, float, int]:
+    """(wall s, compute s, result bytes) of one sweep; compute = this process's CPU time in process, the workers'
+    summed task compute time on Dask (so wall − compute / workers is what the scheduling costs)."""
+    sc = single_pit_scenario()
     if mode == "process":
         _clear_process_caches()
-    sc = single_pit_scenario()
-    t0 = time.perf_counter()
-    res = sweep(sc, _axes(records, rep), seeds=seeds, condition=1, scheduler=address)
-    dt = time.perf_counter() - t0
-    assert res.complete
-    return dt, res.nbytes
-
-
-def _mode(mode: str, records: int, seeds: int, repeat: int) -> tuple[list[float], int]:
-    if mode == "process":
-        runs = [_one(mode, records, seeds, r, None) for r in range(repeat)]
+        c0, t0 = time.process_time(), time.perf_counter()
+        res = sweep(sc, _axes(records, rep), seeds=seeds, condition=1)
+        dt, cpu = time.perf_counter() - t0, time.process_time() - c0
     else:
-        from dask.distributed import Client, LocalCluster
+        from dask.distributed import get_task_stream
 
-        n = int(mode[-1])
-        with sweep_run.worker_malloc(), \
-                LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
-                Client(cluster) as client:
-            client.run(lambda: __import__("gearviz.sweep.run"))      # workers import gearviz before the clock
-            runs = [_one(mode, records, seeds, r, cluster.scheduler_address) for r in range(repeat)]
-    return [r[0] for r in runs], runs[-1][1]
+        client.run(_clear_process_caches)                 # the workers start cold, as the in-process run does
+        with get_task_stream(client) as ts:
+            t0 = time.perf_counter()
+            res = sweep(sc, _axes(records, rep), seeds=seeds, condition=1, scheduler=client.scheduler.address)
+            dt = time.perf_counter() - t0
+        cpu = sum(s["stop"] - s["start"] for d in ts.data for s in d["startstops"] if s["action"] == "compute")
+    assert res.complete
+    return dt, cpu, res.nbytes
+
+
+def _modes(modes: list[str], records: int, seeds: int, repeat: int) -> dict[str, list[tuple[float, float, int]]]:
+    """Every mode's runs, the modes interleaved repeat by repeat (a shared machine's load falls on all alike)."""
+    from contextlib import ExitStack
+
+    runs: dict[str, list] = {m: [] for m in modes}
+    with ExitStack() as stack:
+        clients = {}
+        for m in modes:
+            if m == "process":
+                continue
+            from dask.distributed import Client, LocalCluster
+
+            stack.enter_context(sweep_run.worker_malloc())
+            cluster = stack.enter_context(LocalCluster(n_workers=int(m[-1]), threads_per_worker=1, processes=True,
+                                                       dashboard_address=None))
+            clients[m] = stack.enter_context(Client(cluster))
+            clients[m].run(lambda: __import__("gearviz.sweep.run"))     # workers import gearviz before the clock
+        for r in range(repeat):
+            for m in modes:
+                runs[m].append(_one(m, records, seeds, r * len(modes) + modes.index(m), clients.get(m)))
+    return runs
 
 
 def _stages(repeat: int = 5) -> dict[str, float]:
@@ -147,12 +166,13 @@ def main() -> None:
         print("feature_matrix per noisy set, by stack size: "
               + ", ".join(f"{k}: {v:.2f} ms" for k, v in b.items()))
     medians = {}
-    for m in modes:
-        ts, nbytes = _mode(m, records, seeds, repeat)
-        med = statistics.median(ts)
+    for m, runs in _modes(modes, records, seeds, repeat).items():
+        ts = [r[0] for r in runs]
+        med, cpu = statistics.median(ts), statistics.median(r[1] for r in runs)
         medians[m] = med
         print(f"  {m:<8} median {med:7.2f} s of {len(ts)} ({', '.join(f'{t:.2f}' for t in ts)}): "
-              f"{records / med:6.1f} records/s, {sets / med:7.0f} noisy sets/s; result {nbytes / 2**20:.1f} MB")
+              f"{records / med:6.1f} records/s, {sets / med:7.0f} noisy sets/s; compute {cpu:.2f} s "
+              f"({records / cpu:.1f} records/s of one core); result {runs[-1][2] / 2**20:.1f} MB")
     if "process" in medians and "lc1" in medians:
         print(f"  Dask overhead, LocalCluster(1) / in process - 1: {medians['lc1'] / medians['process'] - 1:+.1%} "
               "(target <= 10 %)")

@@ -196,8 +196,9 @@ def _float(field: str, text: str) -> float:
 
 def parse_axis(text: str, scenario: Scenario | None = None, condition: int = -1, tooth: int | None = None) -> Axis:
     """An :class:`Axis` from ``"name=start:stop:n"`` (``n`` evenly spaced values, ends included),
-    ``"name=v1,v2,…"`` (a list) or ``"name=v"``; checked against ``axis_fields(scenario)`` (default scenario:
-    :class:`~gearviz.pipeline.Scenario` ``()``)."""
+    ``"name=v1,v2,…"`` (a list) or ``"name=v"``; checked against ``axis_fields(scenario, condition, tooth)``
+    (without a scenario: the command line's default base, :func:`gearviz.sweep.spec.single_pit_scenario` with its
+    single pit, condition 1, as the damaged condition)."""
     if not isinstance(text, str) or "=" not in text or len(text) > 20_000:
         raise InputError("--axis", f"must read name=start:stop:n or name=v1,v2,…, got {excerpt(text)}")
     name, _, spec = (s.strip() for s in text.partition("="))
@@ -221,7 +222,11 @@ def parse_axis(text: str, scenario: Scenario | None = None, condition: int = -1,
         if not spec or any(not s.strip() for s in items):
             raise InputError(field, f"needs values, as v1,v2,… or start:stop:n, got {excerpt(spec)}")
         values = tuple(_float(field, s) for s in items)
-    fields = axis_fields(scenario or Scenario(), condition, tooth)
+    if scenario is None:
+        from .spec import single_pit_scenario
+
+        scenario, condition = single_pit_scenario(), 1
+    fields = axis_fields(scenario, condition, tooth)
     return check_axes([Axis(name, values)], fields)[0]
 
 

@@ -38,6 +38,7 @@ def test_grid_and_list_forms():
     a = parse_axis("radius_mm=0.25:1.75:7", SC, 1)
     assert a.values == pytest.approx(tuple(np.linspace(0.25, 1.75, 7))) and a.unit == "mm" and a.label == "pit radius"
     assert parse_axis("snr_db=-10,0,10").values == (-10.0, 0.0, 10.0)
+    assert parse_axis("radius_mm=0.25:1.75:7").values == a.values       # default: the single-pit base
     assert parse_axis("pit_count=1:9:5", SC, 1).values == (1, 3, 5, 7, 9)
 
 
