@@ -178,7 +178,10 @@ def main() -> None:
               "(target <= 10 %)")
     if "process" in medians and "lc2" in medians:
         print(f"  2 workers, in process / LocalCluster(2): {medians['process'] / medians['lc2']:.2f}x (target >= 1.7x)")
-    print(f"load average {os.getloadavg()[0]:.1f} at the end")
+    import resource
+
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"load average {os.getloadavg()[0]:.1f} at the end; this process's peak RSS {rss:.0f} MB")
 
 
 if __name__ == "__main__":

@@ -288,3 +288,22 @@ def test_progress_reports_partial_results_and_cancel_stops_between_tasks():
     assert seen == [(2, 6, 2)]                    # one record (its two noise levels), then stopped
     assert res.cancelled and not res.complete and int(res.done.sum()) == 2
     assert np.isnan(res.pod[~res.done]).all() and np.isfinite(res.effect_size[res.done][:, 20]).all()
+
+
+def test_pdm_metrics_with_damping_values_as_members():
+    sc = _base(snr_db=20.0)
+    res = sweep(sc, [Axis("zeta", (0.04, 0.1)), Axis("radius_mm", (0.5, 1.0, 1.5))], seeds=2, condition=1)
+    out = res.pdm_metrics(members="zeta")
+    j = FEATURE_NAMES.index("RES-F21")
+    members = []
+    for z in (0.04, 0.1):
+        idx = [i for i, p in enumerate(res.points) if p["zeta"] == z]
+        traj = np.concatenate([res.healthy_of(idx[0])[:, j:j + 1], res.damaged[idx, :, j].T], axis=1)
+        members.append(traj.mean(axis=0))
+    ref = prognostic_metrics(members)
+    assert out["n_members"] == 2 and out["members"] == "zeta"
+    for k in ("monotonicity", "trendability", "prognosability"):
+        assert out[k][j] == pytest.approx(ref[k][0], abs=1e-12)
+    with pytest.raises(InputError) as e:
+        res.pdm_metrics()                          # seeds as members: the zeta axis must be fixed
+    assert e.value.field == "where" and "zeta" in e.value.message
