@@ -20,7 +20,7 @@ def add_sweep(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "sweep", help="sweep pit size, noise or model fields; write detectability per point and feature",
         description="Detectability sweep: for every point of the axes, the damaged condition's features against the "
-                    "healthy reference's over the noise seeds (effect size, ROC AUC, POD at 5 %% false alarm). "
+                    "healthy reference's over the noise seeds (effect size, ROC AUC, POD at 5 % false alarm). "
                     "Writes sweep.csv, sweep.json and summary.txt into --out. Runs on a Dask LocalCluster of this "
                     "machine's cores by default; --scheduler none runs in this process.")
     p.add_argument("--axis", action="append", default=[], metavar="FIELD=SPEC",
