@@ -110,6 +110,8 @@ def record_features(task: dict[str, Any]) -> dict[str, np.ndarray]:
     clean_d = pipe.signals(geo, lay_d, dyn, None, None, nh, sb)
     seeds = sc.noise_seeds()
     noises = _unit_noises(clean_h, rec_h.theta, seeds, nh, sb)
+    # the damaged record's own angles (the same grid, so the same cached noise, unless the solver's θ differs)
+    noises_d = _unit_noises(clean_d, pipe.record(geo, lay_d, dyn).theta, seeds, nh, sb)
     ref_var = noise_reference_var(rec_h.y1)
     fs = clean_h.fs
     out_h, out_d = [], []
@@ -120,7 +122,7 @@ def record_features(task: dict[str, Any]) -> dict[str, np.ndarray]:
         # the healthy seeds referred to the first one (cached: every record of this pair shares them)
         raw_h = _HEALTHY.get_or_compute(("features", geo, lay_h, dyn, snr, rv, seeds, nh, sb),
                                         lambda sets_h=sets_h: _features(sets_h[0], sets_h, fs))
-        raw_d = _features(sets_h[0], _noisy(clean_d, noises, snr, rv), fs)
+        raw_d = _features(sets_h[0], _noisy(clean_d, noises_d, snr, rv), fs)
         with np.errstate(all="ignore"):
             raw_d[_STARRED, 1:] *= raw_h[_UNSTARRED, 1:] / raw_h[_STARRED, 1:]
         own_h = raw_h.copy()
