@@ -78,3 +78,37 @@ def test_cancel_on_dask_stops_the_pending_tasks(cluster):
                 progress=lambda done, total, partial: stop.set(), cancel=stop)
     assert res.cancelled and 1 <= int(res.done.sum()) < len(res.points)
     assert np.isnan(res.damaged[~res.done]).all()
+
+
+def _processing_workers(dask_scheduler=None):
+    return sorted({ts.processing_on.address for ts in dask_scheduler.tasks.values()
+                   if str(ts.key).startswith("gearviz-sweep-") and ts.processing_on is not None})
+
+
+def test_a_worker_killed_mid_sweep_has_its_task_retried():
+    import os
+    import signal
+
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        axes = (Axis("radius_mm", tuple(np.linspace(0.3, 1.6, 8))), Axis("snr_db", (0.0, 10.0)))
+        out: dict = {}
+
+        def ask():
+            try:
+                out["ok"] = sweep(_scenario().replace(seed=13), axes, seeds=4, condition=1,
+                                  scheduler=c.scheduler_address)
+            except Exception as e:  # noqa: BLE001
+                out["error"] = e
+
+        t = threading.Thread(target=ask)
+        t.start()
+        with distributed.Client(c.scheduler_address) as watcher:
+            end = time.monotonic() + 120
+            while not (busy := watcher.run_on_scheduler(_processing_workers)) and time.monotonic() < end:
+                time.sleep(0.05)
+            assert busy, "no worker started a sweep task"
+            pid = next(iter(watcher.run(os.getpid, workers=busy[:1]).values()))
+        os.kill(pid, signal.SIGKILL)                 # it holds one of the sweep's tasks
+        t.join(240)
+        assert not t.is_alive() and "ok" in out, out.get("error")
+        assert out["ok"].complete and np.isfinite(out["ok"].damaged).all()
