@@ -92,7 +92,8 @@ def _stages(repeat: int = 5) -> dict[str, float]:
 
     sc = single_pit_scenario()
     out: dict[str, list[float]] = {k: [] for k in ("simulate new pit", "clean signals", "noise sums (100 sets)",
-                                                  "features (100 sets, batches of 5+1)", "record_features total")}
+                                                  f"features (100 sets, stacks of {sweep_run.BATCH} + 1)",
+                                                  "record_features total")}
     spec = SweepSpec(sc, _axes(repeat, 99), seeds=20, condition=1)
     pts = [p for p in spec.points() if p["snr_db"] == SNRS[0]]
     sweep_run.record_features(sweep_run.record_tasks(spec, pts[:1])[0][0])      # unit noise, healthy: cached

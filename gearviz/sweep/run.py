@@ -51,9 +51,10 @@ _STAR = tuple((FEATURE_NAMES.index(s), FEATURE_NAMES.index(u)) for s, u in (
 _STARRED = np.array([s for s, _ in _STAR])
 _UNSTARRED = np.array([u for _, u in _STAR])
 
-#: Noisy sets per :func:`~gearviz.features.feature_matrix` call, besides the reference leading each (measured on a
-#: 2-core machine: 4–5 sets a call cost ≈ 2 ms a set, a stack of 20 more than twice that, as it leaves the caches).
-BATCH = 5
+#: Noisy sets per :func:`~gearviz.features.feature_matrix` call, besides the reference leading each (measured on the
+#: shared 2-core machine, a record of 100 sets: median ≈ 370 ms in stacks of 10, ≈ 450 ms in stacks of 5 (the
+#: reference costs more), ≈ 730 ms in stacks of 20 (their work arrays leave the caches)).
+BATCH = 10
 
 _PIPE: Pipeline | None = None
 _NOISE = BoundedCache(max_entries=256, max_bytes=128 * 2**20, name="sweep unit noise")
