@@ -38,22 +38,23 @@ from .axes import Axis
 from .results import SweepResult
 from .spec import DEFAULT_BUDGET, SweepBudget, SweepSpec
 
-__all__ = ["sweep", "run_spec", "record_features", "record_tasks", "task_key", "SWEEP_STALL_S"]
+__all__ = ["sweep", "run_spec", "record_features", "record_tasks", "task_key", "worker_malloc", "SWEEP_STALL_S"]
 
 Progress = Callable[[int, int, SweepResult], None]
 
 #: Seconds a Dask sweep may go without a finished task before it is given up (no workers?).
 SWEEP_STALL_S = 300
-_POLL_S = 0.25
+_POLL_S = 0.02
 _STAR = tuple((FEATURE_NAMES.index(s), FEATURE_NAMES.index(u)) for s, u in (
     ("RES-F28", "RES-F27"), ("DIFF-F30", "DIFF-F29"), ("DIFF-F32", "DIFF-F31"), ("DIFF-F34", "DIFF-F33"),
     ("FSB-F36", "FSB-F35")))
 _STARRED = np.array([s for s, _ in _STAR])
 _UNSTARRED = np.array([u for _, u in _STAR])
 
-#: Noisy sets per :func:`~gearviz.features.feature_matrix` call, besides the reference leading each (measured on a
-#: 2-core machine: 4–5 sets a call cost ≈ 2 ms a set, a stack of 20 more than twice that, as it leaves the caches).
-BATCH = 5
+#: Noisy sets per :func:`~gearviz.features.feature_matrix` call, besides the reference leading each (measured on the
+#: shared 2-core machine, a record of 100 sets: median ≈ 370 ms in stacks of 10, ≈ 450 ms in stacks of 5 (the
+#: reference costs more), ≈ 730 ms in stacks of 20 (their work arrays leave the caches)).
+BATCH = 10
 
 _PIPE: Pipeline | None = None
 _NOISE = BoundedCache(max_entries=256, max_bytes=128 * 2**20, name="sweep unit noise")
@@ -110,6 +111,8 @@ def record_features(task: dict[str, Any]) -> dict[str, np.ndarray]:
     clean_d = pipe.signals(geo, lay_d, dyn, None, None, nh, sb)
     seeds = sc.noise_seeds()
     noises = _unit_noises(clean_h, rec_h.theta, seeds, nh, sb)
+    # the damaged record's own angles (the same grid, so the same cached noise, unless the solver's θ differs)
+    noises_d = _unit_noises(clean_d, pipe.record(geo, lay_d, dyn).theta, seeds, nh, sb)
     ref_var = noise_reference_var(rec_h.y1)
     fs = clean_h.fs
     out_h, out_d = [], []
@@ -120,7 +123,7 @@ def record_features(task: dict[str, Any]) -> dict[str, np.ndarray]:
         # the healthy seeds referred to the first one (cached: every record of this pair shares them)
         raw_h = _HEALTHY.get_or_compute(("features", geo, lay_h, dyn, snr, rv, seeds, nh, sb),
                                         lambda sets_h=sets_h: _features(sets_h[0], sets_h, fs))
-        raw_d = _features(sets_h[0], _noisy(clean_d, noises, snr, rv), fs)
+        raw_d = _features(sets_h[0], _noisy(clean_d, noises_d, snr, rv), fs)
         with np.errstate(all="ignore"):
             raw_d[_STARRED, 1:] *= raw_h[_UNSTARRED, 1:] / raw_h[_STARRED, 1:]
         own_h = raw_h.copy()
@@ -230,32 +233,41 @@ def run_spec(spec: SweepSpec, scheduler: str | None = None, progress: Progress |
     return result(cancelled=stopped)
 
 
+def worker_malloc() -> Any:
+    """A Dask config context in which the worker processes a ``LocalCluster`` spawns keep glibc's adaptive
+    allocator: Dask sets ``MALLOC_TRIM_THRESHOLD_=65536`` for its workers by default, which also switches off
+    glibc's dynamic mmap threshold, so every feature stack of a few MB is mapped and unmapped anew — measured
+    about twice the time per sweep task (benchmarks/bench_sweep.py; docs/deploy.md for workers started by hand)."""
+    import dask
+
+    return dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None})
+
+
 def _run_dask(scheduler: str, tasks: list[dict], fill: Callable[[int, dict], None],
               cancel: threading.Event | None) -> bool:
     """Submit ``tasks`` to Dask and ``fill`` each as it finishes; True if ``cancel`` stopped it."""
-    from dask.distributed import wait
+    from dask.distributed import as_completed
 
     keys = [task_key(t) for t in tasks]
-    with dask_client(scheduler) as client:
+    with worker_malloc(), dask_client(scheduler) as client:
         futures = client.map(record_features, tasks, key=keys, pure=True, retries=2)
         where: dict[str, list[int]] = {}
         for t, f in enumerate(futures):
             where.setdefault(f.key, []).append(t)
-        pending = set(futures)
+        queue = as_completed(list({f.key: f for f in futures}.values()))
         last = time.monotonic()
-        while pending:
+        while not queue.is_empty():
             if cancel is not None and cancel.is_set():
-                client.cancel(list(pending))
+                client.cancel(futures)
                 return True
-            try:
-                finished, pending = wait(pending, timeout=_POLL_S, return_when="FIRST_COMPLETED")
-            except TimeoutError:
+            if not queue.has_ready():
                 if time.monotonic() - last > SWEEP_STALL_S:
-                    client.cancel(list(pending))
+                    client.cancel(futures)
                     raise InputError("scheduler", f"the Dask cluster at {scheduler} finished no sweep task within "
-                                                  f"{SWEEP_STALL_S} s (no workers?)") from None
+                                                  f"{SWEEP_STALL_S} s (no workers?)")
+                time.sleep(_POLL_S)
                 continue
-            for f in finished:
+            for f in queue.next_batch(block=False):
                 out = f.result()
                 for t in where[f.key]:
                     fill(t, out)
