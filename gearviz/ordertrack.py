@@ -1,61 +1,64 @@
 """Computed order tracking of a measured record, then the model's own decomposition and features.
 
-Steps (``docs/measured.md`` explains the choices):
+Steps (``docs/measured.md`` explains the choices and measures them):
 
 1. **Shaft angle.** From a tachometer: the rising edges of its pulse train (:func:`pulse_times`: a Schmitt
    trigger at 1/3 and 2/3 of the channel's range, the edge time interpolated linearly where the signal
-   crosses half of it), checked (:func:`check_pulses`: no missing or extra pulse, no interval more than
-   :data:`JITTER_TOLERANCE` off the mean of its neighbours), pulse ``k`` at angle ``2π·k/N``, and the angle
-   between pulses by monotone cubic interpolation (``scipy.interpolate.PchipInterpolator``). Or a
+   crosses half of it), checked (:func:`check_pulses`: enough pulses to check, no missing or extra pulse, no
+   interval more than :data:`JITTER_TOLERANCE` (plus ±1 sample of edge quantisation) off the mean of its
+   neighbours, no dead tachometer), pulse ``k`` at angle ``2π·k/N``, the time between pulses a not-a-knot
+   quintic spline of time against angle (:func:`gearviz.angle.pulse_map`), **refined from the phase of a mesh
+   harmonic** of the vibration when the record allows it (:func:`gearviz.angle.refine`; Bonnardot et al.,
+   MSSP 19 (2005) 766–785). Or, without a tachometer, from the mesh harmonic alone (:func:`track_mesh`), a
    constant shaft speed, or a stored angle channel (``gearviz simulate`` records).
-2. **Whole revolutions.** The record is cut to the whole revolutions from the first pulse (``n_rev =
-   (pulses − 1) // N``; at least :data:`MIN_REVOLUTIONS`), and the sampling rate is checked against the
-   analysed mesh harmonics at the fastest revolution.
-3. **Resampling and decomposition** with :func:`gearviz.signals.order_resample` and
-   :func:`gearviz.signals.decompose`, optionally after a time-synchronous average over the revolutions;
-   the result is a :class:`gearviz.signals.SignalSet` like the model's, so
-   :func:`gearviz.features.feature_matrix` gives the same 114 features.
+2. **Whole revolutions.** The analysis starts at the first pulse (angle 0) and keeps ``(pulses − 1) // N``
+   whole revolutions (at least :data:`MIN_REVOLUTIONS`); the sampling rate is checked against the analysed
+   mesh harmonics at the fastest revolution.
+3. **Resampling and decomposition.** The channel is read at the times of a uniform angle grid by band-limited
+   interpolation (:class:`gearviz.angle.Upsampled`: polyphase upsampling, then a cubic B-spline) and split by
+   :func:`gearviz.signals.decompose`, optionally after a time-synchronous average over the revolutions; the
+   result is a :class:`gearviz.signals.SignalSet` like the model's, so :func:`gearviz.features.feature_matrix`
+   gives the same 114 features. The tracking reports its own accuracy: the r.m.s. non-synchronous phase of the
+   mesh harmonic on the final angle (:attr:`Tracking.phase_rms`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.fft
-from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import PchipInterpolator
 
+from .angle import AngleMap, Refinement, Upsampled, mesh_angle, pulse_map, refine
 from .errors import InputError, check_range
 from .features import feature_matrix
 from .measured import Record
+from .pulses import (
+    JITTER_TOLERANCE,
+    MIN_INTERVALS,
+    MIN_REVOLUTIONS,
+    Where,
+    _default_where,
+    check_alive,
+    check_pulses,
+    pulse_times,
+)
 from .signals import SignalSet, decompose, order_resample
 
-__all__ = ["JITTER_TOLERANCE", "MIN_REVOLUTIONS", "DEFAULT_HARMONICS", "Tracking", "pulse_times", "check_pulses",
-           "track_pulses", "track_constant", "track_angle", "order_signals", "record_features", "analyse"]
+__all__ = ["JITTER_TOLERANCE", "MIN_REVOLUTIONS", "MIN_INTERVALS", "DEFAULT_HARMONICS", "FS_RANGE", "MAX_ABS",
+           "Tracking", "Analysis", "pulse_times", "check_pulses", "track_pulses", "track_constant", "track_angle",
+           "track_mesh", "order_signals", "record_features", "analyse"]
 
-#: Largest accepted deviation of a tachometer interval from the mean of its two neighbours, relative.
-JITTER_TOLERANCE: float = 0.05
-#: A tachometer interval longer than :data:`MISSING_RATIO` × the local median is a missing pulse, one shorter
-#: than :data:`EXTRA_RATIO` × it an extra one.
-MISSING_RATIO: float = 1.5
-EXTRA_RATIO: float = 0.6
-#: Fewest whole revolutions analysed.
-MIN_REVOLUTIONS: int = 2
+#: Sampling rates accepted [Hz].
+FS_RANGE: tuple[float, float] = (1.0, 1e9)
+#: Largest accepted magnitude of a vibration sample (any unit): the 8th-order moments of the features stay finite.
+MAX_ABS: float = 1e30
 #: Mesh harmonics the sampling rate must resolve (with their sidebands), as the model's ``max_harmonic``.
 DEFAULT_HARMONICS: int = 5
 
 _TWO_PI = 2.0 * math.pi
-Where = Callable[[int], str]
-
-
-def _default_where(i: int) -> str:
-    return f"sample {i}"
-
-
 @dataclass(frozen=True, eq=False)
 class Tracking:
     """The shaft angle of the samples kept for the analysis.
@@ -66,15 +69,27 @@ class Tracking:
         The kept samples are ``record[start:stop]``.
     t, theta
         Their times [s] and shaft angles [rad]; ``theta`` increases and covers ``n_rev`` revolutions from
-        ``theta[0]``.
+        ``theta[0]`` (for a tachometer, angle 0 is the first pulse and ``theta[0] ≤ 0``).
     n_rev
         Whole revolutions kept.
     shaft_freq
         Mean shaft speed over them [Hz]; ``speed_min``, ``speed_max`` the slowest and fastest revolution.
     method
-        ``"tachometer"``, ``"constant speed"`` or ``"angle channel"``.
+        ``"tachometer"``, ``"mesh phase"`` (tacho-less), ``"constant speed"`` or ``"angle channel"``.
     pulses
         The tachometer's rising-edge times [s] (empty otherwise).
+    time_of
+        The time at each shaft angle from the analysis origin (``None`` for an angle channel): the grid's
+        samples are read there.
+    fs, t_first
+        The uniform sampling rate [Hz] and the time of sample 0 (NaN when the times are not uniform).
+    refinement
+        What the mesh-harmonic refinement did (:class:`gearviz.angle.Refinement`), ``None`` when not tried.
+    z1
+        The mesh order used.
+    y_angle, points_per_rev
+        The refined channel on the angle grid (its mean removed), as the refinement left it, and its points
+        per revolution (``None``/0 without a refinement); ``source`` the channel it was read from.
     """
 
     start: int
@@ -87,144 +102,178 @@ class Tracking:
     speed_max: float
     method: str
     pulses: NDArray[np.float64]
+    time_of: AngleMap | None = None
+    fs: float = math.nan
+    t_first: float = math.nan
+    refinement: Refinement | None = None
+    z1: int = 0
+    y_angle: NDArray[np.float64] | None = field(default=None, repr=False)
+    points_per_rev: int = 0
+    source: NDArray[np.float64] | None = field(default=None, repr=False)
+
+    @property
+    def phase_rms(self) -> float:
+        """R.m.s. non-synchronous phase of the mesh harmonic used, on the final angle [rad] (NaN: unmeasured)."""
+        return math.nan if self.refinement is None else self.refinement.phase_rms
+
+    @property
+    def angle_rms(self) -> float:
+        """:attr:`phase_rms` as shaft angle [rad]: ``phase_rms / (Z1·h)``."""
+        r = self.refinement
+        return math.nan if r is None or not r.harmonic else r.phase_rms / (self.z1 * r.harmonic)
+
+    @property
+    def mesh_period_pct(self) -> float:
+        """:attr:`angle_rms` in per cent of a mesh period ``2π/Z1``."""
+        return 100.0 * self.angle_rms * self.z1 / _TWO_PI
+
+    def accuracy_text(self) -> str:
+        """One line on how the angle was found and what the mesh harmonic says of its accuracy."""
+        r = self.refinement
+        if r is None:
+            return "angle not checked against a mesh harmonic"
+        how = (f"refined from the phase of mesh harmonic {r.harmonic} (order {self.z1 * r.harmonic} ± {r.half_band}, "
+               f"{r.snr_db:.0f} dB over the noise)" if r.used else f"not refined ({r.reason})")
+        if math.isfinite(r.phase_rms):
+            how += (f"; residual phase of mesh harmonic {r.harmonic} {r.phase_rms:.2g} rad r.m.s. = "
+                    f"{self.angle_rms * 1e3:.3g} mrad of shaft angle = {self.mesh_period_pct:.3g} % of a mesh period")
+        return how
 
 
-# --------------------------------------------------------------------------------------------------
-# tachometer
-# --------------------------------------------------------------------------------------------------
-def pulse_times(t: ArrayLike, x: ArrayLike, field: str = "tach") -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """Rising-edge times of a pulse train and the sample index just before each edge.
-
-    A sample at or above 2/3 of the channel's range (from its minimum) is high, one at or below 1/3 low,
-    anything between keeps the previous state (hysteresis: noise below 1/6 of the range makes no edge).
-    At each low → high change the edge time is where the signal crosses half the range, interpolated
-    linearly between the two samples around that crossing: sub-sample accurate when the edge spans at
-    least two samples, within a sample for a square edge.
-    """
-    tt = np.asarray(t, dtype=float)
-    xx = np.asarray(x, dtype=float)
-    lo, hi = float(xx.min()), float(xx.max())
-    span = hi - lo
-    if not span > 0:
-        raise InputError(field, f"the tachometer channel is constant ({lo:g}): no pulses")
-    low, high, mid = lo + span / 3.0, lo + 2.0 * span / 3.0, lo + span / 2.0
-    state = np.where(xx >= high, 1, np.where(xx <= low, 0, -1)).astype(np.int8)
-    known = np.flatnonzero(state >= 0)
-    idx = np.zeros(xx.size, dtype=np.int64)
-    idx[known] = known
-    np.maximum.accumulate(idx, out=idx)
-    filled = state[idx]
-    filled[: known[0]] = state[known[0]]
-    rise = np.flatnonzero((filled[1:] == 1) & (filled[:-1] == 0)) + 1   # first high sample of each pulse
-    cross = np.flatnonzero((xx[:-1] < mid) & (xx[1:] >= mid))             # k: x[k] < mid <= x[k+1]
-    if rise.size == 0:
-        raise InputError(field, "no rising edge found: is this the tachometer channel?")
-    k = cross[np.searchsorted(cross, rise - 1, side="right") - 1]
-    frac = (mid - xx[k]) / (xx[k + 1] - xx[k])
-    return tt[k] + frac * (tt[k + 1] - tt[k]), k.astype(np.int64)
+def _time_base(t: NDArray[np.float64], field: str) -> tuple[float, float]:
+    """``(fs, t_first)`` of uniformly sampled times (within 0.1 % per step), ``(NaN, NaN)`` otherwise; refuses a
+    rate outside :data:`FS_RANGE` (``field`` names the time column or the given rate)."""
+    n = t.size
+    with np.errstate(all="ignore"):
+        span = float(t[-1] - t[0])
+        fs = (n - 1) / span if span > 0 else math.inf
+    if not (math.isfinite(fs) and FS_RANGE[0] <= fs <= FS_RANGE[1]):
+        raise InputError(field, f"the sampling rate {fs:.6g} Hz is outside the allowed range [{FS_RANGE[0]:g}, "
+                                f"{FS_RANGE[1]:g}] Hz (are the times in seconds?)")
+    dt = np.diff(t)
+    if np.max(np.abs(dt - 1.0 / fs)) > 1e-3 / fs:
+        return math.nan, math.nan
+    idx = np.arange(n, dtype=float)
+    return fs, float(np.mean(t - idx / fs))
 
 
-def check_pulses(times: NDArray[np.float64], index: NDArray[np.int64], pulses_per_rev: int, field: str = "tach",
-                 where: Where = _default_where, tolerance: float = JITTER_TOLERANCE) -> None:
-    """Refuse a pulse train with missing or extra pulses or with jitter beyond ``tolerance``.
-
-    Pulses are taken as equally spaced in angle (``N`` per revolution). An interval longer than
-    :data:`MISSING_RATIO` × the median of the five intervals around it is a missing pulse, one shorter than
-    :data:`EXTRA_RATIO` × that median an extra pulse; otherwise an interval may differ from the mean of its
-    two neighbours by at most ``tolerance`` of itself (a speed changing linearly passes exactly; a speed
-    change of ``ε`` per interval² is a deviation ``ε``). The message names the row of the pulse.
-    """
-    need = MIN_REVOLUTIONS * pulses_per_rev + 1
-    if times.size < need:
-        raise InputError(field, f"{times.size} pulse{'s' if times.size != 1 else ''} found; {MIN_REVOLUTIONS} whole "
-                                f"revolutions at {pulses_per_rev} pulse(s) per revolution need at least {need}")
-    d = np.diff(times)
-    n = d.size
-    if n >= 5:  # median of the five intervals around each one (mirrored at the ends)
-        med = np.median(sliding_window_view(np.pad(d, 2, mode="reflect"), 5), axis=1)
-    else:
-        med = np.full(n, np.median(d))
-    ratio = d / med
-    bad = np.flatnonzero((ratio > MISSING_RATIO) | (ratio < EXTRA_RATIO))
-    if bad.size:
-        i = int(bad[0])
-        what = "missing pulse" if ratio[i] > MISSING_RATIO else "extra pulse"
-        raise InputError(field, f"{where(int(index[i + 1]))}: {what}: the interval from the pulse at "
-                                f"{times[i]:.6g} s to the one at {times[i + 1]:.6g} s is {ratio[i]:.2f}× the local "
-                                f"median interval (allowed {EXTRA_RATIO}–{MISSING_RATIO})")
-    if n >= 3:
-        ref = np.empty(n)
-        ref[1:-1] = 0.5 * (d[:-2] + d[2:])
-        ref[0], ref[-1] = 2.0 * d[1] - d[2], 2.0 * d[-2] - d[-3]  # ends: linear extrapolation
-        dev = np.abs(d - ref) / d
-        i = int(np.argmax(dev))
-        if dev[i] > tolerance:
-            raise InputError(field, f"{where(int(index[i + 1]))}: tachometer jitter: the interval ending at "
-                                    f"{times[i + 1]:.6g} s differs by {100 * dev[i]:.1f} % from its neighbours' "
-                                    f"(tolerance {100 * tolerance:g} %)")
+def _check_values(y: NDArray[np.float64], field: str, where: Where) -> None:
+    big = np.flatnonzero(~(np.abs(y) <= MAX_ABS))
+    if big.size:
+        i = int(big[0])
+        raise InputError(field, f"{where(i)}: {y[i]:.4g} is outside the allowed range [{-MAX_ABS:g}, {MAX_ABS:g}] "
+                                "(rescale the channel)")
 
 
-def _cut(t: NDArray, theta_of: Callable[[NDArray], NDArray], start: int, theta_end_max: float, method: str,
-         field: str, pulses: NDArray) -> Tracking:
-    """Keep the samples from ``start`` over the whole revolutions that end at or before ``theta_end_max``."""
-    theta_all = theta_of(t[start:])
-    th0 = float(theta_all[0])
-    n_rev = int(math.floor((theta_end_max - th0) / _TWO_PI + 1e-9))
-    if n_rev < MIN_REVOLUTIONS:
-        raise InputError(field, f"the record holds {max(0.0, (theta_end_max - th0) / _TWO_PI):.3g} whole "
-                                f"revolutions; at least {MIN_REVOLUTIONS} are needed")
-    stop = start + int(np.searchsorted(theta_all, th0 + _TWO_PI * n_rev - 1e-9 * _TWO_PI * n_rev, side="left"))
-    theta = theta_all[: stop - start]
+def _build(t: NDArray[np.float64], amap: AngleMap, n_rev: int, method: str, pulses: NDArray[np.float64],
+           fs: float, t_first: float, y: NDArray[np.float64] | None, z1: int, harmonics: int, refine_on: bool,
+           points_per_rev: int | None) -> Tracking:
+    """The :class:`Tracking` of ``n_rev`` whole revolutions from angle 0 of ``amap``, refined on ``y`` if given."""
+    span = _TWO_PI * n_rev
+    t0, t_end = float(amap(np.zeros(1))[0]), float(amap(np.full(1, span))[0])
+    start = max(0, int(np.searchsorted(t, t0, side="right")) - 1)
+    stop = max(start + 1, int(np.searchsorted(t, t_end, side="left")))
+    if points_per_rev is None:
+        points_per_rev = scipy.fft.next_fast_len(max(8, int(math.ceil((stop - start) / n_rev))), real=True)
+    amap = AngleMap(amap.base, span, amap.correction)
+    ref, y_ang = None, None
+    if y is not None and math.isfinite(fs):
+        yy = np.asarray(y, dtype=float)
+        sampler = Upsampled(t_first, fs, yy - float(yy[start:stop].mean()))
+        amap, y_ang, ref = refine(sampler, amap, n_rev, points_per_rev, z1, harmonics, refine_on)
+        t0, t_end = float(amap(np.zeros(1))[0]), float(amap(np.full(1, span))[0])
+        start = max(0, int(np.searchsorted(t, t0, side="right")) - 1)
+        stop = max(start + 1, int(np.searchsorted(t, t_end, side="left")))
+    m = n_rev * points_per_rev
+    grid = span * np.arange(m + 1) / m
+    tg = amap(grid)
     tt = t[start:stop]
-    # revolution boundaries in time (interpolated between samples), for the mean speed and its range
-    targets = th0 + _TWO_PI * np.arange(n_rev + 1)
-    ts = t[start:]
-    times = np.interp(targets, theta_all, ts)
-    beyond = targets > theta_all[-1]            # less than a sample past the last one: extrapolate linearly
-    if np.any(beyond) and theta_all.size > 1:
-        slope = (ts[-1] - ts[-2]) / (theta_all[-1] - theta_all[-2])
-        times[beyond] = ts[-1] + (targets[beyond] - theta_all[-1]) * slope
-    rev_s = np.diff(times)
-    f_mean = n_rev / float(rev_s.sum())
-    return Tracking(start=start, stop=stop, t=tt, theta=theta, n_rev=n_rev, shaft_freq=f_mean,
-                    speed_min=float(1.0 / rev_s.max()), speed_max=float(1.0 / rev_s.min()), method=method, pulses=pulses)
+    slope = (grid[1] - grid[0]) / (tg[1] - tg[0])
+    theta = np.where(tt < tg[0], grid[0] + (tt - tg[0]) * slope, np.interp(tt, tg, grid))
+    rev_s = np.diff(amap(_TWO_PI * np.arange(n_rev + 1)))
+    return Tracking(start=start, stop=stop, t=tt, theta=theta, n_rev=n_rev, shaft_freq=n_rev / float(rev_s.sum()),
+                    speed_min=float(1.0 / rev_s.max()), speed_max=float(1.0 / rev_s.min()), method=method,
+                    pulses=pulses, time_of=amap, fs=fs, t_first=t_first, refinement=ref, z1=z1,
+                    y_angle=y_ang, points_per_rev=points_per_rev if y_ang is not None else 0)
+
+
+def _revolutions(span_rev: float, field: str) -> int:
+    n_rev = int(math.floor(span_rev + 1e-9))
+    if n_rev < MIN_REVOLUTIONS:
+        raise InputError(field, f"the record holds {max(0.0, span_rev):.3g} whole revolutions; at least "
+                                f"{MIN_REVOLUTIONS} are needed")
+    return n_rev
 
 
 def track_pulses(t: ArrayLike, tach: ArrayLike, pulses_per_rev: int = 1, field: str = "tach",
-                 where: Where = _default_where, tolerance: float = JITTER_TOLERANCE) -> Tracking:
+                 where: Where = _default_where, tolerance: float = JITTER_TOLERANCE, *,
+                 y: ArrayLike | None = None, Z1: int = 19, refine: bool = True, harmonics: int = DEFAULT_HARMONICS,
+                 points_per_rev: int | None = None, time_field: str = "t") -> Tracking:
     """Shaft angle from a tachometer pulse train (``N`` = ``pulses_per_rev`` rising edges per revolution).
 
-    The edges (:func:`pulse_times`) are checked (:func:`check_pulses`); pulse ``k`` is at ``2π·k/N`` and the
-    angle between pulses is the monotone cubic (PCHIP) interpolant of angle against time. The analysis
-    starts at the last sample at or before the first pulse (extrapolated by less than a sample) and keeps
-    ``(pulses − 1) // N`` whole revolutions, all inside the pulses.
+    The edges (:func:`pulse_times`) are checked (:func:`check_pulses`, a dead tachometer refused); pulse ``k``
+    is at ``2π·k/N``, the time between pulses a quintic spline of time against angle; with the
+    vibration channel ``y`` the angle is refined from the phase of its mesh harmonics (``Z1``; ``refine=False``
+    only measures the residual). The analysis starts at the first pulse and keeps ``(pulses − 1) // N`` whole
+    revolutions, all inside the pulses. ``time_field`` names the times in a sampling-rate error.
     """
     if isinstance(pulses_per_rev, bool) or not float(pulses_per_rev).is_integer() or not 1 <= pulses_per_rev <= 10000:
         raise InputError("pulses_per_rev", f"must be a whole number in [1, 10000], got {pulses_per_rev!r}")
     n_ppr = int(pulses_per_rev)
     tt = np.asarray(t, dtype=float)
+    fs, t_first = _time_base(tt, time_field)
     times, index = pulse_times(tt, tach, field)
-    check_pulses(times, index, n_ppr, field, where, tolerance)
-    angle = _TWO_PI * np.arange(times.size) / n_ppr
-    interp = PchipInterpolator(times, angle, extrapolate=True)
-    start = int(index[0])
-    return _cut(tt, interp, start, float(angle[-1]), "tachometer", field, times)
+    check_pulses(times, index, n_ppr, field, where, tolerance, float(np.median(np.diff(tt))))
+    check_alive(times, index, tt, field, where)
+    n_rev = _revolutions((times.size - 1) / n_ppr, field)
+    yy = None if y is None else np.asarray(y, dtype=float)
+    return _build(tt, AngleMap(pulse_map(times, n_ppr), _TWO_PI * n_rev), n_rev, "tachometer", times, fs, t_first,
+                  yy, Z1, harmonics, refine, points_per_rev)
 
 
-def track_constant(t: ArrayLike, shaft_hz: float, field: str = "shaft_hz") -> Tracking:
+def track_mesh(t: ArrayLike, y: ArrayLike, Z1: int, shaft_hz_guess: float, *, field: str = "shaft_hz",
+               harmonics: int = DEFAULT_HARMONICS, points_per_rev: int | None = None, time_field: str = "t"
+               ) -> Tracking:
+    """Tacho-less: the shaft angle from the vibration's mesh harmonics alone (:func:`gearviz.angle.mesh_angle`,
+    then :func:`gearviz.angle.refine`); ``shaft_hz_guess`` [Hz] within ±25 % of the mean speed.
+
+    Angle 0 is arbitrary (where the trusted part of the band-passed record starts). Speed variations faster
+    than about half a shaft order (a cycle in two revolutions) cannot be told from the gear's own once-per-
+    revolution modulation and are not followed.
+    """
+    f = check_range(field, shaft_hz_guess, 0.0, 1e5, lo_open=True, unit=" Hz")
+    tt = np.asarray(t, dtype=float)
+    fs, t_first = _time_base(tt, time_field)
+    if not math.isfinite(fs):
+        raise InputError(time_field, "tacho-less tracking needs uniformly sampled times (steps equal within 0.1 %)")
+    yy = np.asarray(y, dtype=float)
+    try:
+        base, th_end, _, _ = mesh_angle(t_first, fs, yy, Z1, f)
+    except ValueError as e:
+        raise InputError(field, f"tacho-less tracking from mesh harmonic 1 of Z1 = {Z1}: {e}") from None
+    n_rev = _revolutions(th_end / _TWO_PI, field)
+    return _build(tt, AngleMap(base, _TWO_PI * n_rev), n_rev, "mesh phase", np.empty(0), fs, t_first, yy, Z1,
+                  harmonics, True, points_per_rev)
+
+
+def track_constant(t: ArrayLike, shaft_hz: float, field: str = "shaft_hz", *, time_field: str = "t") -> Tracking:
     """Shaft angle ``2π·f·(t − t0)`` for a constant shaft speed ``f`` [Hz] (no tachometer).
 
     ``field`` names the record in the error for a record shorter than :data:`MIN_REVOLUTIONS`.
     """
     f = check_range("shaft_hz", shaft_hz, 0.0, 1e5, lo_open=True, unit=" Hz")
     tt = np.asarray(t, dtype=float)
-    step = _TWO_PI * f * float(np.median(np.diff(tt)))
-    return _cut(tt, lambda s: _TWO_PI * f * (s - tt[0]), 0, _TWO_PI * f * float(tt[-1] - tt[0]) + step,
-                "constant speed", field, np.empty(0))
+    fs, t_first = _time_base(tt, time_field)
+    step = float(np.median(np.diff(tt)))
+    n_rev = _revolutions(f * (float(tt[-1] - tt[0]) + step), field)
+    t0 = float(tt[0])
+    return _build(tt, AngleMap(lambda th: t0 + th / (_TWO_PI * f), _TWO_PI * n_rev), n_rev, "constant speed",
+                  np.empty(0), fs, t_first, None, 0, 0, False, None)
 
 
 def track_angle(t: ArrayLike, angle: ArrayLike, field: str = "angle") -> Tracking:
-    """A stored shaft angle [rad] per sample (as ``gearviz simulate`` writes it), strictly increasing."""
+    """A stored shaft angle [rad] per sample (as ``gearviz simulate`` writes it), strictly increasing; the
+    channel is then resampled by :func:`gearviz.signals.order_resample` (periodic cubic spline of the samples)."""
     tt = np.asarray(t, dtype=float)
     th = np.asarray(angle, dtype=float)
     steps = np.diff(th)
@@ -232,7 +281,17 @@ def track_angle(t: ArrayLike, angle: ArrayLike, field: str = "angle") -> Trackin
     if bad.size:
         raise InputError(field, f"sample {int(bad[0]) + 1}: the angle does not increase")
     step = float(np.median(steps))
-    return _cut(tt, lambda s: th, 0, float(th[-1]) + step, "angle channel", field, np.empty(0))
+    th0 = float(th[0])
+    n_rev = _revolutions((float(th[-1]) + step - th0) / _TWO_PI, field)
+    stop = int(np.searchsorted(th, th0 + _TWO_PI * n_rev * (1 - 1e-9), side="left"))
+    times = np.interp(th0 + _TWO_PI * np.arange(n_rev + 1), th, tt)
+    beyond = th0 + _TWO_PI * np.arange(n_rev + 1) > th[-1]
+    if np.any(beyond):
+        times[beyond] = tt[-1] + (th0 + _TWO_PI * np.flatnonzero(beyond) - th[-1]) * (tt[-1] - tt[-2]) / (th[-1] - th[-2])
+    rev_s = np.diff(times)
+    return Tracking(start=0, stop=stop, t=tt[:stop], theta=th[:stop], n_rev=n_rev, shaft_freq=n_rev / float(rev_s.sum()),
+                    speed_min=float(1.0 / rev_s.max()), speed_max=float(1.0 / rev_s.min()), method="angle channel",
+                    pulses=np.empty(0))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -258,18 +317,30 @@ def order_signals(y: ArrayLike, tr: Tracking, Z1: int = 19, *, tsa: bool = False
                   sideband_orders: int = 1, points_per_rev: int | None = None) -> SignalSet:
     """RAW/RES/DIFF/FSB of a measured channel on the uniform angle grid of ``tr`` (optionally averaged).
 
-    ``y`` is the whole channel (the samples ``tr.start:tr.stop`` are used). Its mean is removed, it is
-    resampled onto ``points_per_rev`` (default: the mean samples per revolution, raised to a 5-smooth FFT
-    length) points per revolution by :func:`gearviz.signals.order_resample`, averaged over the
-    revolutions when ``tsa`` (then one revolution is decomposed) and split by
-    :func:`gearviz.signals.decompose`. The equivalent sampling rate is ``points_per_rev × mean shaft speed``.
+    ``y`` is the whole channel. The mean of the samples ``tr.start:tr.stop`` is removed; the channel is read on
+    ``points_per_rev`` (default: the mean samples per revolution, raised to a 5-smooth FFT length) points per
+    revolution from angle 0, at the times ``tr.time_of`` gives, by band-limited interpolation
+    (:class:`gearviz.angle.Upsampled`; the refined record itself when ``tr`` holds it) — or, for an angle
+    channel or non-uniform times, by :func:`gearviz.signals.order_resample` — then averaged over the
+    revolutions when ``tsa`` (then one revolution is decomposed) and split by :func:`gearviz.signals.decompose`.
+    The equivalent sampling rate is ``points_per_rev × mean shaft speed``.
     """
-    yy = np.asarray(y, dtype=float)[tr.start:tr.stop]
+    y_all = np.asarray(y, dtype=float)
+    yy = y_all[tr.start:tr.stop]
     offset = float(yy.mean())
     y0 = yy - offset
     if points_per_rev is None:
-        points_per_rev = scipy.fft.next_fast_len(max(8, int(math.ceil(yy.size / tr.n_rev))), real=True)
-    angle, y_ang = order_resample(tr.theta, y0, tr.n_rev, points_per_rev)
+        points_per_rev = tr.points_per_rev or scipy.fft.next_fast_len(max(8, int(math.ceil(yy.size / tr.n_rev))),
+                                                                      real=True)
+    if tr.time_of is not None and math.isfinite(tr.fs):
+        m = tr.n_rev * points_per_rev
+        angle = tr.time_of.span * (np.arange(m, dtype=float) / m)
+        if tr.y_angle is not None and tr.points_per_rev == points_per_rev and tr.source is y:
+            y_ang = np.array(tr.y_angle)
+        else:
+            y_ang = Upsampled(tr.t_first, tr.fs, y_all - offset)(tr.time_of(angle))
+    else:
+        angle, y_ang = order_resample(tr.theta, y0, tr.n_rev, points_per_rev)
     n_rev = tr.n_rev
     if tsa:
         y_ang = y_ang.reshape(tr.n_rev, points_per_rev).mean(axis=0)
@@ -307,13 +378,16 @@ class Analysis:
 def analyse(record: Record, channel: str, *, tach: str | None = None, pulses_per_rev: int = 1,
             shaft_hz: float | None = None, angle: str | None = None, Z1: int = 19, tsa: bool = False,
             harmonics: int = DEFAULT_HARMONICS, sideband_orders: int = 1, order_tracking: bool = True,
-            tolerance: float = JITTER_TOLERANCE, points_per_rev: int | None = None) -> Analysis:
+            tolerance: float = JITTER_TOLERANCE, points_per_rev: int | None = None, tacho_less: bool = False,
+            refine: bool = True) -> Analysis:
     """Order-track ``channel`` of ``record`` and decompose it (module docstring).
 
     Exactly one angle source: ``tach`` (with ``pulses_per_rev``), ``shaft_hz``, or ``angle`` (a channel of
-    shaft angles in rad). ``order_tracking=False`` (for comparisons only) replaces the tachometer's angle by
-    the constant mean speed its pulses give. ``points_per_rev``: the angle grid (default: the mean samples
-    per revolution, see :func:`order_signals`).
+    shaft angles in rad). With ``tacho_less``, ``shaft_hz`` is only a guess (±25 %) and the angle follows the
+    mesh harmonics (:func:`track_mesh`). ``refine=False`` keeps the tachometer's spline angle (the mesh
+    residual is still reported). ``order_tracking=False`` (for comparisons only) replaces the tachometer's
+    angle by the constant mean speed its pulses give. ``points_per_rev``: the angle grid (default: the mean
+    samples per revolution, see :func:`order_signals`).
     """
     y = record.channel(channel)
     where = record.where
@@ -321,16 +395,26 @@ def analyse(record: Record, channel: str, *, tach: str | None = None, pulses_per
     if len(sources) != 1:
         raise InputError("tach", "give one angle source: a tachometer channel (--tach NAME --pulses-per-rev N) "
                                  "or a constant shaft speed (--shaft-hz F)")
+    if tacho_less and shaft_hz is None:
+        raise InputError("--tacho-less", "needs a guess of the shaft speed: give --shaft-hz F (within ±25 %)")
+    _check_values(y, record.field_of(channel), where)
+    time_field = record.field_of("t") if record.time_from_file else f"{record.name}, fs"
     if tach is not None:
-        tr = track_pulses(record.t, record.channel(tach), pulses_per_rev, record.field_of(tach), where, tolerance)
+        tr = track_pulses(record.t, record.channel(tach), pulses_per_rev, record.field_of(tach), where, tolerance,
+                          y=y if order_tracking else None, Z1=Z1, refine=refine, harmonics=harmonics,
+                          points_per_rev=points_per_rev, time_field=time_field)
         if not order_tracking:
             f_mean = (tr.pulses.size - 1) / pulses_per_rev / float(tr.pulses[-1] - tr.pulses[0])
-            tr = track_constant(record.t, f_mean, record.name)
+            tr = track_constant(record.t, f_mean, record.name, time_field=time_field)
+    elif shaft_hz is not None and tacho_less:
+        tr = track_mesh(record.t, y, Z1, shaft_hz, field="--shaft-hz", harmonics=harmonics,
+                        points_per_rev=points_per_rev, time_field=time_field)
     elif shaft_hz is not None:
-        tr = track_constant(record.t, shaft_hz, record.name)
+        tr = track_constant(record.t, shaft_hz, record.name, time_field=time_field)
     else:
         tr = track_angle(record.t, record.channel(angle), record.field_of(angle))
-    time_field = record.field_of("t") if record.time_from_file else f"{record.name}, fs"
+    if tr.y_angle is not None:
+        tr = replace(tr, source=y)
     check_sampling(tr, Z1, harmonics, sideband_orders, time_field, where)
     return Analysis(record=record, channel=channel, tracking=tr,
                     signals=order_signals(y, tr, Z1, tsa=tsa, sideband_orders=sideband_orders,
