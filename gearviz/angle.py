@@ -39,7 +39,7 @@ from scipy.ndimage import map_coordinates, spline_filter1d
 from scipy.signal import firwin, resample_poly
 
 __all__ = ["UPSAMPLE", "PASSBAND", "REFINE_ITERATIONS", "MIN_SNR_DB", "MIN_AMPLITUDE", "Upsampled", "AngleMap",
-           "Refinement", "pulse_map", "refine", "mesh_angle"]
+           "Refinement", "pulse_map", "refine", "desynchronise", "mesh_angle"]
 
 #: Polyphase upsampling factor before the cubic interpolation.
 UPSAMPLE: int = 4
@@ -121,9 +121,9 @@ class AngleMap:
 KNOTS_PER_REV: int = 8
 
 
-def pulse_map(times: NDArray[np.float64], pulses_per_rev: int) -> Callable[[NDArray], NDArray]:
-    """Time against angle through the pulses, pulse ``k`` at ``2πk/N``: a quintic spline (cubic below six
-    pulses).
+def pulse_map(times: NDArray[np.float64], pulses_per_rev: int, degree: int = 5) -> Callable[[NDArray], NDArray]:
+    """Time against angle through the pulses, pulse ``k`` at ``2πk/N``: a quintic spline (``degree=5``; cubic
+    below six pulses) or a cubic one (``degree=3``).
 
     Up to :data:`KNOTS_PER_REV` pulses per revolution it interpolates them
     (``scipy.interpolate.make_interp_spline``, ``k=5``, not-a-knot ends); time is smooth in angle whatever
@@ -132,16 +132,20 @@ def pulse_map(times: NDArray[np.float64], pulses_per_rev: int) -> Callable[[NDAr
     0.21 for a cubic). With more pulses it is the least-squares quintic with a knot every ``ceil(N/8)``
     pulses (``make_lsq_spline``): the pulses' jitter is averaged over the knot spacing and what is left of it
     lies below 4 shaft orders, inside the band :func:`refine` corrects (a jitter error at order 30 is
-    invisible to a mesh harmonic's ±9-order band).
+    invisible to a mesh harmonic's ±9-order band). The quintic follows a smooth speed far closer; the cubic
+    swings less between jittered pulses (its weights are smaller), which matters when the record's noise keeps
+    the refinement from correcting them: :mod:`gearviz.ordertrack` keeps the one whose angle the vibration's
+    mesh harmonic agrees with better.
     """
     angle = _TWO_PI * np.arange(times.size) / pulses_per_rev
     step = -(-pulses_per_rev // KNOTS_PER_REV)
+    k = degree if times.size > degree else 3
     if step == 1 or times.size < 3 * step + 12:
-        return make_interp_spline(angle, times, k=5 if times.size >= 6 else 3)
+        return make_interp_spline(angle, times, k=k)
     inner = angle[step:-step:step]
     inner = inner[inner < angle[-1] - 0.5 * step * _TWO_PI / pulses_per_rev]
-    knots = np.concatenate([np.full(6, angle[0]), inner, np.full(6, angle[-1])])
-    return make_lsq_spline(angle, times, knots, k=5)
+    knots = np.concatenate([np.full(k + 1, angle[0]), inner, np.full(k + 1, angle[-1])])
+    return make_lsq_spline(angle, times, knots, k=k)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -326,6 +330,33 @@ def refine(sampler: Upsampled, amap: AngleMap, n_rev: int, points_per_rev: int, 
     rms = float(np.sqrt(np.mean(b.psi ** 2))) if abs(b.slip) <= math.pi else math.nan
     return amap, y_ang, Refinement(not reason, b.harmonic, half, first.snr_db, b.amp_min, rms, reason,
                                    math.sqrt(b.noise_var) if math.isfinite(b.noise_var) else math.nan)
+
+
+def desynchronise(amap: AngleMap, n_rev: int, pulses_per_rev: int, degree: int = 5, per_rev: int = 64,
+                  passes: int = 2) -> AngleMap:
+    """Remove from a refined map the interpolation error of the pulses that repeats every revolution.
+
+    After :func:`refine` the angle is exact but for what repeats every revolution — a mesh harmonic cannot tell
+    it from the gear's own phase modulation — and between one-per-revolution pulses the spline's error has such
+    a part (its average over the revolutions). That error is set by the smooth course of the speed, which the
+    refined map holds: time against angle is fitted by the least-squares quintic with a knot every revolution
+    (its uniform B-splines are orthogonal to every integer shaft order, so the fit is blind to what repeats),
+    the pulses are placed on that smooth model and interpolated as :func:`pulse_map` does (``degree``), and the
+    average over
+    the revolutions of that interpolant's error — zero at the pulses — is taken out of the map.
+    """
+    lng = n_rev * per_rev
+    th = amap.span * np.arange(lng + 1) / lng
+    knots = np.concatenate([np.zeros(6), _TWO_PI * np.arange(1, n_rev), np.full(6, amap.span)])
+    pulses = _TWO_PI * np.arange(n_rev * pulses_per_rev + 1) / pulses_per_rev
+    out = amap
+    for _ in range(passes):   # the smooth model is refitted on the corrected map; the correction applies to amap
+        tt = out(th)
+        smooth = make_lsq_spline(th, tt, knots, k=5)
+        model = pulse_map(smooth(pulses), pulses_per_rev, degree)
+        err = (model(th) - smooth(th))[:-1].reshape(n_rev, per_rev).mean(axis=0)
+        out = amap.corrected(np.tile(err, n_rev) / np.gradient(tt, th)[:-1])
+    return out
 
 
 # --------------------------------------------------------------------------------------------------

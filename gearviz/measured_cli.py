@@ -1,11 +1,12 @@
 """``gearviz features FILE …``: the 114 features of a measured record, set beside the default model study.
 
-    gearviz features FILE [--channel NAME] [--fs HZ] [--tach NAME --pulses-per-rev N | --shaft-hz F]
+    gearviz features FILE [--channel NAME] [--fs HZ] [--tach NAME --pulses-per-rev N | --shaft-hz F [--tacho-less]]
                      [--z1 N] [--reference FILE] [--tsa] [--out FILE.csv]
 
 Writes ``feature,value`` rows (the 114 features in the order of :data:`gearviz.features.FEATURE_NAMES`) to
 ``--out``, or to stdout without it (then the summary goes to stderr, so stdout stays a clean CSV). The
-summary says how the record was tracked, what normalised the starred gear metrics, and, for the
+summary says how the record was tracked (and what the mesh harmonic says of the angle's accuracy), what
+normalised the starred gear metrics, and, for the
 top-ranked features of the default model study (``Pipeline().run(Scenario())``), the record's value beside
 the model's value per condition and the nearest condition. Errors: one line on stderr, exit status 2.
 """
@@ -63,7 +64,7 @@ def _analyse(path: str, args: argparse.Namespace):
         channel = args.channel or _default_channel(list(rec.channels), [args.tach] if args.tach else [])
         angle = None
     return analyse(rec, channel, tach=args.tach, pulses_per_rev=args.pulses_per_rev, shaft_hz=args.shaft_hz,
-                   angle=angle, Z1=args.z1, tsa=args.tsa)
+                   angle=angle, Z1=args.z1, tsa=args.tsa, tacho_less=args.tacho_less)
 
 
 def damage_position(model: np.ndarray, labels: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, float, float, float]:
@@ -151,6 +152,8 @@ def run_features(args: argparse.Namespace, out: TextIO = sys.stdout, err: TextIO
 
     if args.tach is None and args.pulses_per_rev is not None:
         raise InputError("--pulses-per-rev", "is the tachometer's pulses per revolution: give it with --tach NAME")
+    if args.tacho_less and args.shaft_hz is None:
+        raise InputError("--tacho-less", "needs a guess of the shaft speed: give --shaft-hz F (within ±25 %)")
     args.pulses_per_rev = 1 if args.pulses_per_rev is None else args.pulses_per_rev
     a = _analyse(args.file, args)
     ref = None
@@ -172,12 +175,15 @@ def run_features(args: argparse.Namespace, out: TextIO = sys.stdout, err: TextIO
         how = f"tachometer {args.tach!r}, {args.pulses_per_rev} pulse(s) per revolution"
     elif tr.method == "constant speed":
         how = f"constant shaft speed {args.shaft_hz:g} Hz"
+    elif tr.method == "mesh phase":
+        how = f"its mesh harmonics (tacho-less, from a speed guess of {args.shaft_hz:g} Hz)"
     else:
         how = f"the record's shaft angle channel {_GEARVIZ_ANGLE!r}"
     lines = [f"{a.record.name}, channel {a.channel!r}: {a.record.n} samples at {a.record.fs:.6g} Hz; order tracked by "
              f"{how}; {tr.n_rev} whole revolutions at {tr.shaft_freq:.5g} Hz mean ({tr.speed_min:.5g}–"
              f"{tr.speed_max:.5g} Hz); {sig.points_per_rev} points per revolution, Z1 = {sig.Z1}"
              + (f"; time-synchronous average over {tr.n_rev} revolutions" if a.tsa else ""),
+             f"angle: {tr.accuracy_text()}",
              "starred gear metrics (F28, F30, F32, F34, F36) normalised by "
              + (f"the reference record {ref.record.name}" if ref is not None
                 else "the record itself (no --reference): each equals its unstarred metric")]
@@ -230,6 +236,9 @@ def _add_features(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--tach", default=None, metavar="NAME", help="tachometer pulse-train channel (rising edges)")
     g.add_argument("--shaft-hz", type=_positive_float, default=None, metavar="F",
                    help="constant shaft (pinion) speed [Hz], when there is no tachometer")
+    p.add_argument("--tacho-less", action="store_true",
+                   help="no tachometer: follow the shaft speed from the mesh harmonics; --shaft-hz F is then only a "
+                        "guess (within ±25 %%)")
     p.add_argument("--pulses-per-rev", type=_positive_int, default=None, metavar="N",
                    help="tachometer pulses per shaft revolution (default 1)")
     p.add_argument("--z1", type=_positive_int, default=19, metavar="N", help="pinion teeth (mesh order; default 19)")

@@ -31,7 +31,7 @@ import numpy as np
 import scipy.fft
 from numpy.typing import ArrayLike, NDArray
 
-from .angle import AngleMap, Refinement, Upsampled, mesh_angle, pulse_map, refine
+from .angle import AngleMap, Refinement, Upsampled, desynchronise, mesh_angle, pulse_map, refine
 from .errors import InputError, check_range
 from .features import feature_matrix
 from .measured import Record
@@ -90,6 +90,8 @@ class Tracking:
     y_angle, points_per_rev
         The refined channel on the angle grid (its mean removed), as the refinement left it, and its points
         per revolution (``None``/0 without a refinement); ``source`` the channel it was read from.
+    interpolant
+        How the angle between the references was drawn (``"quintic spline"``, ``"cubic spline"``, …).
     """
 
     start: int
@@ -110,6 +112,7 @@ class Tracking:
     y_angle: NDArray[np.float64] | None = field(default=None, repr=False)
     points_per_rev: int = 0
     source: NDArray[np.float64] | None = field(default=None, repr=False)
+    interpolant: str = ""
 
     @property
     def phase_rms(self) -> float:
@@ -128,15 +131,23 @@ class Tracking:
         return 100.0 * self.angle_rms * self.z1 / _TWO_PI
 
     def accuracy_text(self) -> str:
-        """One line on how the angle was found and what the mesh harmonic says of its accuracy."""
+        """One line on how the angle was found and what the mesh harmonic says of its accuracy.
+
+        The residual is the r.m.s. of the harmonic's phase, on the final angle grid, without its integer shaft
+        orders (the gear's own modulation); it bounds the non-synchronous angle error the harmonic can see
+        (within ±(Z1−1)/2 orders). It cannot see an error that repeats every revolution, nor a constant offset
+        (a tachometer's mean jitter)."""
         r = self.refinement
         if r is None:
             return "angle not checked against a mesh harmonic"
-        how = (f"refined from the phase of mesh harmonic {r.harmonic} (order {self.z1 * r.harmonic} ± {r.half_band}, "
+        how = (f"{self.interpolant}, " if self.method == "tachometer" else "")
+        how += (f"refined from the phase of mesh harmonic {r.harmonic} (order {self.z1 * r.harmonic} ± {r.half_band}, "
                f"{r.snr_db:.0f} dB over the noise)" if r.used else f"not refined ({r.reason})")
         if math.isfinite(r.phase_rms):
-            how += (f"; residual phase of mesh harmonic {r.harmonic} {r.phase_rms:.2g} rad r.m.s. = "
+            how += (f"; residual non-synchronous phase of mesh harmonic {r.harmonic} {r.phase_rms:.2g} rad r.m.s. = "
                     f"{self.angle_rms * 1e3:.3g} mrad of shaft angle = {self.mesh_period_pct:.3g} % of a mesh period")
+            if math.isfinite(r.noise_rms) and r.noise_rms > 0:
+                how += f" (the record's noise accounts for {r.noise_rms:.2g} rad)"
         return how
 
 
@@ -165,22 +176,35 @@ def _check_values(y: NDArray[np.float64], field: str, where: Where) -> None:
                                 "(rescale the channel)")
 
 
-def _build(t: NDArray[np.float64], amap: AngleMap, n_rev: int, method: str, pulses: NDArray[np.float64],
-           fs: float, t_first: float, y: NDArray[np.float64] | None, z1: int, harmonics: int, refine_on: bool,
-           points_per_rev: int | None) -> Tracking:
-    """The :class:`Tracking` of ``n_rev`` whole revolutions from angle 0 of ``amap``, refined on ``y`` if given."""
+def _build(t: NDArray[np.float64], maps: list[tuple[str, AngleMap]], n_rev: int, method: str,
+           pulses: NDArray[np.float64], fs: float, t_first: float, y: NDArray[np.float64] | None, z1: int,
+           harmonics: int, refine_on: bool, points_per_rev: int | None, pulses_per_rev: int = 0) -> Tracking:
+    """The :class:`Tracking` of ``n_rev`` whole revolutions from angle 0, refined on ``y`` if given.
+
+    ``maps`` are candidate ``(name, map)`` pairs: with ``y`` the one whose mesh harmonic shows the smaller
+    non-synchronous phase is kept (:func:`gearviz.angle.pulse_map`: quintic or cubic), then refined
+    (:func:`gearviz.angle.refine`) and, with tachometer pulses, its synchronous part between the pulses
+    removed (:func:`gearviz.angle.desynchronise`)."""
     span = _TWO_PI * n_rev
+    name, amap = maps[0]
     t0, t_end = float(amap(np.zeros(1))[0]), float(amap(np.full(1, span))[0])
     start = max(0, int(np.searchsorted(t, t0, side="right")) - 1)
     stop = max(start + 1, int(np.searchsorted(t, t_end, side="left")))
     if points_per_rev is None:
         points_per_rev = scipy.fft.next_fast_len(max(8, int(math.ceil((stop - start) / n_rev))), real=True)
-    amap = AngleMap(amap.base, span, amap.correction)
     ref, y_ang = None, None
     if y is not None and math.isfinite(fs):
         yy = np.asarray(y, dtype=float)
         sampler = Upsampled(t_first, fs, yy - float(yy[start:stop].mean()))
-        amap, y_ang, ref = refine(sampler, amap, n_rev, points_per_rev, z1, harmonics, refine_on)
+        if len(maps) > 1:
+            rms = [refine(sampler, AngleMap(m.base, span), n_rev, points_per_rev, z1, harmonics, False)[2].phase_rms
+                   for _, m in maps]
+            name, amap = maps[int(np.nanargmin(rms))] if np.any(np.isfinite(rms)) else maps[0]
+        amap, y_ang, ref = refine(sampler, AngleMap(amap.base, span), n_rev, points_per_rev, z1, harmonics,
+                                  refine_on)
+        if ref.used and pulses_per_rev:
+            amap = desynchronise(amap, n_rev, pulses_per_rev, 5 if name.startswith("quintic") else 3)
+            y_ang = sampler(amap(span * np.arange(n_rev * points_per_rev) / (n_rev * points_per_rev)))
         t0, t_end = float(amap(np.zeros(1))[0]), float(amap(np.full(1, span))[0])
         start = max(0, int(np.searchsorted(t, t0, side="right")) - 1)
         stop = max(start + 1, int(np.searchsorted(t, t_end, side="left")))
@@ -194,7 +218,7 @@ def _build(t: NDArray[np.float64], amap: AngleMap, n_rev: int, method: str, puls
     return Tracking(start=start, stop=stop, t=tt, theta=theta, n_rev=n_rev, shaft_freq=n_rev / float(rev_s.sum()),
                     speed_min=float(1.0 / rev_s.max()), speed_max=float(1.0 / rev_s.min()), method=method,
                     pulses=pulses, time_of=amap, fs=fs, t_first=t_first, refinement=ref, z1=z1,
-                    y_angle=y_ang, points_per_rev=points_per_rev if y_ang is not None else 0)
+                    y_angle=y_ang, points_per_rev=points_per_rev if y_ang is not None else 0, interpolant=name)
 
 
 def _revolutions(span_rev: float, field: str) -> int:
@@ -223,12 +247,15 @@ def track_pulses(t: ArrayLike, tach: ArrayLike, pulses_per_rev: int = 1, field: 
     tt = np.asarray(t, dtype=float)
     fs, t_first = _time_base(tt, time_field)
     times, index = pulse_times(tt, tach, field)
+    if times.size >= 2:
+        check_alive(times, index, tt, field, where)
     check_pulses(times, index, n_ppr, field, where, tolerance, float(np.median(np.diff(tt))))
-    check_alive(times, index, tt, field, where)
     n_rev = _revolutions((times.size - 1) / n_ppr, field)
     yy = None if y is None else np.asarray(y, dtype=float)
-    return _build(tt, AngleMap(pulse_map(times, n_ppr), _TWO_PI * n_rev), n_rev, "tachometer", times, fs, t_first,
-                  yy, Z1, harmonics, refine, points_per_rev)
+    span = _TWO_PI * n_rev
+    maps = [("quintic spline", AngleMap(pulse_map(times, n_ppr, 5), span)),
+            ("cubic spline", AngleMap(pulse_map(times, n_ppr, 3), span))]
+    return _build(tt, maps, n_rev, "tachometer", times, fs, t_first, yy, Z1, harmonics, refine, points_per_rev, n_ppr)
 
 
 def track_mesh(t: ArrayLike, y: ArrayLike, Z1: int, shaft_hz_guess: float, *, field: str = "shaft_hz",
@@ -252,14 +279,18 @@ def track_mesh(t: ArrayLike, y: ArrayLike, Z1: int, shaft_hz_guess: float, *, fi
     except ValueError as e:
         raise InputError(field, f"tacho-less tracking from mesh harmonic 1 of Z1 = {Z1}: {e}") from None
     n_rev = _revolutions(th_end / _TWO_PI, field)
-    return _build(tt, AngleMap(base, _TWO_PI * n_rev), n_rev, "mesh phase", np.empty(0), fs, t_first, yy, Z1,
-                  harmonics, True, points_per_rev)
+    return _build(tt, [("least-squares spline of the mesh phase", AngleMap(base, _TWO_PI * n_rev))], n_rev,
+                  "mesh phase", np.empty(0), fs, t_first, yy, Z1, harmonics, True, points_per_rev)
 
 
-def track_constant(t: ArrayLike, shaft_hz: float, field: str = "shaft_hz", *, time_field: str = "t") -> Tracking:
+def track_constant(t: ArrayLike, shaft_hz: float, field: str = "shaft_hz", *, time_field: str = "t",
+                   y: ArrayLike | None = None, Z1: int = 19, harmonics: int = DEFAULT_HARMONICS,
+                   points_per_rev: int | None = None) -> Tracking:
     """Shaft angle ``2π·f·(t − t0)`` for a constant shaft speed ``f`` [Hz] (no tachometer).
 
-    ``field`` names the record in the error for a record shorter than :data:`MIN_REVOLUTIONS`.
+    ``field`` names the record in the error for a record shorter than :data:`MIN_REVOLUTIONS`. With the
+    vibration ``y`` the mesh harmonic's phase residual is measured (not corrected): a large one says the
+    speed was not constant.
     """
     f = check_range("shaft_hz", shaft_hz, 0.0, 1e5, lo_open=True, unit=" Hz")
     tt = np.asarray(t, dtype=float)
@@ -267,8 +298,9 @@ def track_constant(t: ArrayLike, shaft_hz: float, field: str = "shaft_hz", *, ti
     step = float(np.median(np.diff(tt)))
     n_rev = _revolutions(f * (float(tt[-1] - tt[0]) + step), field)
     t0 = float(tt[0])
-    return _build(tt, AngleMap(lambda th: t0 + th / (_TWO_PI * f), _TWO_PI * n_rev), n_rev, "constant speed",
-                  np.empty(0), fs, t_first, None, 0, 0, False, None)
+    return _build(tt, [("constant speed", AngleMap(lambda th: t0 + th / (_TWO_PI * f), _TWO_PI * n_rev))], n_rev,
+                  "constant speed", np.empty(0), fs, t_first, None if y is None else np.asarray(y, dtype=float), Z1,
+                  harmonics, False, points_per_rev)
 
 
 def track_angle(t: ArrayLike, angle: ArrayLike, field: str = "angle") -> Tracking:
@@ -405,12 +437,14 @@ def analyse(record: Record, channel: str, *, tach: str | None = None, pulses_per
                           points_per_rev=points_per_rev, time_field=time_field)
         if not order_tracking:
             f_mean = (tr.pulses.size - 1) / pulses_per_rev / float(tr.pulses[-1] - tr.pulses[0])
-            tr = track_constant(record.t, f_mean, record.name, time_field=time_field)
+            tr = track_constant(record.t, f_mean, record.name, time_field=time_field, y=y, Z1=Z1,
+                                harmonics=harmonics, points_per_rev=points_per_rev)
     elif shaft_hz is not None and tacho_less:
         tr = track_mesh(record.t, y, Z1, shaft_hz, field="--shaft-hz", harmonics=harmonics,
                         points_per_rev=points_per_rev, time_field=time_field)
     elif shaft_hz is not None:
-        tr = track_constant(record.t, shaft_hz, record.name, time_field=time_field)
+        tr = track_constant(record.t, shaft_hz, record.name, time_field=time_field, y=y, Z1=Z1, harmonics=harmonics,
+                            points_per_rev=points_per_rev)
     else:
         tr = track_angle(record.t, record.channel(angle), record.field_of(angle))
     if tr.y_angle is not None:

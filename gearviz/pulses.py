@@ -109,13 +109,10 @@ def check_pulses(times: NDArray[np.float64], index: NDArray[np.int64], pulses_pe
     Pulses are taken as equally spaced in angle (``N`` per revolution); at least :data:`MIN_INTERVALS`
     intervals are needed to check them (and ``MIN_REVOLUTIONS·N + 1`` pulses for the revolutions). An interval
     longer than :data:`MISSING_RATIO` × the median of the five intervals around it is a missing pulse, one
-    shorter than :data:`EXTRA_RATIO` × that median an extra pulse; otherwise an interval may differ from its
-    prediction by at most ``tolerance`` of itself plus the edge quantisation. The prediction is the cubic
-    through its four neighbours (``(−d₋₂ + 4d₋₁ + 4d₁ − d₂)/6``: a smoothly varying speed passes, one
-    jittered pulse shows as a deviation of about 1.7× its shift), the mean of the two neighbours next to the
-    ends, a linear extrapolation at the two end intervals. Each edge time may be off by up to one sample
-    (``sample_step`` [s], a square edge), which moves the difference by up to 1 + the sum of the stencil's
-    weights samples (2.7; 2 next to the ends, 4 at them). The message names the row.
+    shorter than :data:`EXTRA_RATIO` × that median an extra pulse; otherwise each pulse may lie off the smooth
+    course of its neighbours (:func:`_pulse_deviation`: a cubic in the pulse number, so any smoothly varying speed
+    passes) by at most ``tolerance`` of the local interval plus the edge quantisation: each edge time may be off
+    by up to one sample (``sample_step`` [s], a square edge). The message names the row of the pulse.
     """
     need = max(MIN_REVOLUTIONS * pulses_per_rev + 1, MIN_INTERVALS + 1)
     if times.size < need:
@@ -138,21 +135,48 @@ def check_pulses(times: NDArray[np.float64], index: NDArray[np.int64], pulses_pe
         raise InputError(field, f"{where(int(index[i + 1]))}: {what}: the interval from the pulse at "
                                 f"{times[i]:.6g} s to the one at {times[i + 1]:.6g} s is {ratio[i]:.2f}× the local "
                                 f"median interval (allowed {EXTRA_RATIO}–{MISSING_RATIO})")
-    ref = np.empty(n)
-    ref[1:-1] = 0.5 * (d[:-2] + d[2:])
-    ref[0], ref[-1] = 2.0 * d[1] - d[2], 2.0 * d[-2] - d[-3]  # ends: linear extrapolation
-    slack = np.full(n, 2.0 * sample_step)
-    slack[[0, -1]] = 4.0 * sample_step
-    if n >= 5:   # interior: the cubic through the four neighbours (exact for a speed varying as a cubic)
-        ref[2:-2] = (-d[:-4] + 4.0 * d[1:-3] + 4.0 * d[3:-1] - d[4:]) / 6.0
-        slack[2:-2] = (1.0 + 10.0 / 6.0) * sample_step
-    dev = (np.abs(d - ref) - slack) / d
-    i = int(np.argmax(dev))
-    if dev[i] > tolerance:
-        raise InputError(field, f"{where(int(index[i + 1]))}: tachometer jitter: the interval ending at "
-                                f"{times[i + 1]:.6g} s differs by {100 * abs(d[i] - ref[i]) / d[i]:.1f} % from its "
-                                f"neighbours' (tolerance {100 * tolerance:g} % plus {slack[i] / d[i] * 100:.2g} % for "
-                                f"±1 sample of edge quantisation)")
+    dev, slack, local = _pulse_deviation(times, sample_step)
+    excess = dev - slack
+    if times.size >= 6:   # an end pulse is jitter only if the cubic extrapolation does not explain it either
+        t = times
+        for i, p in ((0, 4.0 * t[1] - 6.0 * t[2] + 4.0 * t[3] - t[4]), (-1, 4.0 * t[-2] - 6.0 * t[-3] + 4.0 * t[-4] - t[-5])):
+            cubic = abs(t[i] - p) / local[i] - 8.0 * sample_step / local[i]
+            if cubic < excess[i]:
+                excess[i], dev[i], slack[i] = cubic, abs(t[i] - p) / local[i], 8.0 * sample_step / local[i]
+    k = int(np.argmax(excess))
+    if excess[k] > tolerance:
+        raise InputError(field, f"{where(int(index[k]))}: tachometer jitter: the pulse at {times[k]:.6g} s is "
+                                f"{100 * dev[k]:.1f} % of an interval ({local[k]:.4g} s) off the smooth course of "
+                                f"its neighbours (tolerance {100 * tolerance:g} % plus {100 * slack[k]:.2g} % for ±1 "
+                                f"sample of edge quantisation)")
+
+
+def _pulse_deviation(times: NDArray[np.float64], sample_step: float
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Each pulse's distance from its prediction by its neighbours, relative to the local interval; the slack the
+    edge quantisation allows (same unit); the local interval [s].
+
+    Inside, the cubic through the two pulses on either side (``(−t₋₂ + 4t₋₁ + 4t₁ − t₂)/6``, exact while the time
+    of the pulses is a cubic in their number); next to the ends the quadratic through the three nearest; at the
+    ends a quadratic extrapolation (:func:`check_pulses` also tries the cubic one there, slack 8 samples).
+    With every edge time off by ``[0, sample_step)`` the difference is off by at
+    most ``(1 + Σ|weights|)/2`` samples (4/3 inside and next to the ends, 4 at them).
+    """
+    t = times
+    n = t.size
+    pred = np.empty(n)
+    weight = np.empty(n)
+    pred[0], pred[-1] = 3.0 * (t[1] - t[2]) + t[3], 3.0 * (t[-2] - t[-3]) + t[-4]
+    pred[1], pred[-2] = t[0] / 3.0 + t[2] - t[3] / 3.0, t[-1] / 3.0 + t[-3] - t[-4] / 3.0
+    weight[[0, -1]], weight[[1, -2]] = 7.0, 5.0 / 3.0
+    if n >= 5:
+        pred[2:-2] = (-t[:-4] + 4.0 * t[1:-3] + 4.0 * t[3:-1] - t[4:]) / 6.0
+        weight[2:-2] = 10.0 / 6.0
+    d = np.diff(t)
+    local = np.empty(n)
+    local[1:-1] = 0.5 * (d[:-1] + d[1:])
+    local[0], local[-1] = d[0], d[-1]
+    return np.abs(t - pred) / local, 0.5 * (1.0 + weight) * sample_step / local, local
 
 
 def check_alive(times: NDArray[np.float64], index: NDArray[np.int64], t: NDArray[np.float64], field: str,
