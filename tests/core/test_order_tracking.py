@@ -240,3 +240,31 @@ def test_track_pulses_without_the_vibration_keeps_the_pulse_spline(truth: Truth)
     tr = track_pulses(d["record"].t, d["record"].channels["tach"], 10)
     assert tr.refinement is None and math.isnan(tr.phase_rms)
     assert tr.fs == pytest.approx(FS) and tr.n_rev == 7
+
+
+# --------------------------------------------------------------------------------------------------
+# the command line
+# --------------------------------------------------------------------------------------------------
+def _cli(*args: str):
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    return subprocess.run([sys.executable, "-m", "gearviz.cli", "features", *args], cwd=root, capture_output=True,
+                          text=True, timeout=120)
+
+
+def test_cli_tacho_less_and_the_accuracy_line(truth: Truth, tmp_path) -> None:
+    d = make_record(truth, "sine ±5 %", 1)
+    path = tmp_path / "rec.npz"
+    np.savez(path, t=d["record"].t, vib=d["record"].channels["vib"], tach=d["record"].channels["tach"])
+    r = _cli(str(path), "--channel", "vib", "--tach", "tach", "--out", str(tmp_path / "a.csv"))
+    assert r.returncode == 0, r.stderr
+    line = [x for x in r.stdout.splitlines() if x.startswith("angle: ")]
+    assert line and "refined from the phase of mesh harmonic" in line[0] and "% of a mesh period" in line[0]
+    r = _cli(str(path), "--channel", "vib", "--shaft-hz", f"{1.1 * truth.f0:g}", "--tacho-less",
+             "--out", str(tmp_path / "b.csv"))
+    assert r.returncode == 0, r.stderr
+    assert "order tracked by its mesh harmonics (tacho-less" in r.stdout and "angle: refined" in r.stdout
+    r = _cli(str(path), "--channel", "vib", "--tacho-less")
+    assert r.returncode == 2 and "--tacho-less" in r.stderr and "--shaft-hz" in r.stderr and "Traceback" not in r.stderr
