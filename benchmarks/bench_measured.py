@@ -1,14 +1,16 @@
 """Timing of a measured record → 114 features: 10 s at 50 kHz (500,000 samples), order-tracked.
 
-Target: ≤ 1 s (median) from the record to the features (tachometer edges and checks, PCHIP angle, order
-resampling, decomposition, 114 features). Run on demand::
+Target: ≤ 0.5 s (median) from the record to the features with the mesh-harmonic refinement on (tachometer
+edges and checks, quintic and cubic pulse maps assessed, refinement passes, band-limited resampling,
+decomposition, 114 features). Run on demand::
 
     python benchmarks/bench_measured.py [--reps 7] [--tsa]
 
 The record: a gear-like vibration (mesh harmonics, a once-per-revolution dip at one tooth, 20 dB noise) at a
 shaft speed varying ±5 % around 30 Hz, and a 1-pulse-per-revolution tachometer. It prints the median (min,
-max) of the in-memory analysis, then of reading each format (CSV, WAV, MAT, NPZ) and analysing, and the
-one-off cost of the default model study the CLI sets the record beside. Nothing is asserted.
+max) of the in-memory analysis with and without the refinement side by side, the stages, then reading each
+format (CSV, WAV, MAT, NPZ) and analysing, and the one-off cost of the default model study the CLI sets the
+record beside. Nothing is asserted.
 """
 
 from __future__ import annotations
@@ -65,19 +67,27 @@ def main() -> None:
     d = record()
     rec = Record(name="bench", fmt="npz", t=d["t"], fs=FS, channels={"vib": d["vib"], "tach": d["tach"]})
 
-    def in_memory() -> np.ndarray:
-        return record_features(analyse(rec, "vib", tach="tach", tsa=args.tsa).signals)
+    def in_memory(refine: bool = True) -> np.ndarray:
+        return record_features(analyse(rec, "vib", tach="tach", tsa=args.tsa, refine=refine).signals)
 
     a = analyse(rec, "vib", tach="tach", tsa=args.tsa)
     print(f"record: {rec.n} samples at {FS:g} Hz, {a.tracking.n_rev} revolutions at {a.tracking.speed_min:.4g}–"
           f"{a.tracking.speed_max:.4g} Hz, {a.signals.points_per_rev} points/rev, TSA {args.tsa}")
-    med, lo, hi = timed(in_memory, args.reps)
-    print(f"in memory → 114 features: median {med:.3f} s (min {lo:.3f}, max {hi:.3f}); target ≤ 1 s")
-    tr = track_pulses(rec.t, rec.channels["tach"], 1)
+    print(f"angle: {a.tracking.accuracy_text()}")
+    on = timed(in_memory, args.reps)
+    off = timed(lambda: in_memory(False), args.reps)
+    print(f"in memory → 114 features: refinement on  median {on[0]:.3f} s (min {on[1]:.3f}, max {on[2]:.3f}); "
+          f"target ≤ 0.5 s")
+    print(f"                          refinement off median {off[0]:.3f} s (min {off[1]:.3f}, max {off[2]:.3f}); "
+          f"on/off {on[0] / off[0]:.2f}")
+    tr = track_pulses(rec.t, rec.channels["tach"], 1, y=rec.channels["vib"])
     sig = order_signals(rec.channels["vib"], tr, Z1, tsa=args.tsa)
     stages = {
-        "tachometer edges, checks, PCHIP angle": lambda: track_pulses(rec.t, rec.channels["tach"], 1),
-        "order resampling + decomposition": lambda: order_signals(rec.channels["vib"], tr, Z1, tsa=args.tsa),
+        "tachometer edges and checks, pulse maps, refinement": lambda: track_pulses(rec.t, rec.channels["tach"], 1,
+                                                                                    y=rec.channels["vib"]),
+        "the same without refinement (residual measured)": lambda: track_pulses(rec.t, rec.channels["tach"], 1,
+                                                                                y=rec.channels["vib"], refine=False),
+        "decomposition (record on the grid reused)": lambda: order_signals(rec.channels["vib"], tr, Z1, tsa=args.tsa),
         "114 features": lambda: record_features(sig),
     }
     for name, fn in stages.items():

@@ -3,8 +3,9 @@
 Used by :mod:`gearviz.ordertrack` (docs/measured.md, "Accuracy of the angle"):
 
 * :class:`Upsampled` — a uniformly sampled channel between its samples, band-limited: polyphase upsampling by
-  :data:`UPSAMPLE` (``scipy.signal.resample_poly`` with a Kaiser-windowed FIR, flat within 1e-4 up to
-  :data:`PASSBAND` of the Nyquist frequency), then an interpolating cubic B-spline on the fine grid
+  :data:`UPSAMPLE` (``scipy.signal.resample_poly`` with a 129-tap Kaiser-windowed FIR, β = 8), then an
+  interpolating cubic B-spline on the fine grid. Passband, measured on unit tones: error below 6e-5 up to half
+  the Nyquist frequency, 3e-4 at 0.7, 6e-4 at :data:`PASSBAND` = 0.8 of it
   (``scipy.ndimage``). Linear or cubic interpolation of the raw samples bends the mesh harmonics of a record
   whose speed varies (the error changes from one revolution to the next, so it is not synchronous and leaks
   into RES and DIFF).
@@ -39,16 +40,16 @@ from scipy.ndimage import map_coordinates, spline_filter1d
 from scipy.signal import firwin, resample_poly
 
 __all__ = ["UPSAMPLE", "PASSBAND", "REFINE_ITERATIONS", "MIN_SNR_DB", "MIN_AMPLITUDE", "Upsampled", "AngleMap",
-           "Refinement", "pulse_map", "refine", "desynchronise", "mesh_angle"]
+           "Refinement", "Assessment", "pulse_map", "assess", "refine", "desynchronise", "mesh_angle"]
 
 #: Polyphase upsampling factor before the cubic interpolation.
 UPSAMPLE: int = 4
-#: Fraction of the Nyquist frequency passed flat (ripple < 1e-4); stop band (< −80 dB) from 1.2× Nyquist.
+#: Fraction of the Nyquist frequency passed (error ≤ 6e-5 up to 0.5, 6e-4 at 0.8); the FIR stops (< −80 dB) from 1.2×.
 PASSBAND: float = 0.8
 _FIR_HALF = 16            # FIR taps per side per phase
 _KAISER_BETA = 8.0
 #: Refinement passes (each resamples the record and corrects the angle).
-REFINE_ITERATIONS: int = 3
+REFINE_ITERATIONS: int = 2
 #: The refinement is used only if the mesh harmonic's band holds this much more power than the record's noise
 #: floor would put in it (then the phase noise is below ``sqrt(1/(2·SNR))`` = 0.07 rad)…
 MIN_SNR_DB: float = 20.0
@@ -75,6 +76,16 @@ class Upsampled:
         self.t0, self.fs, self.up = float(t0), float(fs), int(up)
         fine = resample_poly(np.asarray(y, dtype=float), up, 1, window=_fir(up), padtype="line")
         self._coef = spline_filter1d(fine, order=3, mode="mirror")
+
+    @classmethod
+    def decimated(cls, t0: float, fs: float, y: NDArray[np.float64], down: int) -> Upsampled:
+        """The channel low-passed and decimated by ``down`` (the same FIR design: flat up to :data:`PASSBAND` of
+        the new Nyquist frequency), then read as :class:`Upsampled`: what the refinement
+        needs of a record sampled far faster than its mesh harmonics, at a fraction of the cost."""
+        if down <= 1:
+            return cls(t0, fs, y)
+        low = resample_poly(np.asarray(y, dtype=float), 1, down, window=_fir(down), padtype="line")
+        return cls(t0, fs / down, low)
 
     def __call__(self, times: NDArray[np.float64]) -> NDArray[np.float64]:
         pos = (np.asarray(times, dtype=float) - self.t0) * (self.fs * self.up)
@@ -110,12 +121,27 @@ class AngleMap:
         th = np.asarray(theta, dtype=float)
         return self.base(th - self.shift(th))
 
+    def on_grid(self, m: int) -> NDArray[np.float64]:
+        """``t`` at the ``m`` angles ``span·k/m``, ``k = 0 … m−1``.
+
+        Evaluated exactly on :data:`COARSE_PER_REV` points per revolution and interpolated linearly from there
+        (``numpy.interp``, a fifth of the cost of a cubic): the map holds nothing finer than its correction's
+        ±(Z1−1)/2 orders and the pulse spline's pieces, so the error, ``h²/8`` times the time's curvature, is
+        below 4e-4 of the correction (1e-9 of a revolution's time for the speed's own course).
+        """
+        n_c = max(16, int(round(self.span / _TWO_PI * COARSE_PER_REV)))
+        th = self.span * np.arange(n_c + 1, dtype=float) / n_c
+        return np.interp(self.span * np.arange(m, dtype=float) / m, th, self(th))
+
     def corrected(self, e: NDArray[np.float64]) -> AngleMap:
         """The map after a further correction ``e`` (same grid): ``E'(θ) = e(θ) + E(θ − e(θ))``."""
         x = self.span * np.arange(e.size) / e.size
         total = e + self.shift(x - e) if self.correction is not None else e
         return AngleMap(self.base, self.span, np.asarray(total, dtype=float))
 
+
+#: Points per revolution at which :meth:`AngleMap.on_grid` evaluates the map exactly.
+COARSE_PER_REV: int = 128
 
 #: Pulses per knot of the pulse map: a knot every ``ceil(N/8)`` pulses (at most 8 per revolution).
 KNOTS_PER_REV: int = 8
@@ -170,7 +196,7 @@ def _band_phase(spec: NDArray[np.complex128], m: int, n_rev: int, order: int, ha
     """Phase (unwrapped, relative to the line) and amplitude of the band ``order ± half`` orders, and the net
     phase slip over the record [rad] (0 when none), on a coarse grid of ``L`` points over the record."""
     c, w = n_rev * order, n_rev * half
-    lng = scipy.fft.next_fast_len(max(8 * n_rev * (2 * half + 1), 64))
+    lng = scipy.fft.next_fast_len(max(4 * n_rev * (2 * half + 1), 64))
     base = np.zeros(lng, dtype=complex)
     base[: w + 1] = spec[c: c + w + 1]
     base[lng - w:] = spec[c - w: c]
@@ -291,48 +317,71 @@ def _wiener(psi: NDArray[np.float64], noise_var: float, n_rev: int, half: int) -
     return scipy.fft.irfft(p * gain, n=psi.size)
 
 
-def _measure(y_ang: NDArray[np.float64], n_rev: int, z1: int, h: int, half: int, harmonics: int) -> _Band:
-    spec = scipy.fft.rfft(y_ang)
-    return _band(spec, y_ang.size, n_rev, z1, h, half, _floor(np.abs(spec) ** 2, n_rev, z1, harmonics))
+@dataclass(frozen=True)
+class Assessment:
+    """A map's record on the angle grid and the best mesh harmonic's band there (:func:`assess`)."""
+
+    y_angle: NDArray[np.float64]
+    band: _Band | None
+    half: int
+    reason: str               # why no harmonic qualifies for the refinement ("" if one does)
+
+    @property
+    def phase_rms(self) -> float:
+        """R.m.s. non-synchronous phase of the band's harmonic [rad]; NaN when none is measurable."""
+        b = self.band
+        return math.nan if b is None or abs(b.slip) > math.pi else float(np.sqrt(np.mean(b.psi ** 2)))
+
+
+def assess(sampler: Upsampled, amap: AngleMap, n_rev: int, points_per_rev: int, z1: int, harmonics: int
+           ) -> Assessment:
+    """The record read on the grid ``span·k/M`` (``M = n_rev·P``) through ``amap``, and its best mesh harmonic."""
+    y_ang = sampler(amap.on_grid(n_rev * points_per_rev))
+    b, half, reason = _choose(scipy.fft.rfft(y_ang), y_ang.size, n_rev, z1, harmonics)
+    return Assessment(y_ang, b, half, reason)
 
 
 def refine(sampler: Upsampled, amap: AngleMap, n_rev: int, points_per_rev: int, z1: int, harmonics: int,
-           enabled: bool = True) -> tuple[AngleMap, NDArray[np.float64], Refinement]:
+           enabled: bool = True, first: Assessment | None = None,
+           adjust: Callable[[AngleMap], AngleMap] | None = None) -> tuple[AngleMap, NDArray[np.float64], Refinement]:
     """Refine ``amap`` from the phase of a mesh harmonic (module docstring); return the map, the record on the
     grid ``2π·n_rev·k/M`` (``M = n_rev·P``) at the final angle, and what was done.
 
-    Each pass resamples the record, takes the non-synchronous phase ``ψ`` of the chosen harmonic ``h``, weights
-    it against the phase noise the record's noise floor predicts (:func:`_wiener`) and moves the angle by
-    ``ψ/(Z1·h)``. With ``enabled=False`` (or when no harmonic qualifies) the map is returned unchanged; the
-    phase residual is still measured on the best harmonic when one is measurable, as the tracker's own error
-    estimate.
+    Each pass takes the non-synchronous phase ``ψ`` of the chosen harmonic ``h`` (chosen again each pass: a
+    higher one qualifies once the angle is closer), weights it against the phase noise the record's noise floor
+    predicts (:func:`_wiener`), moves the angle by ``ψ/(Z1·h)`` and resamples the record. With
+    ``enabled=False`` (or when no harmonic qualifies) the map is returned unchanged; the phase residual is still
+    measured on the best harmonic when one is measurable, as the tracker's own error estimate. ``first``: the
+    :func:`assess` of ``amap`` when already made; ``adjust``: applied to the map after the first correction
+    (:func:`desynchronise`, which changes only what repeats every revolution and so commutes with the passes).
     """
     m = n_rev * points_per_rev
-    grid = amap.span * np.arange(m) / m
-    y_ang = sampler(amap(grid))
-    b, half, reason = _choose(scipy.fft.rfft(y_ang), m, n_rev, z1, harmonics)
+    a = first if first is not None else assess(sampler, amap, n_rev, points_per_rev, z1, harmonics)
+    y_ang, b, half, reason = a.y_angle, a.band, a.half, a.reason
     if not enabled and not reason:
         reason = "not asked for"
     if b is None:
         return amap, y_ang, Refinement(False, 0, half, math.nan, math.nan, math.nan, reason)
-    first = b
+    snr_db = b.snr_db
     if not reason:
         for it in range(REFINE_ITERATIONS):
             amap = amap.corrected(_wiener(b.psi, b.noise_var, n_rev, half) / (z1 * b.harmonic))
-            y_ang = sampler(amap(grid))
+            if it == 0 and adjust is not None:
+                amap = adjust(amap)
+            y_ang = sampler(amap.on_grid(m))
             spec = scipy.fft.rfft(y_ang)
-            # the next pass may use a higher harmonic: its phase qualifies once the angle is closer
-            nxt, _, why = _choose(spec, m, n_rev, z1, harmonics) if it + 1 < REFINE_ITERATIONS else (None, 0, "x")
-            b = nxt if nxt is not None and not why else _measure(y_ang, n_rev, z1, b.harmonic, half, harmonics)
+            nxt, _, why = _choose(spec, m, n_rev, z1, harmonics) if it + 1 < REFINE_ITERATIONS else (None, 0, "-")
+            b = nxt if nxt is not None and not why else _band(spec, m, n_rev, z1, b.harmonic, half,
+                                                              _floor(np.abs(spec) ** 2, n_rev, z1, harmonics))
             if abs(b.slip) > math.pi:
                 reason = "the mesh phase slipped during the refinement"
                 break
     rms = float(np.sqrt(np.mean(b.psi ** 2))) if abs(b.slip) <= math.pi else math.nan
-    return amap, y_ang, Refinement(not reason, b.harmonic, half, first.snr_db, b.amp_min, rms, reason,
+    return amap, y_ang, Refinement(not reason, b.harmonic, half, snr_db, b.amp_min, rms, reason,
                                    math.sqrt(b.noise_var) if math.isfinite(b.noise_var) else math.nan)
 
 
-def desynchronise(amap: AngleMap, n_rev: int, pulses_per_rev: int, degree: int = 5, per_rev: int = 64,
+def desynchronise(amap: AngleMap, n_rev: int, pulses_per_rev: int, degree: int = 5, per_rev: int = 16,
                   passes: int = 2) -> AngleMap:
     """Remove from a refined map the interpolation error of the pulses that repeats every revolution.
 

@@ -25,13 +25,13 @@ Steps (``docs/measured.md`` explains the choices and measures them):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.fft
 from numpy.typing import ArrayLike, NDArray
 
-from .angle import AngleMap, Refinement, Upsampled, desynchronise, mesh_angle, pulse_map, refine
+from .angle import PASSBAND, AngleMap, Refinement, Upsampled, assess, desynchronise, mesh_angle, pulse_map, refine
 from .errors import InputError, check_range
 from .features import feature_matrix
 from .measured import Record
@@ -55,6 +55,7 @@ __all__ = ["JITTER_TOLERANCE", "MIN_REVOLUTIONS", "MIN_INTERVALS", "DEFAULT_HARM
 FS_RANGE: tuple[float, float] = (1.0, 1e9)
 #: Largest accepted magnitude of a vibration sample (any unit): the 8th-order moments of the features stay finite.
 MAX_ABS: float = 1e30
+_MAX_DOWN = 4            # largest decimation of the record for the refinement
 #: Mesh harmonics the sampling rate must resolve (with their sidebands), as the model's ``max_harmonic``.
 DEFAULT_HARMONICS: int = 5
 
@@ -195,22 +196,29 @@ def _build(t: NDArray[np.float64], maps: list[tuple[str, AngleMap]], n_rev: int,
     ref, y_ang = None, None
     if y is not None and math.isfinite(fs):
         yy = np.asarray(y, dtype=float)
-        sampler = Upsampled(t_first, fs, yy - float(yy[start:stop].mean()))
-        if len(maps) > 1:
-            rms = [refine(sampler, AngleMap(m.base, span), n_rev, points_per_rev, z1, harmonics, False)[2].phase_rms
-                   for _, m in maps]
-            name, amap = maps[int(np.nanargmin(rms))] if np.any(np.isfinite(rms)) else maps[0]
-        amap, y_ang, ref = refine(sampler, AngleMap(amap.base, span), n_rev, points_per_rev, z1, harmonics,
-                                  refine_on)
-        if ref.used and pulses_per_rev:
-            amap = desynchronise(amap, n_rev, pulses_per_rev, 5 if name.startswith("quintic") else 3)
-            y_ang = sampler(amap(span * np.arange(n_rev * points_per_rev) / (n_rev * points_per_rev)))
+        y0 = yy - float(yy[start:stop].mean())
+        # the refinement reads only the mesh bands (orders up to Z1·(harmonics + ½)): on a record decimated to
+        # keep them inside the passband at the fastest revolution, and a grid as much coarser
+        f_max = 1.0 / float(np.min(np.diff(amap(_TWO_PI * np.arange(n_rev + 1)))))
+        down = int(min(_MAX_DOWN, max(1, math.floor(PASSBAND * fs / (2.0 * f_max * (z1 * (harmonics + 0.5) + 2))))))
+        low = Upsampled.decimated(t_first, fs, y0, down)
+        p_low = scipy.fft.next_fast_len(max(8, int(math.ceil(points_per_rev / down))), real=True)
+        # the same record, so the same noise in both phases: the smaller one has the smaller tracking error
+        looks = [assess(low, AngleMap(mp.base, span), n_rev, p_low, z1, harmonics) for _, mp in maps]
+        rms = np.array([a.phase_rms for a in looks])
+        best = int(np.nanargmin(rms)) if np.any(np.isfinite(rms)) else 0
+        name, amap = maps[best]
+        degree = 5 if name.startswith("quintic") else 3
+        adjust = (lambda mp: desynchronise(mp, n_rev, pulses_per_rev, degree)) if pulses_per_rev else None
+        amap, _, ref = refine(low, AngleMap(amap.base, span), n_rev, p_low, z1, harmonics, refine_on, looks[best],
+                              adjust)
+        y_ang = Upsampled(t_first, fs, y0)(amap.on_grid(n_rev * points_per_rev))
         t0, t_end = float(amap(np.zeros(1))[0]), float(amap(np.full(1, span))[0])
         start = max(0, int(np.searchsorted(t, t0, side="right")) - 1)
         stop = max(start + 1, int(np.searchsorted(t, t_end, side="left")))
     m = n_rev * points_per_rev
     grid = span * np.arange(m + 1) / m
-    tg = amap(grid)
+    tg = np.append(amap.on_grid(m), amap(np.full(1, span)))
     tt = t[start:stop]
     slope = (grid[1] - grid[0]) / (tg[1] - tg[0])
     theta = np.where(tt < tg[0], grid[0] + (tt - tg[0]) * slope, np.interp(tt, tg, grid))
@@ -218,7 +226,8 @@ def _build(t: NDArray[np.float64], maps: list[tuple[str, AngleMap]], n_rev: int,
     return Tracking(start=start, stop=stop, t=tt, theta=theta, n_rev=n_rev, shaft_freq=n_rev / float(rev_s.sum()),
                     speed_min=float(1.0 / rev_s.max()), speed_max=float(1.0 / rev_s.min()), method=method,
                     pulses=pulses, time_of=amap, fs=fs, t_first=t_first, refinement=ref, z1=z1,
-                    y_angle=y_ang, points_per_rev=points_per_rev if y_ang is not None else 0, interpolant=name)
+                    y_angle=y_ang, points_per_rev=points_per_rev if y_ang is not None else 0, interpolant=name,
+                    source=y if y_ang is not None else None)
 
 
 def _revolutions(span_rev: float, field: str) -> int:
@@ -370,7 +379,7 @@ def order_signals(y: ArrayLike, tr: Tracking, Z1: int = 19, *, tsa: bool = False
         if tr.y_angle is not None and tr.points_per_rev == points_per_rev and tr.source is y:
             y_ang = np.array(tr.y_angle)
         else:
-            y_ang = Upsampled(tr.t_first, tr.fs, y_all - offset)(tr.time_of(angle))
+            y_ang = Upsampled(tr.t_first, tr.fs, y_all - offset)(tr.time_of.on_grid(m))
     else:
         angle, y_ang = order_resample(tr.theta, y0, tr.n_rev, points_per_rev)
     n_rev = tr.n_rev
@@ -447,8 +456,6 @@ def analyse(record: Record, channel: str, *, tach: str | None = None, pulses_per
                             points_per_rev=points_per_rev)
     else:
         tr = track_angle(record.t, record.channel(angle), record.field_of(angle))
-    if tr.y_angle is not None:
-        tr = replace(tr, source=y)
     check_sampling(tr, Z1, harmonics, sideband_orders, time_field, where)
     return Analysis(record=record, channel=channel, tracking=tr,
                     signals=order_signals(y, tr, Z1, tsa=tsa, sideband_orders=sideband_orders,
