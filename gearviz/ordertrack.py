@@ -3,12 +3,12 @@
 Steps (``docs/measured.md`` explains the choices and measures them):
 
 1. **Shaft angle.** From a tachometer: the rising edges of its pulse train (:func:`pulse_times`: a Schmitt
-   trigger at 1/3 and 2/3 of the channel's range, the edge time interpolated linearly where the signal
-   crosses half of it), checked (:func:`check_pulses`: enough pulses to check, no missing or extra pulse, no
-   interval more than :data:`JITTER_TOLERANCE` (plus ±1 sample of edge quantisation) off the mean of its
-   neighbours, no dead tachometer), pulse ``k`` at angle ``2π·k/N``, the time between pulses a not-a-knot
-   quintic spline of time against angle (:func:`gearviz.angle.pulse_map`), **refined from the phase of a mesh
-   harmonic** of the vibration when the record allows it (:func:`gearviz.angle.refine`; Bonnardot et al.,
+   trigger at 1/3 and 2/3 of the channel's range, each edge timed by its area balance), checked
+   (:func:`check_pulses`: enough pulses to check, no missing or extra pulse, no pulse more than
+   :data:`JITTER_TOLERANCE` of an interval (plus ±1 sample of edge quantisation) off the smooth course of its
+   neighbours, no dead tachometer), pulse ``k`` at angle ``2π·k/N``, the time between pulses a quintic or
+   cubic spline of time against angle (:func:`gearviz.angle.pulse_map`), **refined from the phase of a mesh
+   harmonic** of the vibration when the record allows it (:func:`gearviz.meshphase.refine`; Bonnardot et al.,
    MSSP 19 (2005) 766–785). Or, without a tachometer, from the mesh harmonic alone (:func:`track_mesh`), a
    constant shaft speed, or a stored angle channel (``gearviz simulate`` records).
 2. **Whole revolutions.** The analysis starts at the first pulse (angle 0) and keeps ``(pulses − 1) // N``
@@ -31,19 +31,24 @@ import numpy as np
 import scipy.fft
 from numpy.typing import ArrayLike, NDArray
 
-from .angle import PASSBAND, AngleMap, Refinement, Upsampled, assess, desynchronise, mesh_angle, pulse_map, refine
+from .angle import PASSBAND, AngleMap, Upsampled, desynchronise, pulse_map
 from .errors import InputError, check_range
 from .features import feature_matrix
 from .measured import Record
+from .meshphase import Refinement, assess, mesh_angle, refine
 from .pulses import (
+    FS_RANGE,
     JITTER_TOLERANCE,
+    MAX_ABS,
     MIN_INTERVALS,
     MIN_REVOLUTIONS,
     Where,
     _default_where,
     check_alive,
     check_pulses,
+    check_values,
     pulse_times,
+    time_base,
 )
 from .signals import SignalSet, decompose, order_resample
 
@@ -51,10 +56,6 @@ __all__ = ["JITTER_TOLERANCE", "MIN_REVOLUTIONS", "MIN_INTERVALS", "DEFAULT_HARM
            "Tracking", "Analysis", "pulse_times", "check_pulses", "track_pulses", "track_constant", "track_angle",
            "track_mesh", "order_signals", "record_features", "analyse"]
 
-#: Sampling rates accepted [Hz].
-FS_RANGE: tuple[float, float] = (1.0, 1e9)
-#: Largest accepted magnitude of a vibration sample (any unit): the 8th-order moments of the features stay finite.
-MAX_ABS: float = 1e30
 _MAX_DOWN = 4            # largest decimation of the record for the refinement
 #: Mesh harmonics the sampling rate must resolve (with their sidebands), as the model's ``max_harmonic``.
 DEFAULT_HARMONICS: int = 5
@@ -85,7 +86,7 @@ class Tracking:
     fs, t_first
         The uniform sampling rate [Hz] and the time of sample 0 (NaN when the times are not uniform).
     refinement
-        What the mesh-harmonic refinement did (:class:`gearviz.angle.Refinement`), ``None`` when not tried.
+        What the mesh-harmonic refinement did (:class:`gearviz.meshphase.Refinement`), ``None`` when not tried.
     z1
         The mesh order used.
     y_angle, points_per_rev
@@ -152,31 +153,6 @@ class Tracking:
         return how
 
 
-def _time_base(t: NDArray[np.float64], field: str) -> tuple[float, float]:
-    """``(fs, t_first)`` of uniformly sampled times (within 0.1 % per step), ``(NaN, NaN)`` otherwise; refuses a
-    rate outside :data:`FS_RANGE` (``field`` names the time column or the given rate)."""
-    n = t.size
-    with np.errstate(all="ignore"):
-        span = float(t[-1] - t[0])
-        fs = (n - 1) / span if span > 0 else math.inf
-    if not (math.isfinite(fs) and FS_RANGE[0] <= fs <= FS_RANGE[1]):
-        raise InputError(field, f"the sampling rate {fs:.6g} Hz is outside the allowed range [{FS_RANGE[0]:g}, "
-                                f"{FS_RANGE[1]:g}] Hz (are the times in seconds?)")
-    dt = np.diff(t)
-    if np.max(np.abs(dt - 1.0 / fs)) > 1e-3 / fs:
-        return math.nan, math.nan
-    idx = np.arange(n, dtype=float)
-    return fs, float(np.mean(t - idx / fs))
-
-
-def _check_values(y: NDArray[np.float64], field: str, where: Where) -> None:
-    big = np.flatnonzero(~(np.abs(y) <= MAX_ABS))
-    if big.size:
-        i = int(big[0])
-        raise InputError(field, f"{where(i)}: {y[i]:.4g} is outside the allowed range [{-MAX_ABS:g}, {MAX_ABS:g}] "
-                                "(rescale the channel)")
-
-
 def _build(t: NDArray[np.float64], maps: list[tuple[str, AngleMap]], n_rev: int, method: str,
            pulses: NDArray[np.float64], fs: float, t_first: float, y: NDArray[np.float64] | None, z1: int,
            harmonics: int, refine_on: bool, points_per_rev: int | None, pulses_per_rev: int = 0) -> Tracking:
@@ -184,7 +160,7 @@ def _build(t: NDArray[np.float64], maps: list[tuple[str, AngleMap]], n_rev: int,
 
     ``maps`` are candidate ``(name, map)`` pairs: with ``y`` the one whose mesh harmonic shows the smaller
     non-synchronous phase is kept (:func:`gearviz.angle.pulse_map`: quintic or cubic), then refined
-    (:func:`gearviz.angle.refine`) and, with tachometer pulses, its synchronous part between the pulses
+    (:func:`gearviz.meshphase.refine`) and, with tachometer pulses, its synchronous part between the pulses
     removed (:func:`gearviz.angle.desynchronise`)."""
     span = _TWO_PI * n_rev
     name, amap = maps[0]
@@ -254,7 +230,7 @@ def track_pulses(t: ArrayLike, tach: ArrayLike, pulses_per_rev: int = 1, field: 
         raise InputError("pulses_per_rev", f"must be a whole number in [1, 10000], got {pulses_per_rev!r}")
     n_ppr = int(pulses_per_rev)
     tt = np.asarray(t, dtype=float)
-    fs, t_first = _time_base(tt, time_field)
+    fs, t_first = time_base(tt, time_field)
     times, index = pulse_times(tt, tach, field)
     if times.size >= 2:
         check_alive(times, index, tt, field, where)
@@ -270,8 +246,8 @@ def track_pulses(t: ArrayLike, tach: ArrayLike, pulses_per_rev: int = 1, field: 
 def track_mesh(t: ArrayLike, y: ArrayLike, Z1: int, shaft_hz_guess: float, *, field: str = "shaft_hz",
                harmonics: int = DEFAULT_HARMONICS, points_per_rev: int | None = None, time_field: str = "t"
                ) -> Tracking:
-    """Tacho-less: the shaft angle from the vibration's mesh harmonics alone (:func:`gearviz.angle.mesh_angle`,
-    then :func:`gearviz.angle.refine`); ``shaft_hz_guess`` [Hz] within ±25 % of the mean speed.
+    """Tacho-less: the shaft angle from the vibration's mesh harmonics alone (:func:`gearviz.meshphase.mesh_angle`,
+    then :func:`gearviz.meshphase.refine`); ``shaft_hz_guess`` [Hz] within ±25 % of the mean speed.
 
     Angle 0 is arbitrary (where the trusted part of the band-passed record starts). Speed variations faster
     than about half a shaft order (a cycle in two revolutions) cannot be told from the gear's own once-per-
@@ -279,7 +255,7 @@ def track_mesh(t: ArrayLike, y: ArrayLike, Z1: int, shaft_hz_guess: float, *, fi
     """
     f = check_range(field, shaft_hz_guess, 0.0, 1e5, lo_open=True, unit=" Hz")
     tt = np.asarray(t, dtype=float)
-    fs, t_first = _time_base(tt, time_field)
+    fs, t_first = time_base(tt, time_field)
     if not math.isfinite(fs):
         raise InputError(time_field, "tacho-less tracking needs uniformly sampled times (steps equal within 0.1 %)")
     yy = np.asarray(y, dtype=float)
@@ -303,7 +279,7 @@ def track_constant(t: ArrayLike, shaft_hz: float, field: str = "shaft_hz", *, ti
     """
     f = check_range("shaft_hz", shaft_hz, 0.0, 1e5, lo_open=True, unit=" Hz")
     tt = np.asarray(t, dtype=float)
-    fs, t_first = _time_base(tt, time_field)
+    fs, t_first = time_base(tt, time_field)
     step = float(np.median(np.diff(tt)))
     n_rev = _revolutions(f * (float(tt[-1] - tt[0]) + step), field)
     t0 = float(tt[0])
@@ -325,11 +301,9 @@ def track_angle(t: ArrayLike, angle: ArrayLike, field: str = "angle") -> Trackin
     th0 = float(th[0])
     n_rev = _revolutions((float(th[-1]) + step - th0) / _TWO_PI, field)
     stop = int(np.searchsorted(th, th0 + _TWO_PI * n_rev * (1 - 1e-9), side="left"))
-    times = np.interp(th0 + _TWO_PI * np.arange(n_rev + 1), th, tt)
-    beyond = th0 + _TWO_PI * np.arange(n_rev + 1) > th[-1]
-    if np.any(beyond):
-        times[beyond] = tt[-1] + (th0 + _TWO_PI * np.flatnonzero(beyond) - th[-1]) * (tt[-1] - tt[-2]) / (th[-1] - th[-2])
-    rev_s = np.diff(times)
+    slope = (tt[-1] - tt[-2]) / (th[-1] - th[-2])     # past the last sample (less than a step): linearly
+    rev_s = np.diff(np.interp(th0 + _TWO_PI * np.arange(n_rev + 1), np.append(th, th[-1] + 2 * step),
+                              np.append(tt, tt[-1] + 2 * step * slope)))
     return Tracking(start=0, stop=stop, t=tt[:stop], theta=th[:stop], n_rev=n_rev, shaft_freq=n_rev / float(rev_s.sum()),
                     speed_min=float(1.0 / rev_s.max()), speed_max=float(1.0 / rev_s.min()), method="angle channel",
                     pulses=np.empty(0))
@@ -438,7 +412,7 @@ def analyse(record: Record, channel: str, *, tach: str | None = None, pulses_per
                                  "or a constant shaft speed (--shaft-hz F)")
     if tacho_less and shaft_hz is None:
         raise InputError("--tacho-less", "needs a guess of the shaft speed: give --shaft-hz F (within ±25 %)")
-    _check_values(y, record.field_of(channel), where)
+    check_values(y, record.field_of(channel), where)
     time_field = record.field_of("t") if record.time_from_file else f"{record.name}, fs"
     if tach is not None:
         tr = track_pulses(record.t, record.channel(tach), pulses_per_rev, record.field_of(tach), where, tolerance,

@@ -1,8 +1,10 @@
-"""Tachometer pulses: their rising-edge times and the checks that refuse a pulse train the tracker cannot trust
-(used by :mod:`gearviz.ordertrack`; docs/measured.md, "Order tracking")."""
+"""Tachometer pulses — their rising-edge times and the checks that refuse a pulse train the tracker cannot trust
+— and the checks of a record's time base and values (used by :mod:`gearviz.ordertrack`; docs/measured.md,
+"Order tracking")."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -12,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import InputError
 
 __all__ = ["JITTER_TOLERANCE", "MISSING_RATIO", "EXTRA_RATIO", "MIN_REVOLUTIONS", "MIN_INTERVALS", "DEAD_RATIO",
-           "pulse_times", "check_pulses", "check_alive"]
+           "FS_RANGE", "MAX_ABS", "pulse_times", "check_pulses", "check_alive", "time_base", "check_values"]
 
 #: Largest accepted deviation of a tachometer interval from the mean of its two neighbours, relative.
 JITTER_TOLERANCE: float = 0.05
@@ -29,6 +31,10 @@ MIN_INTERVALS: int = 3
 #: tachometer has stopped (not started).
 DEAD_RATIO: float = 3.0
 
+#: Sampling rates accepted [Hz].
+FS_RANGE: tuple[float, float] = (1.0, 1e9)
+#: Largest accepted magnitude of a vibration sample (any unit): the 8th-order moments of the features stay finite.
+MAX_ABS: float = 1e30
 Where = Callable[[int], str]
 
 
@@ -197,3 +203,27 @@ def check_alive(times: NDArray[np.float64], index: NDArray[np.int64], t: NDArray
                                 f"pulses start")
 
 
+def time_base(t: NDArray[np.float64], field: str) -> tuple[float, float]:
+    """``(fs, t_first)`` of uniformly sampled times (within 0.1 % per step), ``(NaN, NaN)`` otherwise; refuses a
+    rate outside :data:`FS_RANGE` (``field`` names the time column or the given rate)."""
+    n = t.size
+    with np.errstate(all="ignore"):
+        span = float(t[-1] - t[0])
+        fs = (n - 1) / span if span > 0 else math.inf
+    if not (math.isfinite(fs) and FS_RANGE[0] <= fs <= FS_RANGE[1]):
+        raise InputError(field, f"the sampling rate {fs:.6g} Hz is outside the allowed range [{FS_RANGE[0]:g}, "
+                                f"{FS_RANGE[1]:g}] Hz (are the times in seconds?)")
+    dt = np.diff(t)
+    if np.max(np.abs(dt - 1.0 / fs)) > 1e-3 / fs:
+        return math.nan, math.nan
+    idx = np.arange(n, dtype=float)
+    return fs, float(np.mean(t - idx / fs))
+
+
+def check_values(y: NDArray[np.float64], field: str, where: Where) -> None:
+    """Refuse a channel with a value beyond ±:data:`MAX_ABS` (or NaN), naming its row."""
+    big = np.flatnonzero(~(np.abs(y) <= MAX_ABS))
+    if big.size:
+        i = int(big[0])
+        raise InputError(field, f"{where(i)}: {y[i]:.4g} is outside the allowed range [{-MAX_ABS:g}, {MAX_ABS:g}] "
+                                "(rescale the channel)")
