@@ -188,13 +188,14 @@ def _build(t: NDArray[np.float64], maps: list[tuple[str, AngleMap]], n_rev: int,
         adjust = (lambda mp: desynchronise(mp, n_rev, pulses_per_rev, degree)) if pulses_per_rev else None
         amap, _, ref = refine(low, AngleMap(amap.base, span), n_rev, p_low, z1, harmonics, refine_on, looks[best],
                               adjust)
-        y_ang = Upsampled(t_first, fs, y0)(amap.on_grid(n_rev * points_per_rev))
+        on_grid = amap.on_grid(n_rev * points_per_rev)
+        y_ang = Upsampled(t_first, fs, y0)(on_grid)
         t0, t_end = float(amap(np.zeros(1))[0]), float(amap(np.full(1, span))[0])
         start = max(0, int(np.searchsorted(t, t0, side="right")) - 1)
         stop = max(start + 1, int(np.searchsorted(t, t_end, side="left")))
     m = n_rev * points_per_rev
     grid = span * np.arange(m + 1) / m
-    tg = np.append(amap.on_grid(m), amap(np.full(1, span)))
+    tg = np.append(amap.on_grid(m) if y_ang is None else on_grid, amap(np.full(1, span)))
     tt = t[start:stop]
     slope = (grid[1] - grid[0]) / (tg[1] - tg[0])
     theta = np.where(tt < tg[0], grid[0] + (tt - tg[0]) * slope, np.interp(tt, tg, grid))
