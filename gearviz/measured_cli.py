@@ -183,7 +183,7 @@ def run_features(args: argparse.Namespace, out: TextIO = sys.stdout, err: TextIO
              f"{how}; {tr.n_rev} whole revolutions at {tr.shaft_freq:.5g} Hz mean ({tr.speed_min:.5g}–"
              f"{tr.speed_max:.5g} Hz); {sig.points_per_rev} points per revolution, Z1 = {sig.Z1}"
              + (f"; time-synchronous average over {tr.n_rev} revolutions" if a.tsa else ""),
-             f"angle: {tr.accuracy_text()}",
+             f"angle: {a.accuracy}",
              "starred gear metrics (F28, F30, F32, F34, F36) normalised by "
              + (f"the reference record {ref.record.name}" if ref is not None
                 else "the record itself (no --reference): each equals its unstarred metric")]

@@ -390,6 +390,11 @@ class Analysis:
     signals: SignalSet
     tsa: bool
 
+    @property
+    def accuracy(self) -> str:
+        """What the tracking says of its own accuracy (:meth:`Tracking.accuracy_text`)."""
+        return self.tracking.accuracy_text()
+
 
 def analyse(record: Record, channel: str, *, tach: str | None = None, pulses_per_rev: int = 1,
             shaft_hz: float | None = None, angle: str | None = None, Z1: int = 19, tsa: bool = False,
