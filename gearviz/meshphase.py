@@ -229,6 +229,7 @@ def refine(sampler: Upsampled, amap: AngleMap, n_rev: int, points_per_rev: int, 
     if b is None:
         return amap, y_ang, Refinement(False, 0, half, math.nan, math.nan, math.nan, reason)
     snr_db = b.snr_db
+    start = (amap, y_ang, b)
     if not reason:
         for it in range(REFINE_ITERATIONS):
             amap = amap.corrected(_wiener(b.psi, b.noise_var, n_rev, half) / (z1 * b.harmonic))
@@ -239,8 +240,9 @@ def refine(sampler: Upsampled, amap: AngleMap, n_rev: int, points_per_rev: int, 
             nxt, _, why = _choose(spec, m, n_rev, z1, harmonics) if it + 1 < REFINE_ITERATIONS else (None, 0, "-")
             b = nxt if nxt is not None and not why else _band(spec, m, n_rev, z1, b.harmonic, half,
                                                               _floor(np.abs(spec) ** 2, n_rev, z1, harmonics))
-            if abs(b.slip) > math.pi:
+            if abs(b.slip) > math.pi:         # keep the angle as it came
                 reason = "the mesh phase slipped during the refinement"
+                amap, y_ang, b = start
                 break
     rms = float(np.sqrt(np.mean(b.psi ** 2))) if abs(b.slip) <= math.pi else math.nan
     return amap, y_ang, Refinement(not reason, b.harmonic, half, snr_db, b.amp_min, rms, reason,

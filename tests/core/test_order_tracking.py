@@ -143,6 +143,22 @@ def test_constant_speed_assumption_reports_a_large_residual(truth: Truth) -> Non
     assert varying.tracking.mesh_period_pct > 100 * steady.tracking.mesh_period_pct
 
 
+def test_noisy_record_keeps_the_pulse_angle_and_says_why(truth: Truth) -> None:
+    """White noise 10 dB above the vibration: no mesh harmonic's band stands 20 dB over the noise, so the angle stays
+    the pulse spline's (within 0.01 grid steps of the closed form at 10 ppr) and the report says which criterion
+    failed."""
+    d = make_record(truth, "sine ±5 %", 10)
+    rec = d["record"]
+    vib = rec.channels["vib"]
+    noisy = vib + math.sqrt(10.0) * vib.std() * np.random.default_rng(2).standard_normal(vib.size)
+    a = analyse(Record(name="noisy.npz", fmt="npz", t=rec.t, fs=FS, channels={"vib": noisy, "tach": rec.channels["tach"]},
+                       time_from_file=True), "vib", tach="tach", pulses_per_rev=10, points_per_rev=P)
+    r = a.tracking.refinement
+    assert not r.used and "dB over the noise (at least 20 dB needed)" in r.reason, r
+    assert "not refined" in a.accuracy
+    assert np.std(_angle_error(d, a)) < 0.01 * TWO_PI / P
+
+
 # --------------------------------------------------------------------------------------------------
 # refusals
 # --------------------------------------------------------------------------------------------------
