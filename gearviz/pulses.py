@@ -12,6 +12,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError
+from .readers.common import FS_RANGE, MAX_ABS_VALUE
 
 __all__ = ["JITTER_TOLERANCE", "MISSING_RATIO", "EXTRA_RATIO", "MIN_REVOLUTIONS", "MIN_INTERVALS", "DEAD_RATIO",
            "FS_RANGE", "MAX_ABS", "pulse_times", "check_pulses", "check_alive", "time_base", "check_values"]
@@ -31,10 +32,9 @@ MIN_INTERVALS: int = 3
 #: tachometer has stopped (not started).
 DEAD_RATIO: float = 3.0
 
-#: Sampling rates accepted [Hz].
-FS_RANGE: tuple[float, float] = (1.0, 1e9)
-#: Largest accepted magnitude of a vibration sample (any unit): the 8th-order moments of the features stay finite.
-MAX_ABS: float = 1e30
+#: Sampling rates accepted [Hz] and the largest magnitude of a sample (the 8th-order moments of the features stay
+#: finite): the readers' limits, checked again here for records built in memory.
+MAX_ABS: float = MAX_ABS_VALUE
 Where = Callable[[int], str]
 
 

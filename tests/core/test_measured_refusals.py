@@ -446,7 +446,7 @@ def test_impossible_paths(name: str) -> None:
 # --------------------------------------------------------------------------------------------------
 def _args(file: Path, **kw) -> Namespace:
     base = dict(file=str(file), channel="vib", fs=None, tach="tach", shaft_hz=None, pulses_per_rev=None, z1=19,
-                reference=None, tsa=False, out=None)
+                reference=None, tsa=False, out=None, tacho_less=False)
     return Namespace(**(base | kw))
 
 

@@ -224,7 +224,7 @@ def test_absurd_time_scales_name_the_time_column(scale: float) -> None:
     for kw in ({"tach": "tach"}, {"shaft_hz": 25.0}, {"shaft_hz": 25.0, "tacho_less": True}):
         with pytest.raises(InputError) as e:
             analyse(bad, "vib", **kw)
-        assert e.value.field == "sq.csv, column 't'" and "outside the allowed range [1, 1e+09] Hz" in str(e.value)
+        assert e.value.field == "sq.csv, column 't'" and "outside the allowed range [1, 1e+08] Hz" in str(e.value)
 
 
 @pytest.mark.parametrize("fs", [1e308, 1e-300])
@@ -234,9 +234,9 @@ def test_absurd_sampling_rates_name_fs(fs: float, tmp_path) -> None:
     path = tmp_path / "r.csv"
     np.savetxt(path, np.column_stack([rec.channels["vib"], rec.channels["tach"]]), delimiter=",", header="vib,tach",
                comments="")
-    with pytest.raises(InputError) as e:
+    with pytest.raises(InputError) as e:              # refused where the rate enters, before any tracking
         analyse(read_record(path, ["vib", "tach"], fs=fs), "vib", tach="tach")
-    assert e.value.field == "r.csv, fs" and "allowed range [1, 1e+09] Hz" in str(e.value)
+    assert e.value.field == "fs" and "allowed range [1, 1e+08] Hz" in str(e.value)
 
 
 def test_overflowing_vibration_cell_names_the_channel() -> None:
