@@ -25,15 +25,25 @@ from typing import Any
 import numpy as np
 import panel as pn
 from bokeh.models import (
+    AllIndices,
+    AllLabels,
+    Axis,
+    BasicTicker,
+    BasicTickFormatter,
+    ColorBar,
     ColumnDataSource,
     CustomJS,
     DataRange1d,
     FixedTicker,
     GlyphRenderer,
     HoverTool,
+    LinearScale,
     Model,
+    NoOverlap,
     PrintfTickFormatter,
     Range1d,
+    Selection,
+    UnionRenderers,
 )
 from bokeh.plotting import figure
 from panel.io.document import unlocked
@@ -45,7 +55,8 @@ from .text import md
 log = logging.getLogger("gearviz.ui")
 
 __all__ = ["FigureView", "changed_columns", "write_columns", "angle_range", "shared_range", "shared_data_range",
-           "follow_window", "angle_figure", "plain_figure", "hover", "padded", "set_range", "ANGLE_LABEL", "ANGLE_BORDERS"]
+           "follow_window", "angle_figure", "plain_figure", "hover", "padded", "set_range", "ANGLE_LABEL", "ANGLE_BORDERS",
+           "session_parts", "share_parts"]
 
 ANGLE_LABEL = "pinion angle (deg)"
 ANGLE_BORDERS = {"min_border_left": 80, "min_border_right": 120}
@@ -54,6 +65,62 @@ TOOLS = "xpan,xwheel_zoom,xbox_zoom,reset,save"
 
 _SHARED_RANGES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _WINDOWS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()   # state → (callback, {owner: figures})
+_PARTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_FRESH: dict[type, Model] = {}   # a new instance of each shareable class, its properties compared with
+
+
+def session_parts(state: SessionState) -> dict[str, Model]:
+    """The session's one instance of each Bokeh model that every figure, axis, renderer or source otherwise gets a
+    fresh copy of, although it holds no state of its own in the browser.
+
+    ``filter`` (a renderer view's :class:`AllIndices`), ``policy`` (a source's :class:`UnionRenderers`),
+    ``labels`` / ``overlap`` (an axis's / a colour bar's label policy), ``scale`` (a figure's :class:`LinearScale`:
+    BokehJS gives each frame its own clone), ``ticker`` and ``formatter`` (an axis's default
+    :class:`BasicTicker` and :class:`BasicTickFormatter`) and ``selection``: the :class:`Selection` of the sources of
+    a view without any selecting tool (nothing is ever selected in them). Shared, they are one model each in the
+    session's document instead of one per use: fewer models to build, walk and send with every page
+    (docs/benchmarks.md#a-lighter-first-page).
+    """
+    per = _PARTS.get(state)
+    if per is None:
+        per = _PARTS[state] = {"filter": AllIndices(), "policy": UnionRenderers(), "labels": AllLabels(),
+                               "overlap": NoOverlap(), "scale": LinearScale(), "ticker": BasicTicker(),
+                               "formatter": BasicTickFormatter(), "selection": Selection()}
+    return per
+
+
+def _untouched(model: Model, cls: type) -> bool:
+    """``model`` is exactly a ``cls`` with every property equal to a new one's (so one shared instance can stand in)."""
+    if type(model) is not cls:
+        return False
+    fresh = _FRESH.get(cls) or _FRESH.setdefault(cls, cls())
+    return all(getattr(fresh, k) == v for k, v in model.properties_with_values(include_defaults=False).items())
+
+
+def share_parts(state: SessionState, figs: Sequence[Model]) -> None:
+    """Let ``figs`` use the session's shared stateless models (:func:`session_parts`) wherever they hold an untouched
+    default copy of one: the look and the behaviour stay the same. Call it once a view's figures are built (a
+    ticker or formatter changed later must not be a shared one)."""
+    parts = session_parts(state)
+    for fig in figs:
+        for attr in ("x_scale", "y_scale"):
+            if _untouched(getattr(fig, attr, None), LinearScale):
+                setattr(fig, attr, parts["scale"])
+        for item in (*getattr(fig, "left", ()), *getattr(fig, "right", ()), *getattr(fig, "above", ()),
+                     *getattr(fig, "below", ())):
+            if not isinstance(item, Axis | ColorBar):
+                continue
+            for attr, cls, key in (("major_label_policy", AllLabels, "labels"), ("major_label_policy", NoOverlap, "overlap"),
+                                   ("ticker", BasicTicker, "ticker"), ("formatter", BasicTickFormatter, "formatter")):
+                if _untouched(getattr(item, attr, None), cls):
+                    setattr(item, attr, parts[key])
+        for r in getattr(fig, "renderers", ()):
+            if not isinstance(r, GlyphRenderer):
+                continue
+            if _untouched(r.view.filter, AllIndices):
+                r.view.filter = parts["filter"]
+            if _untouched(r.data_source.selection_policy, UnionRenderers):
+                r.data_source.selection_policy = parts["policy"]
 
 
 def shared_range(state: SessionState, key: str) -> Range1d:
@@ -201,6 +268,7 @@ class FigureView(pn.viewable.Viewer):
 
     _watch: tuple[str, ...] = ("result",)
     _derived_glyphs = True   # non-selection/muted glyphs left to the browser (False: a view whose sources are selected)
+    _selects = False         # a tool of the view selects in its sources (True: each source keeps a Selection of its own)
 
     def __init__(self, state: SessionState, **params: Any) -> None:
         super().__init__(**params)
@@ -233,7 +301,8 @@ class FigureView(pn.viewable.Viewer):
     # machinery --------------------------------------------------------------------------------------
     def source(self, name: str, columns: Sequence[str]) -> ColumnDataSource:
         """A new, empty data source ``<name>:source`` with ``columns`` (filled by :meth:`put`)."""
-        src = ColumnDataSource({c: [] for c in columns}, name=f"{name}:source")
+        shared = {} if self._selects else {"selected": session_parts(self.state)["selection"]}
+        src = ColumnDataSource({c: [] for c in columns}, name=f"{name}:source", **shared)
         self._sources[name] = src
         self._last.pop(name, None)
         return src
@@ -298,6 +367,7 @@ class FigureView(pn.viewable.Viewer):
                     figs = self._build(res)
                     if self._derived_glyphs:
                         derived_glyphs(figs)
+                    share_parts(self.state, figs)
                     self._refresh(res)
                     self._emphasise(res)
                     self._show(figs)
@@ -327,9 +397,14 @@ class FigureView(pn.viewable.Viewer):
         itself cannot show a loading spinner: it fails on the figure's style sheets)."""
         return [self._holder]
 
-    def __panel__(self) -> pn.viewable.Viewable:
+    def parts(self) -> list[pn.viewable.Viewable]:
+        """The view's controls, message and figures, for a layout to hold without a column of their own (each Panel
+        layout is one more Bokeh model on the page); from now on the view follows the state."""
         self._first_show()
-        return pn.Column(*self._controls, self._message, self._holder, sizing_mode="stretch_width")
+        return [*self._controls, self._message, self._holder]
+
+    def __panel__(self) -> pn.viewable.Viewable:
+        return pn.Column(*self.parts(), sizing_mode="stretch_width")
 
 
 def write_columns(src: ColumnDataSource, data: dict[str, Any]) -> bool:

@@ -346,15 +346,17 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
             alert.visible = False
     state.param.watch(on_error, ["error"])
     def section(key: str, view: Any, css: str) -> pn.Column:
-        return pn.Column(_help(key), view, css_classes=[css], sizing_mode="stretch_width")
+        # the view's parts straight in the section's column: no column of the view's own (one model fewer)
+        return pn.Column(_help(key), *view.parts(), css_classes=[css], sizing_mode="stretch_width")
 
     def later(make: Callable[[], Any]) -> pn.param.ParamFunction:
         """Content built the first time its tab is shown (the tabs are dynamic), not with the page."""
         return pn.param.ParamFunction(make, lazy=True, sizing_mode="stretch_width")
 
     player, top = PropagationPlayer(state, editor=pits), TopFeatures(state)
-    lesson = pn.Row(pn.Column(player, width=300), pn.Column(top, sizing_mode="stretch_width", min_width=200),
-                    sizing_mode="stretch_width", css_classes=["gv-lesson-bar"])
+    # the player's and the list's own columns, sized here (not wrapped in one more column each)
+    lesson = pn.Row(player.__panel__().clone(width=300, sizing_mode="fixed"),
+                    top.__panel__().clone(min_width=200), sizing_mode="stretch_width", css_classes=["gv-lesson-bar"])
     first = pn.Column(lesson, section("pits", pits, "gv-view-pits"), section("stiffness", stiff, "gv-view-stiffness"),
                       section("waveform", wave, "gv-view-waveform"), name="Teeth → stiffness → vibration",
                       sizing_mode="stretch_width")
@@ -386,7 +388,7 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     # docs/benchmarks.md#first-render-where-the-time-goes), and it loads no web font
     template = OfflineVanilla(
         title="gearviz — spur-gear pitting lab",
-        sidebar=[pn.Column(scenario, css_classes=["gv-view-scenario"], sizing_mode="stretch_width"), _downloads(state)],
+        sidebar=[scenario.__panel__(), _downloads(state)],
         header=[undo, redo, status_line], main=[pn.Column(alert, view_note, tabs, sizing_mode="stretch_width")],
         sidebar_width=360,
         # no busy indicator: Panel's follows the process-wide busy state, so every student's edit would send a

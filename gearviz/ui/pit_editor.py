@@ -60,6 +60,7 @@ class PitEditor(FigureView):
 
     _watch = ("result",)
     _derived_glyphs = False   # the point-draw tool selects pits: their non-selected look stays Bokeh's explicit one
+    _selects = True
 
     def __init__(self, state: SessionState, **params: Any) -> None:
         super().__init__(state, **params)
@@ -420,14 +421,13 @@ class PitEditor(FigureView):
             self._copy.value = COPY_PROMPT
             self._syncing = False
 
-    def __panel__(self) -> pn.viewable.Viewable:
+    def parts(self) -> list[pn.viewable.Viewable]:
         self._first_show()
         # a FlexBox, not a Row: it wraps on a narrow screen (a Row's minimum width is the sum of its widgets')
         controls = pn.FlexBox(self._cond_select, self._tooth_input, self._add, self._delete, self._clear, self._copy,
                               flex_wrap="wrap", align_items="flex-end", sizing_mode="stretch_width")
-        return pn.Column(controls, self._alert, self._message, self._holder,
-                         pn.FlexBox(self._table, self._info, flex_wrap="wrap", sizing_mode="stretch_width"),
-                         sizing_mode="stretch_width")
+        return [controls, self._alert, self._message, self._holder,
+                pn.FlexBox(self._table, self._info, flex_wrap="wrap", sizing_mode="stretch_width")]
 
     @property
     def table(self) -> pn.widgets.Tabulator:

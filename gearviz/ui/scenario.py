@@ -464,7 +464,7 @@ class ScenarioPanel(pn.viewable.Viewer):
             pn.Row(pn.pane.Markdown("noise scaled to", margin=(0, 10)), self._noise_ref_tip), self._noise_ref,
             pn.pane.Markdown("signal shown", margin=(0, 10)), self._signal,
             pn.pane.Markdown("### Health conditions", margin=(0, 5)), self._conditions,
-            cond_row, advanced, sizing_mode="stretch_width")
+            cond_row, advanced, sizing_mode="stretch_width", css_classes=["gv-view-scenario"])
         # where a refusal is shown: right under the field (or the row holding it)
         for n in COMMON_PAIR:
             self._field_msg.anchor(self._pair_w[n], column, self._pair_w[n])

@@ -18,7 +18,7 @@ from bokeh.plotting import figure
 
 from ..pipeline import StudyResult
 from ..ranking import FeatureScore
-from .figures import derived_glyphs, write_columns
+from .figures import derived_glyphs, share_parts, write_columns
 from .state import SessionState
 
 __all__ = ["TopFeatures", "Move", "moves", "table_data", "hover_data", "TOP_N"]
@@ -161,6 +161,7 @@ class TopFeatures:
         fig.text("x", "y", text="text", text_align="align", text_color="colour", text_font_style="weight",
                  text_baseline="middle", text_font_size="12.5px", source=self.cells)
         derived_glyphs([fig])
+        share_parts(self.state, [fig])
         fig.add_tools(HoverTool(renderers=[bands], tooltips=[("feature", "@feature"), ("rank now", "@rank"),
                                                              ("PCC now", "@pcc{+0.000}"),
                                                              ("since last edit", "@change")]))
