@@ -239,16 +239,18 @@ def angle_figure(state: SessionState, title: str, height: int, y_label: str | No
     return fig
 
 
-def derived_glyphs(figs: Sequence[Model]) -> None:
+def derived_glyphs(figs: Sequence[Model], keep: Sequence[Model] = ()) -> None:
     """Let the browser derive the non-selection and muted look of every glyph of ``figs`` (``"auto"``).
 
     ``figure.line`` & co. build both as explicit copies of the glyph: two more Bokeh models per renderer to build,
     send and walk with every page and every patch, for looks these views never show (no selection on their
-    sources; the legends hide, they do not mute). BokehJS makes the same defaults itself when one is needed.
+    sources; the legends hide, they do not mute). BokehJS makes the same defaults itself when one is needed. The
+    renderers of the sources in ``keep`` (a tool selects in them) keep Bokeh's explicit looks.
     """
+    kept = {id(s) for s in keep}
     for fig in figs:
         for r in getattr(fig, "renderers", ()):
-            if isinstance(r, GlyphRenderer):
+            if isinstance(r, GlyphRenderer) and id(r.data_source) not in kept:
                 r.nonselection_glyph = "auto"
                 r.muted_glyph = "auto"
 
@@ -267,8 +269,9 @@ class FigureView(pn.viewable.Viewer):
     """
 
     _watch: tuple[str, ...] = ("result",)
-    _derived_glyphs = True   # non-selection/muted glyphs left to the browser (False: a view whose sources are selected)
-    _selects = False         # a tool of the view selects in its sources (True: each source keeps a Selection of its own)
+    _selected: tuple[str, ...] = ()
+    """The sources in which a tool of the view selects: each keeps a Selection of its own, and its renderers Bokeh's
+    explicit non-selected and muted looks (every other glyph leaves them to the browser: :func:`derived_glyphs`)."""
 
     def __init__(self, state: SessionState, **params: Any) -> None:
         super().__init__(**params)
@@ -278,7 +281,7 @@ class FigureView(pn.viewable.Viewer):
         self._last: dict[str, tuple[Any, ...]] = {}
         self._writing = False
         self._shown = False
-        self._message = pn.pane.Alert("", alert_type="warning", visible=False, sizing_mode="stretch_width")
+        self._message = pn.pane.Alert("", alert_type="warning", sizing_mode="stretch_width")   # in _holder when shown
         self._panes: list[pn.pane.Bokeh] = []
         self._holder = pn.Column(sizing_mode="stretch_width")
         self._controls: list[pn.viewable.Viewable] = []
@@ -301,11 +304,16 @@ class FigureView(pn.viewable.Viewer):
     # machinery --------------------------------------------------------------------------------------
     def source(self, name: str, columns: Sequence[str]) -> ColumnDataSource:
         """A new, empty data source ``<name>:source`` with ``columns`` (filled by :meth:`put`)."""
-        shared = {} if self._selects else {"selected": session_parts(self.state)["selection"]}
+        shared = {} if name in self._selected else {"selected": session_parts(self.state)["selection"]}
         src = ColumnDataSource({c: [] for c in columns}, name=f"{name}:source", **shared)
         self._sources[name] = src
         self._last.pop(name, None)
         return src
+
+    def fixed(self, **columns: Any) -> ColumnDataSource:
+        """An unnamed source holding ``columns`` as they are (drawing data that never changes: zones, frames,
+        labels): as a glyph's literal data would, but on the session's shared :class:`Selection`."""
+        return ColumnDataSource(columns, selected=session_parts(self.state)["selection"])
 
     def put(self, name: str, key: tuple[Any, ...], compute: Callable[[], dict[str, Any]]) -> bool:
         """Write ``compute()`` into source ``name`` unless ``key`` equals the key of its current data.
@@ -365,8 +373,7 @@ class FigureView(pn.viewable.Viewer):
                 if key != self._key:
                     self._sources, self._last = {}, {}
                     figs = self._build(res)
-                    if self._derived_glyphs:
-                        derived_glyphs(figs)
+                    derived_glyphs(figs, keep=[self._sources[n] for n in self._selected if n in self._sources])
                     share_parts(self.state, figs)
                     self._refresh(res)
                     self._emphasise(res)
@@ -375,13 +382,21 @@ class FigureView(pn.viewable.Viewer):
                 else:
                     self._refresh(res)
                     self._emphasise(res)
-            self._message.visible = False
+            self._say(None)
         except Exception as e:  # noqa: BLE001 - a view must never put a traceback on the page
             log.exception("%s failed", type(self).__name__)
             self._key = None
-            self._message.object = (f"This view could not be drawn ({type(e).__name__}: {md(e)}); "
-                                    "the rest of the page is unaffected.")
-            self._message.visible = True
+            self._say(f"This view could not be drawn ({type(e).__name__}: {md(e)}); the rest of the page is unaffected.")
+
+    def _say(self, text: str | None) -> None:
+        """Show ``text`` above the view's figures, or no message (``None``). The message is in the page's document
+        only while it is shown: a hidden pane would still be a model of every page."""
+        kept = [o for o in self._holder.objects if o is not self._message]
+        if text is not None:
+            self._message.object = text
+            self._holder.objects = [self._message, *kept]
+        elif len(kept) != len(self._holder.objects):
+            self._holder.objects = kept
 
     def _show(self, figs: list[Model]) -> None:
         if len(figs) == len(self._panes):
@@ -401,7 +416,7 @@ class FigureView(pn.viewable.Viewer):
         """The view's controls, message and figures, for a layout to hold without a column of their own (each Panel
         layout is one more Bokeh model on the page); from now on the view follows the state."""
         self._first_show()
-        return [*self._controls, self._message, self._holder]
+        return [*self._controls, self._holder]
 
     def __panel__(self) -> pn.viewable.Viewable:
         return pn.Column(*self.parts(), sizing_mode="stretch_width")

@@ -389,7 +389,9 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     template = OfflineVanilla(
         title="gearviz — spur-gear pitting lab",
         sidebar=[scenario.__panel__(), _downloads(state)],
-        header=[undo, redo, status_line], main=[pn.Column(alert, view_note, tabs, sizing_mode="stretch_width")],
+        # the link's alerts only when there is something to say: they are never shown again once hidden
+        header=[undo, redo, status_line], main=[pn.Column(*[a for a in (alert, view_note) if a.visible], tabs,
+                                                          sizing_mode="stretch_width")],
         sidebar_width=360,
         # no busy indicator: Panel's follows the process-wide busy state, so every student's edit would send a
         # patch to every open page; the status line shows this session's own progress

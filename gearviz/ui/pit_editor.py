@@ -30,7 +30,7 @@ import numpy as np
 import panel as pn
 import param
 from bokeh import events
-from bokeh.models import BasicTicker, ColorBar, DataRange1d, LinearColorMapper, PointDrawTool, Range1d
+from bokeh.models import BasicTicker, ColorBar, DataRange1d, LabelSet, LinearColorMapper, PointDrawTool, Range1d
 from bokeh.palettes import Reds256
 
 from ..errors import InputError
@@ -59,8 +59,7 @@ class PitEditor(FigureView):
     tooth = param.Integer(default=3, bounds=(0, None), doc="Pinion tooth being edited (0-based; the page shows tooth + 1)")
 
     _watch = ("result",)
-    _derived_glyphs = False   # the point-draw tool selects pits: their non-selected look stays Bokeh's explicit one
-    _selects = True
+    _selected = ("flank",)   # the point-draw tool selects pits
 
     def __init__(self, state: SessionState, **params: Any) -> None:
         super().__init__(state, **params)
@@ -138,13 +137,13 @@ class PitEditor(FigureView):
         cmap = LinearColorMapper(palette=Reds256[::-1], low=0.0, high=STRIP_TOP)
         boxes = fig.quad("left", "right", "top", "bottom", source=src, fill_color={"field": "pitted", "transform": cmap},
                          line_color="line_color", line_width="line_width", name="strip")
-        fig.text("mid", 0.5, text="label", source=src, text_align="center", text_baseline="middle",
-                 text_font_size="8pt", text_color="ink")
+        # labels as an annotation of the same source: one model, not a renderer, its glyph and view
+        fig.add_layout(LabelSet(x="mid", y=0.5, text="label", source=src, text_align="center", text_baseline="middle",
+                                text_font_size="8pt", text_color="ink"))
         fig.add_tools(hover([boxes], [("tooth", "@tooth"), ("pits", "@pits"), ("pitted area", "@pitted{0.0} % of flank")]))
         fig.add_layout(ColorBar(color_mapper=cmap, title="% pitted", width=10, ticker=BasicTicker(desired_num_ticks=4)),
                        "right")
-        fig.yaxis.visible = False
-        fig.ygrid.visible = False
+        fig.left, fig.center = [], [g for g in fig.center if g not in fig.ygrid]   # no y axis or y grid (no models)
         fig.on_event(events.Tap, lambda ev: self._pick_at(ev.x))
         self._strip_fig = fig
         return fig
@@ -155,16 +154,21 @@ class PitEditor(FigureView):
         base, pitch, tip, L = t.base_height * 1e3, t.pitch_height * 1e3, t.tip_height * 1e3, geo.L * 1e3
         fig = plain_figure("Tooth flank", 300, "across the face width z (mm)", "height u (mm)", tools="pan,wheel_zoom,reset",
                            match_aspect=True, x_range=DataRange1d(), y_range=DataRange1d())
-        frame = fig.quad(left=[0.0, 0.0], right=[L, L], bottom=[0.0, base], top=[base, tip],
-                         fill_color=["#d9d9d9", "#fff7e6"], line_color=["#999999", "#555555"], line_width=[1.0, 1.5])
-        fig.segment(x0=[0.0] * 3, y0=[base, pitch, tip], x1=[L] * 3, y1=[base, pitch, tip], line_color="#1f77b4",
-                    line_dash="dashed", line_width=1.2)
-        fig.text(x=[L + 0.4] * 3 + [L * 0.01], y=[base, pitch, tip, base / 2],
-                 text=[f"base {base:.2f} mm", f"pitch {pitch:.2f} mm", f"tip {tip:.2f} mm",
-                       "root–base block (no pits in the model)"], text_align="left", text_baseline="middle",
-                 text_font_size="8pt", text_color="#333333")
-        room = fig.scatter(x=[-0.5, 1.25 * L], y=[-0.3, tip + 0.4], alpha=0.0)   # room for the line labels
-        fig.x_range.renderers = fig.y_range.renderers = [frame, room]
+        # root block, flank, and an invisible box that leaves room for the line labels (the ranges fit all three)
+        frame = fig.quad("left", "right", "top", "bottom", source=self.fixed(
+            left=[0.0, 0.0, -0.5], right=[L, L, 1.25 * L], bottom=[0.0, base, -0.3], top=[base, tip, tip + 0.4],
+            fill=["#d9d9d9", "#fff7e6", "#ffffff"], line=["#999999", "#555555", "#ffffff"], width=[1.0, 1.5, 0.0],
+            alpha=[1.0, 1.0, 0.0]), fill_color="fill", line_color="line", line_width="width", fill_alpha="alpha",
+            line_alpha="alpha")
+        fig.segment("x0", "y0", "x1", "y1", source=self.fixed(x0=[0.0] * 3, y0=[base, pitch, tip], x1=[L] * 3,
+                                                             y1=[base, pitch, tip]),
+                    line_color="#1f77b4", line_dash="dashed", line_width=1.2)
+        fig.add_layout(LabelSet(x="x", y="y", text="text", source=self.fixed(
+            x=[L + 0.4] * 3 + [L * 0.01], y=[base, pitch, tip, base / 2],
+            text=[f"base {base:.2f} mm", f"pitch {pitch:.2f} mm", f"tip {tip:.2f} mm",
+                  "root–base block (no pits in the model)"]), text_align="left", text_baseline="middle",
+            text_font_size="8pt", text_color="#333333"))
+        fig.x_range.renderers = fig.y_range.renderers = [frame]
         src = self.source("flank", PIT_COLUMNS)
         pits = fig.circle("z_mm", "u_mm", radius="radius_mm", source=src, fill_color="#b2182b", fill_alpha=0.55,
                           line_color="#67000d", name="flank")
@@ -426,7 +430,7 @@ class PitEditor(FigureView):
         # a FlexBox, not a Row: it wraps on a narrow screen (a Row's minimum width is the sum of its widgets')
         controls = pn.FlexBox(self._cond_select, self._tooth_input, self._add, self._delete, self._clear, self._copy,
                               flex_wrap="wrap", align_items="flex-end", sizing_mode="stretch_width")
-        return [controls, self._alert, self._message, self._holder,
+        return [controls, self._alert, self._holder,
                 pn.FlexBox(self._table, self._info, flex_wrap="wrap", sizing_mode="stretch_width")]
 
     @property

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 import panel as pn
-from bokeh.models import BasicTicker, ColorBar, FactorRange, Legend, LegendItem, LinearColorMapper
+from bokeh.models import BasicTicker, ColorBar, FactorRange, LabelSet, Legend, LegendItem, LinearColorMapper
 from bokeh.palettes import Reds256
 
 from ..pipeline import StudyResult
@@ -83,7 +83,8 @@ class StiffnessView(FigureView):
         fig = angle_figure(self.state, title, KT_HEIGHT, DKT_LABEL if diff else KT_LABEL, z=z, y_range=y_range)
         d, dbl = math.degrees(geo.mesh_angle), math.degrees(geo.double_pair_angle)
         x0 = np.arange(z) * d
-        zones = fig.vstrip(x0=x0, x1=x0 + dbl, fill_color="#9ecae1", fill_alpha=0.3, line_alpha=0, level="underlay")
+        zones = fig.vstrip("x0", "x1", source=self.fixed(x0=x0, x1=x0 + dbl), fill_color="#9ecae1", fill_alpha=0.3,
+                           line_alpha=0, level="underlay")
         bands = contact_bands(fig, self.source("contact", BAND_COLUMNS))
         value = ("ΔK", "@k_t{0.000} MN/m") if diff else ("k_t", "@k_t{0.0000} GN/m")
         items, pins, lines = [], [], []
@@ -118,13 +119,13 @@ class StiffnessView(FigureView):
         src = self.source("eq10", ("period", "row", "zvalues", "text", "ink"))
         cells = table.rect("period", "row", 1, 1, source=src, fill_color={"field": "zvalues", "transform": self._cmap},
                            line_color="white", name="eq10")
-        table.text("period", "row", text="text", text_color="ink", source=src, text_align="center",
-                   text_baseline="middle", text_font_size="8pt")
+        table.add_layout(LabelSet(x="period", y="row", text="text", text_color="ink", source=src, text_align="center",
+                                  text_baseline="middle", text_font_size="8pt"))
         table.add_tools(hover([cells], [("mesh period", "@period"), ("condition · part", "@row"),
                                         ("Eq. 10 reduction δ", "@zvalues{0.00} %")]))
         table.add_layout(ColorBar(color_mapper=self._cmap, title="δ (%)", width=12, ticker=BasicTicker()), "right")
         table.xaxis.ticker = list(range(1, z + 1))
-        table.grid.visible = False
+        table.center = [g for g in table.center if g not in table.grid]   # no grid lines (no models for them)
         return [fig, table]
 
     def _refresh(self, res: StudyResult) -> None:

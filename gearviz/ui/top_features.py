@@ -13,12 +13,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import panel as pn
-from bokeh.models import ColumnDataSource, HoverTool, Range1d
+from bokeh.models import ColumnDataSource, HoverTool, LabelSet, Range1d
 from bokeh.plotting import figure
 
 from ..pipeline import StudyResult
 from ..ranking import FeatureScore
-from .figures import derived_glyphs, share_parts, write_columns
+from .figures import derived_glyphs, session_parts, share_parts, write_columns
 from .state import SessionState
 
 __all__ = ["TopFeatures", "Move", "moves", "table_data", "hover_data", "TOP_N"]
@@ -134,8 +134,11 @@ class TopFeatures:
         self.n = n
         self._shown: StudyResult | None = state.result
         self.rows: list[Move] = moves(state.result.ranking, None, n) if state.result is not None else []
-        self.cells = ColumnDataSource(table_data(self.rows, False, n), name="top:source")
-        self.bands = ColumnDataSource(hover_data(self.rows, n), name="top:hover")
+        shared = session_parts(state)    # nothing is ever selected in the list: the session's shared selection
+        self.cells = ColumnDataSource(table_data(self.rows, False, n), name="top:source", selected=shared["selection"],
+                                      selection_policy=shared["policy"])
+        self.bands = ColumnDataSource(hover_data(self.rows, n), name="top:hover", selected=shared["selection"],
+                                      selection_policy=shared["policy"])
         state.param.watch(self._on_result, ["result"])
 
     def _on_result(self, event: Any) -> None:
@@ -158,8 +161,9 @@ class TopFeatures:
                      background_fill_alpha=0, border_fill_alpha=0, css_classes=["gv-top-features"], name="top")
         bands = fig.hbar(y="y", left=0, right=1, height=0.96, source=self.bands, fill_alpha=0,
                          line_color="#e3e8ee", line_alpha=1, hover_fill_color="#eef3f8", hover_fill_alpha=1)
-        fig.text("x", "y", text="text", text_align="align", text_color="colour", text_font_style="weight",
-                 text_baseline="middle", text_font_size="12.5px", source=self.cells)
+        fig.add_layout(LabelSet(x="x", y="y", text="text", text_align="align", text_color="colour",
+                                text_font_style="weight", text_baseline="middle", text_font_size="12.5px",
+                                source=self.cells))
         derived_glyphs([fig])
         share_parts(self.state, [fig])
         fig.add_tools(HoverTool(renderers=[bands], tooltips=[("feature", "@feature"), ("rank now", "@rank"),
