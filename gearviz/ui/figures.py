@@ -304,16 +304,19 @@ class FigureView(pn.viewable.Viewer):
     # machinery --------------------------------------------------------------------------------------
     def source(self, name: str, columns: Sequence[str]) -> ColumnDataSource:
         """A new, empty data source ``<name>:source`` with ``columns`` (filled by :meth:`put`)."""
-        shared = {} if name in self._selected else {"selected": session_parts(self.state)["selection"]}
-        src = ColumnDataSource({c: [] for c in columns}, name=f"{name}:source", **shared)
+        parts = session_parts(self.state)
+        shared = {} if name in self._selected else {"selected": parts["selection"]}
+        src = ColumnDataSource({c: [] for c in columns}, name=f"{name}:source", selection_policy=parts["policy"], **shared)
         self._sources[name] = src
         self._last.pop(name, None)
         return src
 
     def fixed(self, **columns: Any) -> ColumnDataSource:
         """An unnamed source holding ``columns`` as they are (drawing data that never changes: zones, frames,
-        labels): as a glyph's literal data would, but on the session's shared :class:`Selection`."""
-        return ColumnDataSource(columns, selected=session_parts(self.state)["selection"])
+        labels): as a glyph's literal data would, but on the session's shared :class:`Selection` and selection
+        policy."""
+        parts = session_parts(self.state)
+        return ColumnDataSource(columns, selected=parts["selection"], selection_policy=parts["policy"])
 
     def put(self, name: str, key: tuple[Any, ...], compute: Callable[[], dict[str, Any]]) -> bool:
         """Write ``compute()`` into source ``name`` unless ``key`` equals the key of its current data.

@@ -135,7 +135,20 @@ def session_state(link: str | None = None) -> SessionState:
     return state
 
 
-def _downloads(state: SessionState) -> pn.Column:
+def _downloads(state: SessionState) -> pn.Card:
+    """The "share and download" card of the sidebar: collapsed, and filled the first time it is opened (its six
+    controls and their tooltips are not models of every first page)."""
+    card = pn.Card(title="Share and download", collapsed=True, sizing_mode="stretch_width",
+                   css_classes=["gv-downloads"])
+
+    def open_card(event: Any) -> None:
+        if not event.new and not card.objects:
+            card.objects = _download_controls(state)
+    card.param.watch(open_card, "collapsed")
+    return card
+
+
+def _download_controls(state: SessionState) -> list[pn.viewable.Viewable]:
     def text(fn: Callable[[], str]) -> Callable[[], io.BytesIO]:
         def cb() -> io.BytesIO:
             try:
@@ -146,8 +159,7 @@ def _downloads(state: SessionState) -> pn.Column:
         return cb
 
     kw: dict[str, Any] = {"color": "default", "sizing_mode": "stretch_width", "embed": False}
-    return pn.Column(
-        pn.pane.Markdown("### Share and download", margin=(0, 5)),
+    return [
         pn.pane.Markdown("The page URL holds the scenario: copy it to share this what-if.",
                          styles={"font-size": "12px"}, margin=(0, 10)),
         pn.widgets.FileDownload(callback=text(lambda: state.scenario.to_json(indent=2)), filename="gearviz_scenario.json",
@@ -156,7 +168,7 @@ def _downloads(state: SessionState) -> pn.Column:
                                 label="features (CSV)", css_classes=["gv-dl-features"], **kw),
         pn.widgets.FileDownload(callback=text(lambda: ranking_csv(state.result)), filename="gearviz_ranking.csv",
                                 label="ranking (CSV)", css_classes=["gv-dl-ranking"], **kw),
-        *_report_controls(state), sizing_mode="stretch_width")
+        *_report_controls(state)]
 
 
 def _report_controls(state: SessionState) -> list[pn.viewable.Viewable]:

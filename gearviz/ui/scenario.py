@@ -19,6 +19,7 @@ from typing import Any
 
 import panel as pn
 import param
+from bokeh.models import Tooltip
 
 from ..dynamics import DynamicsConfig
 from ..errors import InputError, range_text
@@ -91,7 +92,9 @@ class ScenarioPanel(pn.viewable.Viewer):
             css_classes=["gv-noise-ref"], description="Each condition (the paper's): the noise power is each record's "
             "own variance / 10^(SNR/10). The healthy condition: the first condition's variance for all, the same "
             "absolute noise as a real sensor adds (docs/model.md §6)")
-        self._noise_ref_tip = pn.widgets.TooltipIcon(value=self._noise_ref.description, margin=(8, 0))
+        # a plain-text Tooltip: a text given as str would be rendered as Markdown into one more (HTML) model
+        self._noise_ref_tip = pn.widgets.TooltipIcon(value=Tooltip(content=self._noise_ref.description, position="right"),
+                                                     margin=(8, 0))
         self._seed = pn.widgets.TextInput(label="first seed", value=str(state.scenario.seed), width=90,
                                           description="Seeds used: first … first + n − 1 (reproducible noise)")
         self._signal = pn.widgets.RadioButtonGroup.from_param(state.param.signal, options=SIGNAL_NAMES, label="signal shown",

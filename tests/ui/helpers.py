@@ -210,6 +210,12 @@ def open_dashboard(pg, url: str) -> None:
     wait_sources(pg, ["strip:source", "eq10:source"])
 
 
+def open_downloads(pg) -> None:
+    """Open the sidebar's "Share and download" card (its controls are built when it is first opened)."""
+    pg.locator(".gv-downloads .card-header").first.click()
+    pg.locator(".gv-report-build button").first.wait_for(timeout=30_000)
+
+
 def set_input(pg, css: str, value: str) -> None:
     box = pg.locator(f"{css} input").first
     box.fill(value)

@@ -8,7 +8,16 @@ from __future__ import annotations
 import time
 
 import pytest
-from helpers import PanelServer, deep_text, new_page, no_traceback, readme_flags, set_input, wait_until
+from helpers import (
+    PanelServer,
+    deep_text,
+    new_page,
+    no_traceback,
+    open_downloads,
+    readme_flags,
+    set_input,
+    wait_until,
+)
 
 from gearviz.pipeline import Scenario
 from gearviz.ui.layout import encode_scenario
@@ -96,6 +105,7 @@ def test_a_dropped_websocket_reconnects_and_edits_go_on(flags, browser, request)
 def test_a_tab_closed_during_long_work_leaves_the_class_served(server, browser):
     ctx, pg = new_page(browser)
     open_link(pg, server.url, 0.25)
+    open_downloads(pg)
     pg.locator(".gv-report-build button").first.click()   # the studies and the report: seconds of work
     wait_until(lambda: "running the damping and noise studies" in deep_text(pg, ".gv-report-note"), 30,
                "the server to start the report")

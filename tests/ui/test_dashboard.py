@@ -27,6 +27,7 @@ from helpers import (
     figure_titles,
     no_traceback,
     open_dashboard,
+    open_downloads,
     output,
     select_tooth,
     set_input,
@@ -318,6 +319,7 @@ def test_09_downloads_hold_the_scenario_on_screen(page_factory, app_url):
     pg = page_factory()
     open_dashboard(pg, f"{app_url}?s={encode_scenario(sc)}")
     wait_until(lambda: "ζ = 0.11" in deep_text(pg, ".gv-status"), 30, "the linked scenario")
+    open_downloads(pg)
     # scenario JSON, features and ranking CSV
     assert Scenario.from_json(_download(pg, ".gv-dl-scenario")) == sc
     feats = _download(pg, ".gv-dl-features").splitlines()

@@ -1,0 +1,71 @@
+"""The weight of a session's first page, in process (no browser), counted as ``benchmarks/bench_page.py`` counts it:
+the Bokeh models of the document the server sends. Every model is built, walked and serialised for every student
+who opens the link, so the count is part of what the page does (docs/benchmarks.md#a-lighter-first-page).
+"""
+
+from __future__ import annotations
+
+import panel as pn
+import pytest
+from bokeh.document import Document
+from bokeh.models import AllIndices, ColumnDataSource, GlyphRenderer, LinearScale, UnionRenderers
+from bokeh.plotting import figure
+
+from gearviz.ui.compat import one_model_walk
+from gearviz.ui.layout import build_dashboard, session_state
+
+pytestmark = pytest.mark.ui
+
+FIRST_PAGE_MODELS = 380
+"""The most Bokeh models the default first page may hold (378 at the time of writing, 512 before the shared parts;
+the target of docs/benchmarks.md#a-lighter-first-page is 300)."""
+
+
+def _page() -> tuple[Document, object]:
+    pn.extension("tabulator", sizing_mode="stretch_width", notifications=True)   # as app.py and bench_page.py
+    doc = Document()
+    with pn.io.server.set_curdoc(doc):
+        page = build_dashboard(session_state(None))
+        with one_model_walk(doc):
+            page.template.server_doc(doc)
+    return doc, page
+
+
+def test_the_first_page_holds_at_most_its_budget_of_models():
+    doc, _ = _page()
+    assert len(doc.models) <= FIRST_PAGE_MODELS, f"{len(doc.models)} Bokeh models on the first page"
+
+
+def test_the_figures_of_a_session_share_its_stateless_parts_and_sessions_share_nothing():
+    doc_a, page_a = _page()
+    doc_b, _ = _page()
+    models = list(doc_a.models)
+    figs = [m for m in models if isinstance(m, figure)]
+    renderers = [m for m in models if isinstance(m, GlyphRenderer)]
+    assert len(figs) >= 5 and len(renderers) >= 10
+    # one AllIndices, one UnionRenderers, one LinearScale for the whole page, however many renderers and figures
+    assert len({id(r.view.filter) for r in renderers}) == 1
+    assert len([m for m in models if isinstance(m, AllIndices)]) == 1
+    assert len([m for m in models if isinstance(m, LinearScale)]) == 1
+    assert len([m for m in models if isinstance(m, UnionRenderers)]) <= 2          # + the pit table's own source
+    # the flank's pits are selected by the point-draw tool: their source keeps a selection of its own
+    flank = next(m for m in models if isinstance(m, ColumnDataSource) and m.name == "flank:source")
+    kt = next(m for m in models if isinstance(m, ColumnDataSource) and m.name == "kt:perfect:source")
+    wave = next(m for m in models if isinstance(m, ColumnDataSource) and m.name == "wave:perfect:source")
+    assert kt.selected is wave.selected and flank.selected is not kt.selected
+    # each session's document holds its own models (a Bokeh model can belong to one document only)
+    assert not {m.id for m in doc_a.models} & {m.id for m in doc_b.models}
+    assert page_a.state.result is not None
+
+
+def test_the_download_controls_are_built_when_their_card_is_first_opened():
+    doc, page = _page()
+    card = page.template.sidebar[-1]
+    assert card.collapsed and not card.objects
+    assert not [m for m in doc.models if "gv-dl-scenario" in (getattr(m, "css_classes", None) or [])]
+    card.collapsed = False
+    classes = {c for o in card.objects for c in o.css_classes or []}
+    assert {"gv-dl-scenario", "gv-dl-features", "gv-dl-ranking", "gv-report-build", "gv-report-save"} <= classes
+    n = len(card.objects)
+    card.collapsed, card.collapsed = True, False      # opened again: the same controls, not a second set
+    assert len(card.objects) == n
