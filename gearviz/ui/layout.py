@@ -64,8 +64,8 @@ HELP = {
 the same pinion-angle axis as the plots below: box *j* is the mesh period in which tooth *j* is the newest tooth
 in contact. The flank is drawn to scale (face width × height, mm); pits must stay on the involute flank, between
 the base circle and the tip, and must not overlap. Tap to add a pit, drag to move it, select + Backspace to
-delete it, or type in the table. *Why it matters:* a pit removes width and section from the tooth, so the tooth
-bends more exactly while the contact line crosses the pit.""",
+delete it, or type in the table (*pits as numbers*). *Why it matters:* a pit removes width and section from the
+tooth, so the tooth bends more exactly while the contact line crosses the pit.""",
     "stiffness": """**Mesh stiffness k_t — the cause.** Shaded: two tooth pairs share the load (stiff); white: one pair
 (soft). *Look for* the dip of a pitted condition in the periods of its pitted teeth: a pit on tooth *j* lowers
 k_t only while tooth *j* is in contact, i.e. from its entry angle for ε·360°/Z1 (the table's period *j* and

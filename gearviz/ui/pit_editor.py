@@ -9,7 +9,8 @@
   its true radius. With the point-draw tool: tap the flank to add a pit there (r = δ = 1 mm, the preset
   size; a tap outside the flank is refused, naming where pits may go), drag to move it, select it and press
   Backspace to delete it.
-* **Table** – the same pits as numbers (u, z, radius, depth in mm); edit a cell, add or delete rows.
+* **Table** – the same pits as numbers (u, z, radius, depth in mm), in a card built when first opened; edit a
+  cell, or select rows and delete them.
 
 Every edit builds a new :class:`~gearviz.pitting.PitLayout` with :meth:`~gearviz.pitting.PitLayout.with_tooth`
 and submits ``conditions=…`` once. A refused edit (overlap, outside the flank, too deep…) shows the reason
@@ -96,6 +97,11 @@ class PitEditor(FigureView):
             editors={c: {"type": "input", "verticalNavigation": "table"} for c in PIT_COLUMNS},
             formatters={c: {"type": "money", "precision": 3, "symbol": ""} for c in PIT_COLUMNS})
         self._table.on_edit(self._on_table_edit)
+        # the table and its "delete selected" in a card filled when first opened: ≈ 20 Bokeh models (columns,
+        # formatters, editors, source) fewer on every first page (docs/benchmarks.md#a-lighter-first-page)
+        self._numbers = pn.Card(title="pits as numbers (table)", collapsed=True, width=540, margin=(5, 10),
+                                css_classes=["gv-pit-numbers"])
+        self._numbers.param.watch(self._open_numbers, "collapsed")
         self._cond_select.param.watch(self._on_pick, "value")
         self._tooth_input.param.watch(self._on_pick, "value")
         self._add.on_click(self._on_add)
@@ -379,6 +385,10 @@ class PitEditor(FigureView):
             return None
         return Pit(u_mm=min(max(u, base + r), tip - r), z_mm=min(max(z, r), L - r), **NEW_PIT)
 
+    def _open_numbers(self, event: Any) -> None:
+        if not event.new and not self._numbers.objects:
+            self._numbers.objects = [self._table, self._delete]
+
     def _on_table_edit(self, event: Any) -> None:
         if self._syncing:
             return
@@ -428,10 +438,10 @@ class PitEditor(FigureView):
     def parts(self) -> list[pn.viewable.Viewable]:
         self._first_show()
         # a FlexBox, not a Row: it wraps on a narrow screen (a Row's minimum width is the sum of its widgets')
-        controls = pn.FlexBox(self._cond_select, self._tooth_input, self._add, self._delete, self._clear, self._copy,
+        controls = pn.FlexBox(self._cond_select, self._tooth_input, self._add, self._clear, self._copy,
                               flex_wrap="wrap", align_items="flex-end", sizing_mode="stretch_width")
         return [controls, self._alert, self._holder,
-                pn.FlexBox(self._table, self._info, flex_wrap="wrap", sizing_mode="stretch_width")]
+                pn.FlexBox(self._numbers, self._info, flex_wrap="wrap", sizing_mode="stretch_width")]
 
     @property
     def table(self) -> pn.widgets.Tabulator:

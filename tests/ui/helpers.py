@@ -210,6 +210,14 @@ def open_dashboard(pg, url: str) -> None:
     wait_sources(pg, ["strip:source", "eq10:source"])
 
 
+def open_pit_table(pg) -> None:
+    """Open the pit editor's "pits as numbers" card (its table is built when it is first opened)."""
+    card = pg.locator(".gv-pit-numbers").first
+    if not pg.locator(".gv-pit-table").count():
+        card.locator(".card-header").first.click()
+    pg.locator(".gv-pit-table .tabulator").first.wait_for(timeout=30_000)
+
+
 def open_downloads(pg) -> None:
     """Open the sidebar's "Share and download" card (its controls are built when it is first opened)."""
     pg.locator(".gv-downloads .card-header").first.click()

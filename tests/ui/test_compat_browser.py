@@ -11,7 +11,18 @@ import sys
 
 import pytest
 from conftest import ROOT, _free_port
-from helpers import NAMES, cds, changed, figure_titles, open_dashboard, output, select_tooth, wait_sources, wait_until
+from helpers import (
+    NAMES,
+    cds,
+    changed,
+    figure_titles,
+    open_dashboard,
+    open_pit_table,
+    output,
+    select_tooth,
+    wait_sources,
+    wait_until,
+)
 
 from gearviz.geometry import derive
 from gearviz.ui import compat
@@ -95,7 +106,8 @@ def test_the_first_tab_works_with_every_speed_up_off(upstream_server, page):
     assert start - 1e-6 <= min(angles) and max(angles) <= end + 1e-6, (min(angles), max(angles), start, end)
     for n in ("perfect", "moderate", "severe"):
         assert cds(pg, f"kt:{n}:source")["k_t"] == before[n]["k_t"], n
-    assert pg.locator(".gv-pit-table .tabulator-row").count() == 1
+    open_pit_table(pg)
+    wait_until(lambda: pg.locator(".gv-pit-table .tabulator-row").count() == 1, 20, "one row in the pit table")
     wait_until(lambda: changed(cds(pg, "wave:slight:source")["w"], wave_before), 40, "the waveform of 'slight'")
     # the waveforms one figure per condition and back
     pg.locator(".gv-wave-arrangement").get_by_text("one per condition").click()

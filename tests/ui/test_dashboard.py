@@ -28,6 +28,7 @@ from helpers import (
     no_traceback,
     open_dashboard,
     open_downloads,
+    open_pit_table,
     output,
     select_tooth,
     set_input,
@@ -152,7 +153,8 @@ def test_03_a_pit_changes_the_stiffness_only_in_its_tooths_mesh_periods(dash):
     for n in ("perfect", "moderate", "severe"):
         assert cds(pg, f"kt:{n}:source")["k_t"] == before[n]["k_t"], f"'{n}' must not change"
     assert len(cds(pg, "flank:source")["u_mm"]) == 1
-    assert pg.locator(".gv-pit-table .tabulator-row").count() == 1
+    open_pit_table(pg)
+    wait_until(lambda: pg.locator(".gv-pit-table .tabulator-row").count() == 1, 20, "one row in the pit table")
     new_eq10 = cds(pg, "eq10:source")
     rows = [(p, r) for p, r, a, b in zip(eq10["period"], eq10["row"], eq10["zvalues"], new_eq10["zvalues"], strict=True)
             if abs(a - b) > 1e-9]
@@ -170,6 +172,7 @@ def test_04_an_invalid_pit_shows_a_message_and_leaves_the_plots(dash):
     pg = dash
     kt, wave, flank = (cds(pg, "kt:slight:source"), cds(pg, "wave:slight:source"), cds(pg, "flank:source"))
     # 1) a radius that leaves the flank, typed into the table
+    open_pit_table(pg)
     cell = pg.locator(".gv-pit-table .tabulator-row").first.locator(".tabulator-cell[tabulator-field='radius_mm']")
     cell.click()
     editor = pg.locator(".gv-pit-table .tabulator-cell[tabulator-field='radius_mm'] input").first

@@ -18,7 +18,7 @@ import zlib
 
 import numpy as np
 import pytest
-from helpers import LOAD_TIMEOUT, click_tab, deep_text, open_dashboard, set_input, wait_sources, wait_until
+from helpers import LOAD_TIMEOUT, click_tab, deep_text, open_dashboard, open_pit_table, set_input, wait_sources, wait_until
 
 from gearviz.pipeline import Condition, Scenario, default_conditions
 from gearviz.ui.layout import encode_scenario
@@ -144,6 +144,7 @@ def test_sidebar_fields_and_rename(page, app_url):
 @pytest.mark.parametrize("typed", ["abc", "NaN", "", "1e999", "-", "e"])
 def test_pit_table_refuses_what_is_not_a_number(page, app_url, typed):
     open_dashboard(page, app_url + "?cond=severe&tooth=4")
+    open_pit_table(page)
     cell = page.locator(".gv-pit-table .tabulator-row").first.locator(".tabulator-cell[tabulator-field='radius_mm']")
     before = cell.inner_text().strip()
     cell.click()

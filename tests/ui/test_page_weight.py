@@ -16,8 +16,8 @@ from gearviz.ui.layout import build_dashboard, session_state
 
 pytestmark = pytest.mark.ui
 
-FIRST_PAGE_MODELS = 380
-"""The most Bokeh models the default first page may hold (378 at the time of writing, 512 before the shared parts;
+FIRST_PAGE_MODELS = 362
+"""The most Bokeh models the default first page may hold (360 at the time of writing, 512 before the shared parts;
 the target of docs/benchmarks.md#a-lighter-first-page is 300)."""
 
 
@@ -56,6 +56,20 @@ def test_the_figures_of_a_session_share_its_stateless_parts_and_sessions_share_n
     # each session's document holds its own models (a Bokeh model can belong to one document only)
     assert not {m.id for m in doc_a.models} & {m.id for m in doc_b.models}
     assert page_a.state.result is not None
+
+
+def test_the_pit_table_is_built_when_its_card_is_first_opened_and_follows_the_editor():
+    doc, page = _page()
+    pits = page.pits
+    card = pits._numbers
+    assert card.collapsed and not card.objects
+    assert not [m for m in doc.models if "gv-pit-table" in (getattr(m, "css_classes", None) or [])]
+    card.collapsed = False
+    assert card.objects == [pits.table, pits._delete]
+    severe = page.state.scenario.conditions[-1].layout.teeth[pits.tooth]
+    assert pits.condition == "severe" and len(pits.table.value) == len(severe) > 0
+    pits.tooth = 10                                      # a tooth of 'severe' without pits: the table follows
+    assert page.state.scenario.conditions[-1].layout.teeth[10] == () and len(pits.table.value) == 0
 
 
 def test_the_download_controls_are_built_when_their_card_is_first_opened():

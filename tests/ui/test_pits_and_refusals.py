@@ -9,7 +9,19 @@ change), typed letters in a number field too; labels are plain words; the ✕ bu
 from __future__ import annotations
 
 import pytest
-from helpers import cds, changed, click_tab, deep_text, no_traceback, open_dashboard, output, set_input, settle, wait_until
+from helpers import (
+    cds,
+    changed,
+    click_tab,
+    deep_text,
+    no_traceback,
+    open_dashboard,
+    open_pit_table,
+    output,
+    set_input,
+    settle,
+    wait_until,
+)
 
 from gearviz.geometry import derive
 
@@ -67,7 +79,8 @@ def test_01_a_tap_on_the_flank_adds_one_pit_where_tapped_and_off_the_flank_is_re
     assert len(f["u_mm"]) == 1, f
     assert abs(f["z_mm"][0] - z0) < 0.3 and abs(f["u_mm"][0] - u0) < 0.3, (f, z0, u0)
     assert f["radius_mm"] == [1.0] and f["depth_mm"] == [1.0]
-    assert pg.locator(".gv-pit-table .tabulator-row").count() == 1
+    open_pit_table(pg)
+    wait_until(lambda: pg.locator(".gv-pit-table .tabulator-row").count() == 1, 20, "one row in the pit table")
     assert not deep_text(pg, ".gv-pit-error").strip() or not pg.locator(".gv-pit-error").first.is_visible()
     settle(pg)
     pg.locator(".gv-view-pits").first.screenshot(path=str(output("pits_tap.png")))
@@ -101,6 +114,7 @@ def test_02_the_page_counts_teeth_and_pits_from_one(pg):
     assert "tooth 1" in options and "tooth 19" in options and "tooth 11" not in options and "tooth 0" not in options
     assert "most pitted tooth 4 " in deep_text(pg, ".gv-view-pits")   # the presets' most damaged tooth, n = 3 in the core
     # a refused pit names the condition and the 1-based tooth and pit
+    open_pit_table(pg)
     cell = pg.locator(".gv-pit-table .tabulator-row").first.locator(".tabulator-cell[tabulator-field='radius_mm']")
     msg = _refused_radius(pg, cell, "9", "pit 1:")
     assert "'slight', tooth 11, pit 1:" in msg and "tooth[" not in msg, msg
