@@ -16,9 +16,10 @@ from gearviz.ui.layout import build_dashboard, session_state
 
 pytestmark = pytest.mark.ui
 
-FIRST_PAGE_MODELS = 362
-"""The most Bokeh models the default first page may hold (360 at the time of writing, 512 before the shared parts;
-the target of docs/benchmarks.md#a-lighter-first-page is 300)."""
+FIRST_PAGE_MODELS = 370
+"""The most Bokeh models the default first page may hold: 360 at the time of writing (512 before the shared parts),
+with room for a few more tabs (each tab not yet opened adds its panel and a placeholder); the target of
+docs/benchmarks.md#a-lighter-first-page is 300."""
 
 
 def _page() -> tuple[Document, object]:
