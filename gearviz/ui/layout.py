@@ -64,8 +64,8 @@ HELP = {
 the same pinion-angle axis as the plots below: box *j* is the mesh period in which tooth *j* is the newest tooth
 in contact. The flank is drawn to scale (face width × height, mm); pits must stay on the involute flank, between
 the base circle and the tip, and must not overlap. Tap to add a pit, drag to move it, select + Backspace to
-delete it, or type in the table. *Why it matters:* a pit removes width and section from the tooth, so the tooth
-bends more exactly while the contact line crosses the pit.""",
+delete it, or type in the table (*pits as numbers*). *Why it matters:* a pit removes width and section from the
+tooth, so the tooth bends more exactly while the contact line crosses the pit.""",
     "stiffness": """**Mesh stiffness k_t — the cause.** Shaded: two tooth pairs share the load (stiff); white: one pair
 (soft). *Look for* the dip of a pitted condition in the periods of its pitted teeth: a pit on tooth *j* lowers
 k_t only while tooth *j* is in contact, i.e. from its entry angle for ε·360°/Z1 (the table's period *j* and
@@ -135,7 +135,20 @@ def session_state(link: str | None = None) -> SessionState:
     return state
 
 
-def _downloads(state: SessionState) -> pn.Column:
+def _downloads(state: SessionState) -> pn.Card:
+    """The "share and download" card of the sidebar: collapsed, and filled the first time it is opened (its six
+    controls and their tooltips are not models of every first page)."""
+    card = pn.Card(title="Share and download", collapsed=True, sizing_mode="stretch_width",
+                   css_classes=["gv-downloads"])
+
+    def open_card(event: Any) -> None:
+        if not event.new and not card.objects:
+            card.objects = _download_controls(state)
+    card.param.watch(open_card, "collapsed")
+    return card
+
+
+def _download_controls(state: SessionState) -> list[pn.viewable.Viewable]:
     def text(fn: Callable[[], str]) -> Callable[[], io.BytesIO]:
         def cb() -> io.BytesIO:
             try:
@@ -146,8 +159,7 @@ def _downloads(state: SessionState) -> pn.Column:
         return cb
 
     kw: dict[str, Any] = {"color": "default", "sizing_mode": "stretch_width", "embed": False}
-    return pn.Column(
-        pn.pane.Markdown("### Share and download", margin=(0, 5)),
+    return [
         pn.pane.Markdown("The page URL holds the scenario: copy it to share this what-if.",
                          styles={"font-size": "12px"}, margin=(0, 10)),
         pn.widgets.FileDownload(callback=text(lambda: state.scenario.to_json(indent=2)), filename="gearviz_scenario.json",
@@ -156,7 +168,7 @@ def _downloads(state: SessionState) -> pn.Column:
                                 label="features (CSV)", css_classes=["gv-dl-features"], **kw),
         pn.widgets.FileDownload(callback=text(lambda: ranking_csv(state.result)), filename="gearviz_ranking.csv",
                                 label="ranking (CSV)", css_classes=["gv-dl-ranking"], **kw),
-        *_report_controls(state), sizing_mode="stretch_width")
+        *_report_controls(state)]
 
 
 def _report_controls(state: SessionState) -> list[pn.viewable.Viewable]:
@@ -353,15 +365,17 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
             alert.visible = False
     state.param.watch(on_error, ["error"])
     def section(key: str, view: Any, css: str) -> pn.Column:
-        return pn.Column(_help(key), view, css_classes=[css], sizing_mode="stretch_width")
+        # the view's parts straight in the section's column: no column of the view's own (one model fewer)
+        return pn.Column(_help(key), *view.parts(), css_classes=[css], sizing_mode="stretch_width")
 
     def later(make: Callable[[], Any]) -> pn.param.ParamFunction:
         """Content built the first time its tab is shown (the tabs are dynamic), not with the page."""
         return pn.param.ParamFunction(make, lazy=True, sizing_mode="stretch_width")
 
     player, top = PropagationPlayer(state, editor=pits), TopFeatures(state)
-    lesson = pn.Row(pn.Column(player, width=300), pn.Column(top, sizing_mode="stretch_width", min_width=200),
-                    sizing_mode="stretch_width", css_classes=["gv-lesson-bar"])
+    # the player's and the list's own columns, sized here (not wrapped in one more column each)
+    lesson = pn.Row(player.__panel__().clone(width=300, sizing_mode="fixed"),
+                    top.__panel__().clone(min_width=200), sizing_mode="stretch_width", css_classes=["gv-lesson-bar"])
     first = pn.Column(lesson, section("pits", pits, "gv-view-pits"), section("stiffness", stiff, "gv-view-stiffness"),
                       section("waveform", wave, "gv-view-waveform"), name="Teeth → stiffness → vibration",
                       sizing_mode="stretch_width")
@@ -395,8 +409,10 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     # docs/benchmarks.md#first-render-where-the-time-goes), and it loads no web font
     template = OfflineVanilla(
         title="gearviz — spur-gear pitting lab",
-        sidebar=[pn.Column(scenario, css_classes=["gv-view-scenario"], sizing_mode="stretch_width"), _downloads(state)],
-        header=[undo, redo, status_line], main=[pn.Column(alert, view_note, tabs, sizing_mode="stretch_width")],
+        sidebar=[scenario.__panel__(), _downloads(state)],
+        # the link's alerts only when there is something to say: they are never shown again once hidden
+        header=[undo, redo, status_line], main=[pn.Column(*[a for a in (alert, view_note) if a.visible], tabs,
+                                                          sizing_mode="stretch_width")],
         sidebar_width=360,
         # no busy indicator: Panel's follows the process-wide busy state, so every student's edit would send a
         # patch to every open page; the status line shows this session's own progress

@@ -19,6 +19,7 @@ from typing import Any
 
 import panel as pn
 import param
+from bokeh.models import Tooltip
 
 from ..dynamics import DynamicsConfig
 from ..errors import InputError, range_text
@@ -92,7 +93,9 @@ class ScenarioPanel(pn.viewable.Viewer):
             css_classes=["gv-noise-ref"], description="Each condition (the paper's): the noise power is each record's "
             "own variance / 10^(SNR/10). The healthy condition: the first condition's variance for all, the same "
             "absolute noise as a real sensor adds (docs/model.md §6)")
-        self._noise_ref_tip = pn.widgets.TooltipIcon(value=self._noise_ref.description, margin=(8, 0))
+        # a plain-text Tooltip: a text given as str would be rendered as Markdown into one more (HTML) model
+        self._noise_ref_tip = pn.widgets.TooltipIcon(value=Tooltip(content=self._noise_ref.description, position="right"),
+                                                     margin=(8, 0))
         self._seed = pn.widgets.TextInput(label="first seed", value=str(state.scenario.seed), width=90,
                                           description="Seeds used: first … first + n − 1 (reproducible noise)")
         self._signal = pn.widgets.RadioButtonGroup.from_param(state.param.signal, options=SIGNAL_NAMES, label="signal shown",
@@ -465,7 +468,7 @@ class ScenarioPanel(pn.viewable.Viewer):
             pn.Row(pn.pane.Markdown("noise scaled to", margin=(0, 10)), self._noise_ref_tip), self._noise_ref,
             pn.pane.Markdown("signal shown", margin=(0, 10)), self._signal,
             pn.pane.Markdown("### Health conditions", margin=(0, 5)), self._conditions,
-            cond_row, advanced, sizing_mode="stretch_width")
+            cond_row, advanced, sizing_mode="stretch_width", css_classes=["gv-view-scenario"])
         # where a refusal is shown: right under the field (or the row holding it)
         for n in COMMON_PAIR:
             self._field_msg.anchor(self._pair_w[n], column, self._pair_w[n])
