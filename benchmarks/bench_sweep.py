@@ -22,6 +22,7 @@ import time
 
 import numpy as np
 
+from gearviz.cluster import worker_malloc
 from gearviz.features import feature_matrix
 from gearviz.sweep import Axis, single_pit_scenario, sweep
 from gearviz.sweep import run as sweep_run
@@ -74,7 +75,7 @@ def _modes(modes: list[str], records: int, seeds: int, repeat: int) -> dict[str,
                 continue
             from dask.distributed import Client, LocalCluster
 
-            stack.enter_context(sweep_run.worker_malloc())
+            stack.enter_context(worker_malloc())
             cluster = stack.enter_context(LocalCluster(n_workers=int(m[-1]), threads_per_worker=1, processes=True,
                                                        dashboard_address=None))
             clients[m] = stack.enter_context(Client(cluster))

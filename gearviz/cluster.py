@@ -17,7 +17,7 @@ from typing import Any
 
 from .errors import InputError, excerpt
 
-__all__ = ["CONNECT_TIMEOUT_S", "check_scheduler", "env_scheduler", "dask_client"]
+__all__ = ["CONNECT_TIMEOUT_S", "check_scheduler", "env_scheduler", "dask_client", "worker_malloc"]
 
 #: Seconds to wait for a Dask scheduler to answer.
 CONNECT_TIMEOUT_S = 8
@@ -39,6 +39,16 @@ def env_scheduler() -> str | None:
     return check_scheduler(os.environ.get("GEARVIZ_DASK_SCHEDULER", "").strip() or None)
 
 
+def worker_malloc() -> Any:
+    """A Dask config context in which the worker processes a ``LocalCluster`` spawns keep glibc's adaptive
+    allocator: Dask sets ``MALLOC_TRIM_THRESHOLD_=65536`` for its workers by default, which also switches off
+    glibc's dynamic mmap threshold, so every feature stack of a few MB is mapped and unmapped anew — measured
+    about twice the time per sweep task (benchmarks/bench_sweep.py; docs/deploy.md for workers started by hand)."""
+    import dask
+
+    return dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None})
+
+
 @contextmanager
 def dask_client(scheduler: str) -> Iterator[Any]:
     """A ``dask.distributed.Client`` for ``scheduler`` (``"local"``: a ``LocalCluster`` closed afterwards)."""
@@ -48,8 +58,8 @@ def dask_client(scheduler: str) -> Iterator[Any]:
     except ImportError:  # pragma: no cover - depends on the optional extra
         raise InputError("scheduler", "Dask is not installed: pip install 'gearviz[dask]'") from None
     if scheduler == "local":
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
-                Client(cluster) as client:
+        with worker_malloc(), LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                           dashboard_address=None) as cluster, Client(cluster) as client:
             yield client
         return
     try:

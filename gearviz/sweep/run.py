@@ -38,7 +38,7 @@ from .axes import Axis
 from .results import SweepResult
 from .spec import DEFAULT_BUDGET, SweepBudget, SweepSpec
 
-__all__ = ["sweep", "run_spec", "record_features", "record_tasks", "task_key", "worker_malloc", "SWEEP_STALL_S"]
+__all__ = ["sweep", "run_spec", "record_features", "record_tasks", "task_key", "SWEEP_STALL_S"]
 
 Progress = Callable[[int, int, SweepResult], None]
 
@@ -233,23 +233,13 @@ def run_spec(spec: SweepSpec, scheduler: str | None = None, progress: Progress |
     return result(cancelled=stopped)
 
 
-def worker_malloc() -> Any:
-    """A Dask config context in which the worker processes a ``LocalCluster`` spawns keep glibc's adaptive
-    allocator: Dask sets ``MALLOC_TRIM_THRESHOLD_=65536`` for its workers by default, which also switches off
-    glibc's dynamic mmap threshold, so every feature stack of a few MB is mapped and unmapped anew — measured
-    about twice the time per sweep task (benchmarks/bench_sweep.py; docs/deploy.md for workers started by hand)."""
-    import dask
-
-    return dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None})
-
-
 def _run_dask(scheduler: str, tasks: list[dict], fill: Callable[[int, dict], None],
               cancel: threading.Event | None) -> bool:
     """Submit ``tasks`` to Dask and ``fill`` each as it finishes; True if ``cancel`` stopped it."""
     from dask.distributed import as_completed
 
     keys = [task_key(t) for t in tasks]
-    with worker_malloc(), dask_client(scheduler) as client:
+    with dask_client(scheduler) as client:
         futures = client.map(record_features, tasks, key=keys, pure=True, retries=2)
         where: dict[str, list[int]] = {}
         for t, f in enumerate(futures):
