@@ -72,7 +72,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError, check_range
-from .feature_kernels import _WS, _block, _central_moments_rows, _indicators_rows
+from .feature_kernels import _WS, Column, _block, _central_moments_rows, _indicators_rows
 from .signals import SIGNAL_KEYS, SIGNAL_LABELS
 from .spectra import envelope
 
@@ -218,8 +218,11 @@ def _check_fs(fs: float) -> float:
     return check_range("fs", fs, 0.0, lo_open=True, unit=" Hz")
 
 
-def _as_batch(field: str, x: ArrayLike) -> NDArray[np.float64]:
-    """2-D float array (signals along the last axis, ≥ 3 samples, finite) from 1-D or 2-D input."""
+def _as_batch(field: str, x: ArrayLike, finite: bool = True) -> NDArray[np.float64]:
+    """2-D float array (signals along the last axis, ≥ 3 samples, finite) from 1-D or 2-D input.
+
+    ``finite=False`` leaves out the finiteness check, for a caller that makes it on its results instead.
+    """
     try:
         a = np.asarray(x, dtype=float)
     except (TypeError, ValueError):
@@ -228,7 +231,7 @@ def _as_batch(field: str, x: ArrayLike) -> NDArray[np.float64]:
         raise InputError(field, f"must be 1-D (one signal) or 2-D (one signal per row), got shape {a.shape}")
     if a.shape[-1] < 3:
         raise InputError(field, f"needs at least 3 samples, got {a.shape[-1]}")
-    if not np.all(np.isfinite(a)):
+    if finite and not np.all(np.isfinite(a)):
         raise InputError(field, "must contain finite numbers only (no NaN or inf)")
     return np.atleast_2d(a)
 
@@ -348,6 +351,20 @@ def _get(m: Mapping[str, ArrayLike], key: str, field: str) -> ArrayLike:
         raise InputError(field, f"needs the signal {key!r} (keys 'raw', 'res', 'diff', 'fsb')") from None
 
 
+def _groups(signal_sets: Sequence[Mapping[str, ArrayLike]], finite: bool) -> dict[int, list[tuple[int, int, NDArray]]]:
+    """The (condition, signal index, 1-D signal) triples of ``signal_sets`` by signal length, validated
+    (finiteness only if ``finite``); :class:`InputError` naming the first bad signal in condition, then signal order."""
+    groups: dict[int, list[tuple[int, int, NDArray]]] = {}
+    for c, cond in enumerate(signal_sets):
+        for j, key in enumerate(SIGNAL_KEYS):
+            field = f"signal_sets[{c}][{key!r}]"
+            a = _as_batch(field, _get(cond, key, f"signal_sets[{c}]"), finite)
+            if a.shape[0] != 1:
+                raise InputError(field, "must be 1-D")
+            groups.setdefault(a.shape[1], []).append((c, j, a[0]))
+    return groups
+
+
 def feature_matrix(signal_sets: Sequence[Mapping[str, ArrayLike]], fs: float, healthy_index: int = 0,
                    trim_proportion: float = TRIM_PROPORTION) -> NDArray[np.float64]:
     """All 114 features of docs/model.md §7 for several health conditions at once.
@@ -384,15 +401,14 @@ def feature_matrix(signal_sets: Sequence[Mapping[str, ArrayLike]], fs: float, he
         raise InputError("healthy_index", f"must be an integer in [0, {n_cond - 1}], got {healthy_index!r}")
     hi = int(healthy_index)
 
-    # validate, then group the (condition, signal) pairs by length: one vectorised pass per group
-    groups: dict[int, list[tuple[int, int, NDArray]]] = {}
-    for c, cond in enumerate(signal_sets):
-        for j, key in enumerate(SIGNAL_KEYS):
-            field = f"signal_sets[{c}][{key!r}]"
-            a = _as_batch(field, _get(cond, key, f"signal_sets[{c}]"))
-            if a.shape[0] != 1:
-                raise InputError(field, "must be 1-D")
-            groups.setdefault(a.shape[1], []).append((c, j, a[0]))
+    # validate, then group the (condition, signal) pairs by length: one vectorised pass per group. Finiteness is
+    # checked on each row's maximum and minimum (NaN and ±inf reach them) rather than by a pass of its own; on any
+    # bad input the signals are checked again one by one, in order, to raise what the first bad one gets.
+    try:
+        groups = _groups(signal_sets, finite=False)
+    except InputError:
+        _groups(signal_sets, finite=True)
+        raise
 
     out = np.empty((len(FEATURE_NAMES), n_cond))
     m2, m4, m6, m8 = (np.empty((4, n_cond)) for _ in range(4))  # [signal, condition]
@@ -407,6 +423,8 @@ def feature_matrix(signal_sets: Sequence[Mapping[str, ArrayLike]], fs: float, he
             high = slice(js.index(_DIFF), len(js) - js[::-1].index(_DIFF)) if _DIFF in js else slice(0, 0)
             env = slice(js.index(_FSB), len(js)) if _FSB in js else slice(0, 0)
             blk = _block(x, fs, trim, high, env)
+            if not np.isfinite(blk.ind[:, [Column.MAXIMUM, Column.MINIMUM]]).all():
+                _groups(signal_sets, finite=True)  # raises, naming the first signal that is not finite
             for r, (c, j, _) in enumerate(items):
                 out[_SIGNAL_ROWS[j], c] = blk.ind[r]
                 m2[j, c], m4[j, c] = blk.m2[r], blk.m4[r]

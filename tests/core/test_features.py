@@ -351,8 +351,22 @@ def test_feature_matrix_validation() -> None:
     with pytest.raises(InputError) as e:
         feature_matrix([conds[0], bad], FS)
     assert e.value.field == "signal_sets[1]['res']"
+    for value in (np.nan, -np.inf):  # finiteness is checked on each row's extremes: NaN and -inf must reach them
+        bad = dict(conds[1])
+        bad["fsb"] = bad["fsb"].copy()
+        bad["fsb"][-1] = value
+        with pytest.raises(InputError) as e:
+            feature_matrix([conds[0], bad], FS)
+        assert e.value.field == "signal_sets[1]['fsb']" and "finite" in e.value.message
+    # the first bad signal in order is named, whatever its fault: here a NaN before a wrong shape
+    first = dict(conds[0])
+    first["diff"] = first["diff"].copy()
+    first["diff"][0] = np.nan
     bad = dict(conds[1])
     bad["raw"] = np.ones((2, 100))
+    with pytest.raises(InputError) as e:
+        feature_matrix([first, bad], FS)
+    assert e.value.field == "signal_sets[0]['diff']"
     with pytest.raises(InputError):
         feature_matrix([bad], FS)
     with pytest.raises(InputError) as e:
