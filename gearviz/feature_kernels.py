@@ -142,19 +142,22 @@ def _envelope_from_rfft(b: NDArray, z: NDArray) -> NDArray:
                               square=_WS.get("envelope_b2", b.shape))
 
 
-def _central_moments(x: NDArray, mean: NDArray, w: NDArray, w2: NDArray, high_rows: slice
+def _central_moments(x: NDArray, mean: NDArray, w: NDArray, w2: NDArray, high_rows: slice, odd: bool = True
                      ) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray, NDArray]:
     """m2, m3, mean |x − x̄|, m4 of every row and m6, m8 of ``high_rows`` (1/N moments; the one kernel).
 
     ``w`` and ``w2`` are scratch arrays of ``x``'s shape; afterwards ``w2`` holds (x − x̄)² and ``w`` (x − x̄)⁴.
+    ``odd=False`` leaves m3 and mean |x − x̄| out (empty arrays).
     """
     n = x.shape[1]
     np.subtract(x, mean[:, None], out=w)
     np.multiply(w, w, out=w2)
     m2 = w2.mean(axis=1)
-    m3 = np.einsum("ij,ij->i", w2, w) / n
-    np.abs(w, out=w)
-    mad = w.mean(axis=1)
+    m3 = mad = np.empty(0)
+    if odd:
+        m3 = np.einsum("ij,ij->i", w2, w) / n
+        np.abs(w, out=w)
+        mad = w.mean(axis=1)
     np.multiply(w2, w2, out=w)
     m4 = w.mean(axis=1)
     m6 = np.einsum("ij,ij->i", w[high_rows], w2[high_rows]) / n
@@ -163,18 +166,19 @@ def _central_moments(x: NDArray, mean: NDArray, w: NDArray, w2: NDArray, high_ro
 
 
 def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
-           env_rows: slice = slice(0, 0)) -> _Block:
+           env_rows: slice = slice(0, 0), overwrite_x: bool = False) -> _Block:
     """F1–F26 of each row of ``x`` and the moments the gear metrics need, in one pass over the rows.
 
     ``m2``, ``m4`` are returned for every row, ``m6``, ``m8`` for ``high_rows`` (DIFF), and the envelope's
-    ``m2``, ``m4`` for ``env_rows`` (FSB). Scratch arrays come from the per-thread workspace.
+    ``m2``, ``m4`` for ``env_rows`` (FSB). Scratch arrays come from the per-thread workspace. The order statistics
+    come last: with ``overwrite_x`` the rows of ``x`` are partitioned in place rather than in a copy (afterwards
+    each row holds its values in another order).
     """
     n_rows, n = x.shape
     shape = x.shape
     out = np.empty((n_rows, len(Column)))
     w = _WS.get("w", shape)
     w2 = _WS.get("w2", shape)
-    s = _WS.get("sorted", shape)
 
     mx = x.max(axis=1)
     mn = x.min(axis=1)
@@ -185,23 +189,6 @@ def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
     out[:, Column.PEAK_TO_PEAK] = mx - mn
     np.divide(1.0, x, out=w)
     out[:, Column.HARMONIC_MEAN] = n / w.sum(axis=1)
-    # order statistics: selection of the ranks F6, F10, F11 need (no full sort)
-    lc = int(trim * n)
-    q1 = _percentile_ranks(n, 25.0)
-    q3 = _percentile_ranks(n, 75.0)
-    h = n // 2
-    ranks = {h, h - 1 if n % 2 == 0 else h, q1[0], q1[1], q3[0], q3[1]}
-    if lc:
-        ranks |= {lc, n - lc}
-    s[...] = x
-    _select(s, sorted(ranks))
-    out[:, Column.TRIMMED_MEAN] = s[:, lc:n - lc].mean(axis=1)
-    med = _median_of_selected(s)
-    out[:, Column.IQR] = _lerp(s[:, q3[0]], s[:, q3[1]], q3[2]) - _lerp(s[:, q1[0]], s[:, q1[1]], q1[2])
-    np.subtract(s, med[:, None], out=w)
-    np.abs(w, out=w)
-    _select(w, [h] if n % 2 else [h - 1, h])
-    out[:, Column.MEDIAN_ABS_DEV] = _median_of_selected(w)
     # central moments
     m2, m3, out[:, Column.MEAN_ABS_DEV], m4, m6, m8 = _central_moments(x, mean, w, w2, high_rows)
     out[:, Column.VARIANCE] = m2
@@ -250,7 +237,28 @@ def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
     # envelope moments (NB4) for the rows asked, reusing the forward transform
     e = _envelope_from_rfft(x[env_rows], z[env_rows])
     n_env = e.shape[0]
-    env_m2, _, _, env_m4, _, _ = _central_moments(e, e.mean(axis=1), w[:n_env], w2[:n_env], slice(0, 0))
+    env_m2, _, _, env_m4, _, _ = _central_moments(e, e.mean(axis=1), w[:n_env], w2[:n_env], slice(0, 0), odd=False)
+    # order statistics, last (they reorder the rows): selection of the ranks F6, F10, F11 need (no full sort)
+    lc = int(trim * n)
+    q1 = _percentile_ranks(n, 25.0)
+    q3 = _percentile_ranks(n, 75.0)
+    h = n // 2
+    ranks = {h, h - 1 if n % 2 == 0 else h, q1[0], q1[1], q3[0], q3[1]}
+    if lc:
+        ranks |= {lc, n - lc}
+    if overwrite_x:
+        s = x
+    else:
+        s = _WS.get("sorted", shape)
+        s[...] = x
+    _select(s, sorted(ranks))
+    out[:, Column.TRIMMED_MEAN] = s[:, lc:n - lc].mean(axis=1)
+    med = _median_of_selected(s)
+    out[:, Column.IQR] = _lerp(s[:, q3[0]], s[:, q3[1]], q3[2]) - _lerp(s[:, q1[0]], s[:, q1[1]], q1[2])
+    np.subtract(s, med[:, None], out=w)
+    np.abs(w, out=w)
+    _select(w, [h] if n % 2 else [h - 1, h])
+    out[:, Column.MEDIAN_ABS_DEV] = _median_of_selected(w)
     return _Block(ind=out, m2=m2, m4=m4, m6=m6, m8=m8, env_m2=env_m2, env_m4=env_m4)
 
 

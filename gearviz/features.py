@@ -422,7 +422,7 @@ def feature_matrix(signal_sets: Sequence[Mapping[str, ArrayLike]], fs: float, he
             js = [j for _, j, _ in items]
             high = slice(js.index(_DIFF), len(js) - js[::-1].index(_DIFF)) if _DIFF in js else slice(0, 0)
             env = slice(js.index(_FSB), len(js)) if _FSB in js else slice(0, 0)
-            blk = _block(x, fs, trim, high, env)
+            blk = _block(x, fs, trim, high, env, overwrite_x=True)  # x is this call's own stack
             if not np.isfinite(blk.ind[:, [Column.MAXIMUM, Column.MINIMUM]]).all():
                 _groups(signal_sets, finite=True)  # raises, naming the first signal that is not finite
             for r, (c, j, _) in enumerate(items):
