@@ -187,6 +187,7 @@ FEATURE_NAMES: tuple[str, ...] = (
 _NAME_INDEX = {name: i for i, name in enumerate(FEATURE_NAMES)}
 #: Rows of F1–F26 of each signal (index of :data:`gearviz.signals.SIGNAL_KEYS`) in :func:`feature_matrix`.
 _SIGNAL_ROWS = tuple(slice(_NAME_INDEX[f"{lab}-F1"], _NAME_INDEX[f"{lab}-F26"] + 1) for lab in _ALL4)
+_SIGNAL_START = np.array([r.start for r in _SIGNAL_ROWS])
 _RES, _DIFF, _FSB = (SIGNAL_KEYS.index(k) for k in ("res", "diff", "fsb"))
 
 
@@ -425,13 +426,11 @@ def feature_matrix(signal_sets: Sequence[Mapping[str, ArrayLike]], fs: float, he
             blk = _block(x, fs, trim, high, env, overwrite_x=True)  # x is this call's own stack
             if not np.isfinite(blk.ind[:, [Column.MAXIMUM, Column.MINIMUM]]).all():
                 _groups(signal_sets, finite=True)  # raises, naming the first signal that is not finite
-            for r, (c, j, _) in enumerate(items):
-                out[_SIGNAL_ROWS[j], c] = blk.ind[r]
-                m2[j, c], m4[j, c] = blk.m2[r], blk.m4[r]
-                if j == _DIFF:
-                    m6[j, c], m8[j, c] = blk.m6[r - high.start], blk.m8[r - high.start]
-                elif j == _FSB:
-                    e2[c], e4[c] = blk.env_m2[r - env.start], blk.env_m4[r - env.start]
+            jr, cr = np.array(js), np.array([c for c, _, _ in items])
+            out[_SIGNAL_START[jr][:, None] + np.arange(len(Column)), cr[:, None]] = blk.ind
+            m2[jr, cr], m4[jr, cr] = blk.m2, blk.m4
+            m6[_DIFF, cr[high]], m8[_DIFF, cr[high]] = blk.m6, blk.m8
+            e2[cr[env]], e4[cr[env]] = blk.env_m2, blk.env_m4
         r2, r4, d2, d4, d6, d8 = m2[_RES], m4[_RES], m2[_DIFF], m4[_DIFF], m6[_DIFF], m8[_DIFF]
         row = _NAME_INDEX
         out[row["RES-F27"]] = r4 / r2 ** 2           # NA4
