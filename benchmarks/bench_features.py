@@ -4,12 +4,15 @@ Target: ``feature_matrix`` on four conditions of ~13 000-sample signals in ≤ 1
 
     python benchmarks/bench_features.py [--reps 200]
 
-It prints the median (and min / 90th percentile) over the repetitions; nothing is asserted. Then, side by side on
-the same stacked signals (the hot path of ``feature_matrix``), the hand-written kernels against the library calls
-they stand for (a hand-written kernel stays only where it is at least 2x faster):
+It prints the median (and min / 90th percentile) over the repetitions; nothing is asserted. Then the Explore sweep's
+call (:func:`gearviz.sweep.run._features`): a stack of ``BATCH`` (10) noisy sets of the default scenario's healthy
+record led by the reference set, as median per call and per noisy set (goal ≈ 1 ms a set: 2,000 sets/s on two
+cores). Then, side by side on the same stacked signals (the hot path of ``feature_matrix``), the hand-written kernels
+against the library calls they stand for (a hand-written kernel stays only where it is at least 2x faster):
 
 * order statistics F6 (trimmed mean), F10 (median absolute deviation), F11 (IQR): rank selection vs
-  ``np.sort`` + ``np.percentile`` + ``np.median`` (and vs ``scipy.stats.trim_mean``/``median_abs_deviation``/``iqr``);
+  ``np.sort`` + ``np.percentile`` + ``np.median``, vs one ``np.partition`` with all the ranks, and vs
+  ``scipy.stats.trim_mean``/``median_abs_deviation``/``iqr``;
 * the Hilbert envelope (NB4): reusing the forward ``rfft`` with a real inverse vs ``abs(scipy.signal.hilbert)``;
 * average ranks (Spearman): the hand-written loop vs ``scipy.stats.rankdata(axis=-1)`` on 114 × 4 values.
 """
@@ -68,7 +71,33 @@ def main() -> None:
     ms = np.array(times) * 1e3
     print(f"feature_matrix {m.shape}: median {statistics.median(ms):.2f} ms, min {ms.min():.2f} ms, "
           f"p90 {np.percentile(ms, 90):.2f} ms over {args.reps} repetitions (target <= 10 ms)")
+    sweep_stack(args.reps)
     compare_kernels(sets, max(20, args.reps // 4))
+
+
+def sweep_stack(reps: int, batch: int = 10, snr_db: float = 10.0) -> None:
+    """``feature_matrix`` as the sweep calls it: the reference noisy set and ``batch`` more of the default scenario."""
+    from gearviz.pipeline import Pipeline, Scenario
+    from gearviz.signals import unit_noise, with_noise
+
+    sc = Scenario()
+    pipe = Pipeline()
+    geo, lay, dyn = sc.geometry(), sc.conditions[0].layout, sc.dynamics_params()
+    clean = pipe.signals(geo, lay, dyn, None, None, sc.n_harmonics, sc.sideband_orders)
+    theta = pipe.record(geo, lay, dyn).theta
+    sets = [with_noise(clean, unit_noise(theta, clean.n_rev, clean.Z1, seed, sc.n_harmonics, sc.sideband_orders),
+                       snr_db) for seed in range(batch + 1)]
+    fs = clean.fs
+    for _ in range(5):
+        feature_matrix(sets, fs)
+    ms = np.empty(reps)
+    for r in range(reps):
+        t0 = time.perf_counter()
+        feature_matrix(sets, fs)
+        ms[r] = 1e3 * (time.perf_counter() - t0)
+    print(f"sweep stack, {batch} noisy sets + the reference, {clean.raw.size} samples, {snr_db:g} dB: median "
+          f"{np.median(ms):.2f} ms a call (p90 {np.percentile(ms, 90):.2f} ms), {np.median(ms) / batch:.3f} ms a noisy "
+          f"set (goal ~1 ms)")
 
 
 def _median_ms(fn, reps: int) -> float:
@@ -121,6 +150,21 @@ def _order_stats_partition(x: np.ndarray, trim: float = features.TRIM_PROPORTION
     return np.stack([trimmed, mad, q3 - q1])
 
 
+def _order_stats_multi_kth(x: np.ndarray, trim: float = features.TRIM_PROPORTION) -> np.ndarray:
+    """The same from one ``np.partition`` with every rank at once (and one more for the median absolute deviation)."""
+    n = x.shape[1]
+    lc = int(trim * n)
+    q1, q3 = gf._percentile_ranks(n, 25.0), gf._percentile_ranks(n, 75.0)
+    h = n // 2
+    ranks = sorted({h, h - 1 if n % 2 == 0 else h, q1[0], q1[1], q3[0], q3[1]} | ({lc, n - lc} if lc else set()))
+    s = np.partition(x, ranks, axis=-1)
+    trimmed = s[:, lc:n - lc].mean(axis=1)
+    med = gf._median_of_selected(s)
+    iqr = gf._lerp(s[:, q3[0]], s[:, q3[1]], q3[2]) - gf._lerp(s[:, q1[0]], s[:, q1[1]], q1[2])
+    w = np.partition(np.abs(s - med[:, None]), [h] if n % 2 else [h - 1, h], axis=-1)
+    return np.stack([trimmed, gf._median_of_selected(w), iqr])
+
+
 def _order_stats_scipy(x: np.ndarray, trim: float = features.TRIM_PROPORTION) -> np.ndarray:
     from scipy import stats
 
@@ -151,7 +195,7 @@ def compare_kernels(sets: list, reps: int) -> None:
     z = np.fft.rfft(b, axis=1)
     hand = _order_stats_hand(x)
     scale = np.abs(x).max()
-    for other in (_order_stats_numpy, _order_stats_partition, _order_stats_scipy):
+    for other in (_order_stats_numpy, _order_stats_multi_kth, _order_stats_partition, _order_stats_scipy):
         assert np.allclose(hand, other(x), rtol=0, atol=1e-12 * scale), other.__name__
     assert np.allclose(envelope_from_rfft(b, z), np.abs(scipy.signal.hilbert(b, axis=1)), rtol=0, atol=1e-12 * b.max())
     v = np.random.default_rng(0).normal(size=(114, 4))
@@ -159,6 +203,7 @@ def compare_kernels(sets: list, reps: int) -> None:
     rows = [
         (f"F6/F10/F11 order statistics, 16 x {x.shape[1]}", _median_ms(lambda: _order_stats_hand(x), reps),
          _median_ms(lambda: _order_stats_numpy(x), reps), "np.sort + np.percentile + np.median"),
+        ("", None, _median_ms(lambda: _order_stats_multi_kth(x), reps), "np.partition with all ranks at once"),
         ("", None, _median_ms(lambda: _order_stats_partition(x), reps), "np.percentile + np.median + np.partition"),
         ("", None, _median_ms(lambda: _order_stats_scipy(x), reps), "scipy.stats trim_mean + median_abs_deviation + iqr"),
         (f"Hilbert envelope, 4 x {b.shape[1]} (rfft given)", _median_ms(lambda: envelope_from_rfft(b, z), reps),
