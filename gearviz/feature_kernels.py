@@ -180,13 +180,8 @@ def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
     w = _WS.get("w", shape)
     w2 = _WS.get("w2", shape)
 
-    mx = x.max(axis=1)
-    mn = x.min(axis=1)
     mean = x.mean(axis=1)
-    out[:, Column.MAXIMUM] = mx
-    out[:, Column.MINIMUM] = mn
     out[:, Column.MEAN] = mean
-    out[:, Column.PEAK_TO_PEAK] = mx - mn
     np.divide(1.0, x, out=w)
     out[:, Column.HARMONIC_MEAN] = n / w.sum(axis=1)
     # central moments
@@ -197,18 +192,13 @@ def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
     out[:, Column.KURTOSIS] = m4 / (m2 * m2)
     out[:, Column.M3] = m3
     out[:, Column.M4] = m4
-    # RMS-based factors
+    # RMS-based factors (those with the extremes after the order statistics)
     rms = np.sqrt(m2 + mean * mean)  # (1/N)Σx² = m2 + x̄², a sum of non-negative terms: no cancellation
-    absmax = np.maximum(np.abs(mx), np.abs(mn))
     np.abs(x, out=w)
     mabs = w.mean(axis=1)
     np.sqrt(w, out=w)
     msqrt = w.mean(axis=1)
-    out[:, Column.PEAK_TO_RMS] = absmax / rms
     out[:, Column.SHAPE_FACTOR] = rms / mabs
-    out[:, Column.CREST_FACTOR] = mx / rms
-    out[:, Column.CLEARANCE_FACTOR] = absmax / (msqrt * msqrt)
-    out[:, Column.IMPULSE_FACTOR] = absmax / mabs
     out[:, Column.RMS] = rms
     # F22: energy operator x(n)² − x(n−1)x(n+1), circular, then its kurtosis
     np.multiply(x, x, out=w)
@@ -238,7 +228,8 @@ def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
     e = _envelope_from_rfft(x[env_rows], z[env_rows])
     n_env = e.shape[0]
     env_m2, _, _, env_m4, _, _ = _central_moments(e, e.mean(axis=1), w[:n_env], w2[:n_env], slice(0, 0), odd=False)
-    # order statistics, last (they reorder the rows): selection of the ranks F6, F10, F11 need (no full sort)
+    # order statistics, last (they reorder the rows): selection of the ranks F6, F10, F11 need (no full sort); the
+    # extremes F1, F2 are then the max (min) of the block above (below) the highest (lowest) rank selected
     lc = int(trim * n)
     q1 = _percentile_ranks(n, 25.0)
     q3 = _percentile_ranks(n, 75.0)
@@ -252,6 +243,15 @@ def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
         s = _WS.get("sorted", shape)
         s[...] = x
     _select(s, sorted(ranks))
+    mn, mx = s[:, :min(ranks) + 1].min(axis=1), s[:, max(ranks):].max(axis=1)
+    absmax = np.maximum(np.abs(mx), np.abs(mn))
+    out[:, Column.MAXIMUM] = mx
+    out[:, Column.MINIMUM] = mn
+    out[:, Column.PEAK_TO_PEAK] = mx - mn
+    out[:, Column.PEAK_TO_RMS] = absmax / rms
+    out[:, Column.CREST_FACTOR] = mx / rms
+    out[:, Column.CLEARANCE_FACTOR] = absmax / (msqrt * msqrt)
+    out[:, Column.IMPULSE_FACTOR] = absmax / mabs
     out[:, Column.TRIMMED_MEAN] = s[:, lc:n - lc].mean(axis=1)
     med = _median_of_selected(s)
     out[:, Column.IQR] = _lerp(s[:, q3[0]], s[:, q3[1]], q3[2]) - _lerp(s[:, q1[0]], s[:, q1[1]], q1[2])

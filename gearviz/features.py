@@ -403,8 +403,9 @@ def feature_matrix(signal_sets: Sequence[Mapping[str, ArrayLike]], fs: float, he
     hi = int(healthy_index)
 
     # validate, then group the (condition, signal) pairs by length: one vectorised pass per group. Finiteness is
-    # checked on each row's maximum and minimum (NaN and ±inf reach them) rather than by a pass of its own; on any
-    # bad input the signals are checked again one by one, in order, to raise what the first bad one gets.
+    # first checked on each row's mean (a NaN or ±inf makes it non-finite) rather than by a pass of its own; on a
+    # non-finite mean (or any bad input) the signals are checked one by one, in order, which raises what the first
+    # bad one gets (a mean that overflowed on finite samples passes that check and the results stand).
     try:
         groups = _groups(signal_sets, finite=False)
     except InputError:
@@ -424,7 +425,7 @@ def feature_matrix(signal_sets: Sequence[Mapping[str, ArrayLike]], fs: float, he
             high = slice(js.index(_DIFF), len(js) - js[::-1].index(_DIFF)) if _DIFF in js else slice(0, 0)
             env = slice(js.index(_FSB), len(js)) if _FSB in js else slice(0, 0)
             blk = _block(x, fs, trim, high, env, overwrite_x=True)  # x is this call's own stack
-            if not np.isfinite(blk.ind[:, [Column.MAXIMUM, Column.MINIMUM]]).all():
+            if not np.isfinite(blk.ind[:, Column.MEAN]).all():
                 _groups(signal_sets, finite=True)  # raises, naming the first signal that is not finite
             jr, cr = np.array(js), np.array([c for c, _, _ in items])
             out[_SIGNAL_START[jr][:, None] + np.arange(len(Column)), cr[:, None]] = blk.ind
