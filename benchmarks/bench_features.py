@@ -124,8 +124,8 @@ def _order_stats_hand(x: np.ndarray, trim: float = features.TRIM_PROPORTION) -> 
     trimmed = s[:, lc:n - lc].mean(axis=1)
     med = gf._median_of_selected(s)
     iqr = gf._lerp(s[:, q3[0]], s[:, q3[1]], q3[2]) - gf._lerp(s[:, q1[0]], s[:, q1[1]], q1[2])
-    np.subtract(s, med[:, None], out=w)
-    np.abs(w, out=w)
+    np.subtract(med[:, None], s[:, :h], out=w[:, :h])
+    np.subtract(s[:, h:], med[:, None], out=w[:, h:])
     gf._select(w, [h] if n % 2 else [h - 1, h])
     return np.stack([trimmed, gf._median_of_selected(w), iqr])
 

@@ -255,8 +255,9 @@ def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
     out[:, Column.TRIMMED_MEAN] = s[:, lc:n - lc].mean(axis=1)
     med = _median_of_selected(s)
     out[:, Column.IQR] = _lerp(s[:, q3[0]], s[:, q3[1]], q3[2]) - _lerp(s[:, q1[0]], s[:, q1[1]], q1[2])
-    np.subtract(s, med[:, None], out=w)
-    np.abs(w, out=w)
+    # |x − median| without an abs pass: the rows are split at rank h, values below it are ≤ the median, above ≥
+    np.subtract(med[:, None], s[:, :h], out=w[:, :h])
+    np.subtract(s[:, h:], med[:, None], out=w[:, h:])
     _select(w, [h] if n % 2 else [h - 1, h])
     out[:, Column.MEDIAN_ABS_DEV] = _median_of_selected(w)
     return _Block(ind=out, m2=m2, m4=m4, m6=m6, m8=m8, env_m2=env_m2, env_m4=env_m4)
