@@ -358,6 +358,10 @@ def test_feature_matrix_validation() -> None:
         with pytest.raises(InputError) as e:
             feature_matrix([conds[0], bad], FS)
         assert e.value.field == "signal_sets[1]['fsb']" and "finite" in e.value.message
+    # finite samples whose mean overflows are valid input: no error, and the extremes are the samples'
+    huge = {k: np.full(50, 1.7e308) for k in ("raw", "res", "diff", "fsb")}
+    m = feature_matrix([huge], FS)
+    assert m[feature_index("RAW-F1"), 0] == 1.7e308 and m[feature_index("FSB-F2"), 0] == 1.7e308
     # the first bad signal in order is named, whatever its fault: here a NaN before a wrong shape
     first = dict(conds[0])
     first["diff"] = first["diff"].copy()
