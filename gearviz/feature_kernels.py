@@ -71,8 +71,8 @@ _WS = _Workspace()
 
 
 # Order statistics (F6, F10, F11) by rank selection rather than np.sort + np.percentile + np.median: 2.5 ms
-# against 5.2 ms (2.1x; scipy.stats trim_mean + median_abs_deviation + iqr 13.4 ms) on the 16 stacked signals of
-# four conditions (benchmarks/bench_features.py,
+# against 5.2 ms (2.1x; scipy.stats trim_mean + median_abs_deviation + iqr 13.4 ms; one np.partition with every
+# rank 3.5-4x the selection) on the 16 stacked signals of four conditions (benchmarks/bench_features.py,
 # docs/benchmarks.md#hand-written-kernels-against-library-calls). Tested against scipy.stats and np.percentile
 # (tests/core/test_features.py).
 def _lerp(a: NDArray, b: NDArray, t: float) -> NDArray:
@@ -86,8 +86,8 @@ def _select(p: NDArray, ranks: Sequence[int], lo: int = 0, hi: int | None = None
 
     Afterwards ``p[:, r]`` is the ``r``-th smallest value of the row for every ``r`` in ``ranks`` and the
     values before (after) it are not larger (smaller). Successive single-``kth`` partitions on shrinking
-    blocks, because numpy's SIMD selection serves one ``kth`` at a time (a multi-``kth`` partition or a full
-    sort costs about twice as much here).
+    blocks, because numpy's SIMD selection serves one ``kth`` at a time (a multi-``kth`` partition costs 3.5–4 times as
+    much here, a full sort 2–5 times, between runs).
     """
     hi = p.shape[1] if hi is None else hi
     if not ranks:
