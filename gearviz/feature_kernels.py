@@ -71,8 +71,8 @@ _WS = _Workspace()
 
 
 # Order statistics (F6, F10, F11) by rank selection rather than np.sort + np.percentile + np.median: 2.5 ms
-# against 5.2 ms (2.1x; scipy.stats trim_mean + median_abs_deviation + iqr 13.4 ms) on the 16 stacked signals of
-# four conditions (benchmarks/bench_features.py,
+# against 5.2 ms (2.1x; scipy.stats trim_mean + median_abs_deviation + iqr 13.4 ms; one np.partition with every
+# rank 3.5-4x the selection) on the 16 stacked signals of four conditions (benchmarks/bench_features.py,
 # docs/benchmarks.md#hand-written-kernels-against-library-calls). Tested against scipy.stats and np.percentile
 # (tests/core/test_features.py).
 def _lerp(a: NDArray, b: NDArray, t: float) -> NDArray:
@@ -86,8 +86,8 @@ def _select(p: NDArray, ranks: Sequence[int], lo: int = 0, hi: int | None = None
 
     Afterwards ``p[:, r]`` is the ``r``-th smallest value of the row for every ``r`` in ``ranks`` and the
     values before (after) it are not larger (smaller). Successive single-``kth`` partitions on shrinking
-    blocks, because numpy's SIMD selection serves one ``kth`` at a time (a multi-``kth`` partition or a full
-    sort costs about twice as much here).
+    blocks, because numpy's SIMD selection serves one ``kth`` at a time (a multi-``kth`` partition costs 3.5–4 times as
+    much here, a full sort 2–5 times, between runs).
     """
     hi = p.shape[1] if hi is None else hi
     if not ranks:
@@ -142,19 +142,22 @@ def _envelope_from_rfft(b: NDArray, z: NDArray) -> NDArray:
                               square=_WS.get("envelope_b2", b.shape))
 
 
-def _central_moments(x: NDArray, mean: NDArray, w: NDArray, w2: NDArray, high_rows: slice
+def _central_moments(x: NDArray, mean: NDArray, w: NDArray, w2: NDArray, high_rows: slice, odd: bool = True
                      ) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray, NDArray]:
     """m2, m3, mean |x − x̄|, m4 of every row and m6, m8 of ``high_rows`` (1/N moments; the one kernel).
 
     ``w`` and ``w2`` are scratch arrays of ``x``'s shape; afterwards ``w2`` holds (x − x̄)² and ``w`` (x − x̄)⁴.
+    ``odd=False`` leaves m3 and mean |x − x̄| out (empty arrays).
     """
     n = x.shape[1]
     np.subtract(x, mean[:, None], out=w)
     np.multiply(w, w, out=w2)
     m2 = w2.mean(axis=1)
-    m3 = np.einsum("ij,ij->i", w2, w) / n
-    np.abs(w, out=w)
-    mad = w.mean(axis=1)
+    m3 = mad = np.empty(0)
+    if odd:
+        m3 = np.einsum("ij,ij->i", w2, w) / n
+        np.abs(w, out=w)
+        mad = w.mean(axis=1)
     np.multiply(w2, w2, out=w)
     m4 = w.mean(axis=1)
     m6 = np.einsum("ij,ij->i", w[high_rows], w2[high_rows]) / n
@@ -163,45 +166,24 @@ def _central_moments(x: NDArray, mean: NDArray, w: NDArray, w2: NDArray, high_ro
 
 
 def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
-           env_rows: slice = slice(0, 0)) -> _Block:
+           env_rows: slice = slice(0, 0), overwrite_x: bool = False) -> _Block:
     """F1–F26 of each row of ``x`` and the moments the gear metrics need, in one pass over the rows.
 
     ``m2``, ``m4`` are returned for every row, ``m6``, ``m8`` for ``high_rows`` (DIFF), and the envelope's
-    ``m2``, ``m4`` for ``env_rows`` (FSB). Scratch arrays come from the per-thread workspace.
+    ``m2``, ``m4`` for ``env_rows`` (FSB). Scratch arrays come from the per-thread workspace. The order statistics
+    come last: with ``overwrite_x`` the rows of ``x`` are partitioned in place rather than in a copy (afterwards
+    each row holds its values in another order).
     """
     n_rows, n = x.shape
     shape = x.shape
     out = np.empty((n_rows, len(Column)))
     w = _WS.get("w", shape)
     w2 = _WS.get("w2", shape)
-    s = _WS.get("sorted", shape)
 
-    mx = x.max(axis=1)
-    mn = x.min(axis=1)
     mean = x.mean(axis=1)
-    out[:, Column.MAXIMUM] = mx
-    out[:, Column.MINIMUM] = mn
     out[:, Column.MEAN] = mean
-    out[:, Column.PEAK_TO_PEAK] = mx - mn
     np.divide(1.0, x, out=w)
     out[:, Column.HARMONIC_MEAN] = n / w.sum(axis=1)
-    # order statistics: selection of the ranks F6, F10, F11 need (no full sort)
-    lc = int(trim * n)
-    q1 = _percentile_ranks(n, 25.0)
-    q3 = _percentile_ranks(n, 75.0)
-    h = n // 2
-    ranks = {h, h - 1 if n % 2 == 0 else h, q1[0], q1[1], q3[0], q3[1]}
-    if lc:
-        ranks |= {lc, n - lc}
-    s[...] = x
-    _select(s, sorted(ranks))
-    out[:, Column.TRIMMED_MEAN] = s[:, lc:n - lc].mean(axis=1)
-    med = _median_of_selected(s)
-    out[:, Column.IQR] = _lerp(s[:, q3[0]], s[:, q3[1]], q3[2]) - _lerp(s[:, q1[0]], s[:, q1[1]], q1[2])
-    np.subtract(s, med[:, None], out=w)
-    np.abs(w, out=w)
-    _select(w, [h] if n % 2 else [h - 1, h])
-    out[:, Column.MEDIAN_ABS_DEV] = _median_of_selected(w)
     # central moments
     m2, m3, out[:, Column.MEAN_ABS_DEV], m4, m6, m8 = _central_moments(x, mean, w, w2, high_rows)
     out[:, Column.VARIANCE] = m2
@@ -210,18 +192,13 @@ def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
     out[:, Column.KURTOSIS] = m4 / (m2 * m2)
     out[:, Column.M3] = m3
     out[:, Column.M4] = m4
-    # RMS-based factors
+    # RMS-based factors (those with the extremes after the order statistics)
     rms = np.sqrt(m2 + mean * mean)  # (1/N)Σx² = m2 + x̄², a sum of non-negative terms: no cancellation
-    absmax = np.maximum(np.abs(mx), np.abs(mn))
     np.abs(x, out=w)
     mabs = w.mean(axis=1)
     np.sqrt(w, out=w)
     msqrt = w.mean(axis=1)
-    out[:, Column.PEAK_TO_RMS] = absmax / rms
     out[:, Column.SHAPE_FACTOR] = rms / mabs
-    out[:, Column.CREST_FACTOR] = mx / rms
-    out[:, Column.CLEARANCE_FACTOR] = absmax / (msqrt * msqrt)
-    out[:, Column.IMPULSE_FACTOR] = absmax / mabs
     out[:, Column.RMS] = rms
     # F22: energy operator x(n)² − x(n−1)x(n+1), circular, then its kurtosis
     np.multiply(x, x, out=w)
@@ -250,7 +227,39 @@ def _block(x: NDArray, fs: float, trim: float, high_rows: slice = slice(0, 0),
     # envelope moments (NB4) for the rows asked, reusing the forward transform
     e = _envelope_from_rfft(x[env_rows], z[env_rows])
     n_env = e.shape[0]
-    env_m2, _, _, env_m4, _, _ = _central_moments(e, e.mean(axis=1), w[:n_env], w2[:n_env], slice(0, 0))
+    env_m2, _, _, env_m4, _, _ = _central_moments(e, e.mean(axis=1), w[:n_env], w2[:n_env], slice(0, 0), odd=False)
+    # order statistics, last (they reorder the rows): selection of the ranks F6, F10, F11 need (no full sort); the
+    # extremes F1, F2 are then the max (min) of the block above (below) the highest (lowest) rank selected
+    lc = int(trim * n)
+    q1 = _percentile_ranks(n, 25.0)
+    q3 = _percentile_ranks(n, 75.0)
+    h = n // 2
+    ranks = {h, h - 1 if n % 2 == 0 else h, q1[0], q1[1], q3[0], q3[1]}
+    if lc:
+        ranks |= {lc, n - lc}
+    if overwrite_x:
+        s = x
+    else:
+        s = _WS.get("sorted", shape)
+        s[...] = x
+    _select(s, sorted(ranks))
+    mn, mx = s[:, :min(ranks) + 1].min(axis=1), s[:, max(ranks):].max(axis=1)
+    absmax = np.maximum(np.abs(mx), np.abs(mn))
+    out[:, Column.MAXIMUM] = mx
+    out[:, Column.MINIMUM] = mn
+    out[:, Column.PEAK_TO_PEAK] = mx - mn
+    out[:, Column.PEAK_TO_RMS] = absmax / rms
+    out[:, Column.CREST_FACTOR] = mx / rms
+    out[:, Column.CLEARANCE_FACTOR] = absmax / (msqrt * msqrt)
+    out[:, Column.IMPULSE_FACTOR] = absmax / mabs
+    out[:, Column.TRIMMED_MEAN] = s[:, lc:n - lc].mean(axis=1)
+    med = _median_of_selected(s)
+    out[:, Column.IQR] = _lerp(s[:, q3[0]], s[:, q3[1]], q3[2]) - _lerp(s[:, q1[0]], s[:, q1[1]], q1[2])
+    # |x − median| without an abs pass: the rows are split at rank h, values below it are ≤ the median, above ≥
+    np.subtract(med[:, None], s[:, :h], out=w[:, :h])
+    np.subtract(s[:, h:], med[:, None], out=w[:, h:])
+    _select(w, [h] if n % 2 else [h - 1, h])
+    out[:, Column.MEDIAN_ABS_DEV] = _median_of_selected(w)
     return _Block(ind=out, m2=m2, m4=m4, m6=m6, m8=m8, env_m2=env_m2, env_m4=env_m4)
 
 
