@@ -21,6 +21,7 @@ Field groups:
 
 from __future__ import annotations
 
+import inspect
 import math
 import re
 from collections.abc import Mapping, Sequence
@@ -277,7 +278,10 @@ def latin_hypercube(axes: Sequence[Axis], n: int, fields: Mapping[str, AxisField
     axes = check_axes(axes, fields)
     n = check_int("--lhs", n, 1, 100_000)
     seed = check_int("lhs_seed", seed, 0, 2**32 - 1)
-    unit = qmc.LatinHypercube(d=len(axes), rng=np.random.default_rng(seed)).random(n)
+    # SciPy 1.15 renamed the generator's keyword from ``seed`` to ``rng``; the declared minimum (1.13) has only
+    # ``seed``: take whichever this SciPy has (the same generator either way, no deprecation warning)
+    key = "rng" if "rng" in inspect.signature(qmc.LatinHypercube).parameters else "seed"
+    unit = qmc.LatinHypercube(d=len(axes), **{key: np.random.default_rng(seed)}).random(n)
     pts = []
     for row in unit:
         pt = {}
