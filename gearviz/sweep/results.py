@@ -174,21 +174,16 @@ class SweepResult:
         axis (default the first swept of radius, count, depth), interpolated linearly in the area fraction
         between the last point below and the first at or above; the smallest point's area if POD is already
         there; ``None`` if it never gets there. ``snr``: one of the SNR axis's values."""
-        j = feature_index(feature)
         _, idx = self._line(along, snr, where)
-        x, p = self.area_fraction[idx], self.pod[idx, j]
-        for k in range(len(idx)):
-            if np.isfinite(p[k]) and p[k] >= level:
-                if k == 0 or not np.isfinite(p[k - 1]):
-                    return float(x[k])
-                return float(x[k - 1] + (level - p[k - 1]) * (x[k] - x[k - 1]) / (p[k] - p[k - 1]))
-        return None
+        return _first_reaching(self.area_fraction[idx], self.pod[idx, feature_index(feature)], level)
 
     def detectable_table(self, snr: float | None = None, *, level: float = detect.POD_LEVEL,
                          along: str | None = None, where: Mapping[str, float] | None = None) -> list[dict]:
-        """Every feature's smallest detectable area fraction at ``snr``, smallest first (never-detected last)."""
-        rows = [{"feature": f, "area_fraction": self.smallest_detectable(f, snr, level=level, along=along,
-                                                                         where=where)} for f in FEATURE_NAMES]
+        """Every feature's smallest detectable area fraction at ``snr``, smallest first (never-detected last); the
+        line of points is selected once for all features."""
+        _, idx = self._line(along, snr, where)
+        x, pod = self.area_fraction[idx], self.pod[idx]
+        rows = [{"feature": f, "area_fraction": _first_reaching(x, pod[:, j], level)} for j, f in enumerate(FEATURE_NAMES)]
         return sorted(rows, key=lambda r: (r["area_fraction"] is None, r["area_fraction"] or 0.0))
 
     def pdm_metrics(self, along: str | None = None, members: str = "seeds", snr: float | None = None,
@@ -309,6 +304,17 @@ class SweepResult:
             lines.append("features by the AUC farthest from chance (0.5) over the points:")
             lines += [f"  {FEATURE_NAMES[j]:<10} {sep[j]:.3f}" for j in order]
         return "\n".join(lines)
+
+
+def _first_reaching(x: NDArray[np.float64], p: NDArray[np.float64], level: float) -> float | None:
+    """The ``x`` at which ``p`` first reaches ``level``, interpolated linearly from the point before; the first
+    point's ``x`` if ``p`` is there already; ``None`` if it never gets there."""
+    for k in range(len(p)):
+        if np.isfinite(p[k]) and p[k] >= level:
+            if k == 0 or not np.isfinite(p[k - 1]):
+                return float(x[k])
+            return float(x[k - 1] + (level - p[k - 1]) * (x[k] - x[k - 1]) / (p[k] - p[k - 1]))
+    return None
 
 
 def _values(vals: tuple[float, ...]) -> str:

@@ -370,8 +370,9 @@ class MeasuredPanel(pn.viewable.Viewer):
             f"**{md(a.record.name)}**, channel <code>{md(a.channel)}</code>: {tr.n_rev} whole revolutions at "
             f"{tr.shaft_freq:.5g} Hz mean "
             f"({tr.speed_min:.5g}–{tr.speed_max:.5g} Hz), tracked by {tr.method}"
-            + (", time-synchronous average" if a.tsa else "") + ". Its values of the model's best-ranked scale-free "
-            f"features: {', '.join(f'{n} = {v:.4g}' for n, v in zip(names, vals, strict=True))}. "
+            + (", time-synchronous average" if a.tsa else "") + f". Angle: {md(a.accuracy)}. "
+            "Its values of the model's best-ranked scale-free features: "
+            f"{', '.join(f'{n} = {v:.4g}' for n, v in zip(names, vals, strict=True))}. "
             + (pos.text() if pos is not None else "") + " Starred metrics normalised by the record itself.")
 
     def __panel__(self) -> pn.viewable.Viewable:

@@ -176,6 +176,15 @@ def test_smallest_detectable_needs_one_snr(small):
     assert got is None or small.area_fraction.min() <= got <= small.area_fraction.max()
 
 
+def test_detectable_table_is_every_features_smallest_detectable_pit_in_order(small):
+    table = small.detectable_table(snr=30.0)
+    assert sorted(r["feature"] for r in table) == sorted(FEATURE_NAMES)
+    for r in table:
+        assert r["area_fraction"] == small.smallest_detectable(r["feature"], snr=30.0)
+    found = [r["area_fraction"] for r in table if r["area_fraction"] is not None]
+    assert found == sorted(found) and all(r["area_fraction"] is None for r in table[len(found):])
+
+
 def test_pdm_metrics_are_the_prognostics_of_the_seed_trajectories(small):
     out = small.pdm_metrics(snr=30.0)
     j = FEATURE_NAMES.index("RAW-F21")

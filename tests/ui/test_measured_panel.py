@@ -79,6 +79,9 @@ def test_refusals_name_the_uploaded_file(state: SessionState, tmp_path: Path) ->
     p._shaft.value = 25.0
     assert p.run(), p.message
     assert p.analysis.tracking.method == "constant speed"
+    p._tach.value = "tach"
+    assert p.run(), p.message                       # the tracker says how far its angle can be trusted
+    assert "Angle: " in p._info.object and "mesh harmonic" in p._info.object, p._info.object
 
 
 SCRIPT_NAME = "<img src=x onerror=alert(1)><script>window.__xss=1</script>.csv"
