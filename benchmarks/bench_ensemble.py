@@ -13,10 +13,10 @@ for ``4 × copies`` records in ``copies`` members, the share of the analysis in 
 from __future__ import annotations
 
 import argparse
-import statistics
 import tempfile
-import time
 from pathlib import Path
+
+from bench_measured import timed  # the same timing loop (run from the repository root: benchmarks/ is on the path)
 
 import gearviz
 from gearviz.ensemble import ensemble_features
@@ -25,16 +25,6 @@ from gearviz.ordertrack import analyse
 from gearviz.pipeline import Pipeline, Scenario
 
 LEVELS = ("perfect", "slight", "moderate", "severe")
-
-
-def timed(fn, reps: int) -> tuple[float, float, float]:
-    fn()  # warm-up
-    ts = []
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts), min(ts), max(ts)
 
 
 def main() -> None:

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import InputError, excerpt
+from .errors import InputError, excerpt, parse_float
 from .features import FEATURE_NAMES, feature_info
 from .ordertrack import Analysis, record_features
 from .pipeline import negligible_features
@@ -61,15 +61,7 @@ _PROGNOSTIC = ("monotonicity", "trendability", "prognosability")
 # labels and members
 # --------------------------------------------------------------------------------------------------
 def _number(text: str, field: str, where: str) -> float:
-    s = text.strip()
-    try:
-        v = float(s)
-    except ValueError:
-        raise InputError(field, f"{where}: {excerpt(s)} is not a number; labels are numbers that grow with the "
-                                "damage, e.g. 0,0.1,0.3,0.6") from None
-    if not math.isfinite(v):
-        raise InputError(field, f"{where}: {excerpt(s)} is not a finite number")
-    return v
+    return parse_float(field, text, where=where, hint="; labels are numbers that grow with the damage, e.g. 0,0.1,0.3,0.6")
 
 
 def parse_labels(text: str, n_records: int | None = None, field: str = "--labels") -> NDArray[np.float64]:

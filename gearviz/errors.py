@@ -13,7 +13,8 @@ import math
 import numbers
 from typing import Any
 
-__all__ = ["InputError", "check_range", "check_int", "range_text", "excerpt", "parse_json", "MAX_JSON_CHARS", "MAX_JSON_DEPTH"]
+__all__ = ["InputError", "check_range", "check_int", "parse_float", "range_text", "excerpt", "parse_json", "MAX_JSON_CHARS",
+           "MAX_JSON_DEPTH"]
 
 #: Longest JSON text (scenario files, layouts, links) accepted [characters].
 MAX_JSON_CHARS = 2_000_000
@@ -95,6 +96,20 @@ def check_int(field: str, value: Any, lo: int | None = None, hi: int | None = No
     v = int(value)
     if (lo is not None and v < lo) or (hi is not None and v > hi):
         raise InputError(field, f"{excerpt(v)}{unit} is outside the allowed range {rng}")
+    return v
+
+
+def parse_float(field: str, text: str, *, where: str = "", hint: str = "") -> float:
+    """Typed ``text`` as a finite float, else :class:`InputError` naming ``field`` (``where`` leads the message, e.g.
+    the line it came from; ``hint`` follows "is not a number")."""
+    lead = f"{where}: " if where else ""
+    s = text.strip()
+    try:
+        v = float(s)
+    except ValueError:
+        raise InputError(field, f"{lead}{excerpt(s)} is not a number{hint}") from None
+    if not math.isfinite(v):
+        raise InputError(field, f"{lead}{excerpt(s)} is not a finite number")
     return v
 
 

@@ -32,7 +32,7 @@ import numpy as np
 import param
 
 from ..dynamics import DynamicsConfig
-from ..errors import InputError, check_int, excerpt, range_text
+from ..errors import InputError, check_int, excerpt, parse_float, range_text
 from ..geometry import GearPair, PairGeometry
 from ..pipeline import DYNAMICS_FIELDS, PAIR_FIELDS, Scenario
 from ..pitting import MAX_PITS_PER_TOOTH
@@ -185,16 +185,6 @@ def default_tooth(scenario: Scenario, condition: int) -> int:
 # --------------------------------------------------------------------------------------------------
 # parsing and checking
 # --------------------------------------------------------------------------------------------------
-def _float(field: str, text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise InputError(field, f"{excerpt(text)} is not a number") from None
-    if not math.isfinite(v):
-        raise InputError(field, f"{excerpt(text)} is not a finite number")
-    return v
-
-
 def parse_axis(text: str, scenario: Scenario | None = None, condition: int = -1, tooth: int | None = None) -> Axis:
     """An :class:`Axis` from ``"name=start:stop:n"`` (``n`` evenly spaced values, ends included),
     ``"name=v1,v2,…"`` (a list) or ``"name=v"``; checked against ``axis_fields(scenario, condition, tooth)``
@@ -210,7 +200,7 @@ def parse_axis(text: str, scenario: Scenario | None = None, condition: int = -1,
         parts = spec.split(":")
         if len(parts) != 3:
             raise InputError(field, f"a grid reads start:stop:n, got {excerpt(spec)}")
-        start, stop = _float(field, parts[0]), _float(field, parts[1])
+        start, stop = parse_float(field, parts[0]), parse_float(field, parts[1])
         try:
             n = int(parts[2])
         except ValueError:
@@ -222,7 +212,7 @@ def parse_axis(text: str, scenario: Scenario | None = None, condition: int = -1,
         items = [s for s in spec.split(",")]
         if not spec or any(not s.strip() for s in items):
             raise InputError(field, f"needs values, as v1,v2,… or start:stop:n, got {excerpt(spec)}")
-        values = tuple(_float(field, s) for s in items)
+        values = tuple(parse_float(field, s) for s in items)
     if scenario is None:
         from .spec import single_pit_scenario
 

@@ -23,7 +23,7 @@ def add_sweep(sub: argparse._SubParsersAction) -> None:
                     "healthy reference's over the noise seeds (effect size, ROC AUC, POD at 5 % false alarm). "
                     "Writes sweep.csv, sweep.json and summary.txt into --out. Runs on a Dask LocalCluster of this "
                     "machine's cores by default; --scheduler none runs in this process.")
-    p.add_argument("--axis", action="append", default=[], metavar="FIELD=SPEC",
+    p.add_argument("--axis", action="append", default=[], metavar="FIELD=VALUES",
                    help="a swept field: FIELD=start:stop:n (n values, ends included) or FIELD=v1,v2,… "
                         "(repeat for more axes; fields: radius_mm, depth_mm, pit_count, u_mm, tooth, snr_db, "
                         "noise_reference, zeta, gear-pair and dynamics fields)")
