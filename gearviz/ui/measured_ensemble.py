@@ -109,7 +109,8 @@ class MeasuredEnsemble(pn.viewable.Viewer):
                            for k in ("ranking", "features")]
         self._sources: dict[str, ColumnDataSource] = {}
         self._build()
-        state.param.watch(lambda *_: self._draw(), ["result"])     # the model's ranking beside the records'
+        self._doc = pn.state.curdoc                                  # the session's document (None in process)
+        state.param.watch(self._on_result, ["result"])              # the model's ranking beside the records'
 
     # --- upload ---------------------------------------------------------------------------------------
     def _refuse(self, text: str) -> bool:
@@ -293,6 +294,15 @@ class MeasuredEnsemble(pn.viewable.Viewer):
         fig.legend.label_text_font_size = "11px"
         fig.legend.location = "bottom_right"
         self._trend = fig
+
+    def _on_result(self, *_: Any) -> None:
+        """A new model result may be set off the session's loop (the edit pool): redraw on the loop, under the
+        document's lock, as every write to a served document must be."""
+        doc = self._doc
+        if doc is not None and doc.session_context is not None:
+            doc.add_next_tick_callback(self._draw)
+        else:
+            self._draw()
 
     def _draw(self) -> None:
         ens, res = self.ensemble, self.state.result
