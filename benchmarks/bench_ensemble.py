@@ -22,7 +22,8 @@ import gearviz
 from gearviz.ensemble import ensemble_features
 from gearviz.measured import read_record
 from gearviz.ordertrack import analyse
-from gearviz.pipeline import Pipeline, Scenario
+from gearviz.pipeline import Pipeline
+from gearviz.scenario import Scenario
 
 LEVELS = ("perfect", "slight", "moderate", "severe")
 

@@ -77,7 +77,8 @@ def main() -> None:
 
 def sweep_stack(reps: int, batch: int = 10, snr_db: float = 10.0) -> None:
     """``feature_matrix`` as the sweep calls it: the reference noisy set and ``batch`` more of the default scenario."""
-    from gearviz.pipeline import Pipeline, Scenario
+    from gearviz.pipeline import Pipeline
+    from gearviz.scenario import Scenario
     from gearviz.signals import unit_noise, with_noise
 
     sc = Scenario()

@@ -115,7 +115,8 @@ def main() -> None:
             print(f"{fmt} ({path.stat().st_size / 2**20:.1f} MiB) read + → 114 features: median {m:.3f} s "
                   f"(min {lo:.3f}, max {hi:.3f})")
 
-    from gearviz.pipeline import Pipeline, Scenario
+    from gearviz.pipeline import Pipeline
+    from gearviz.scenario import Scenario
     t0 = time.perf_counter()
     Pipeline().run(Scenario())
     print(f"default model study (the CLI's comparison, once per command): {time.perf_counter() - t0:.3f} s")

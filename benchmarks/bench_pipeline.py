@@ -15,9 +15,10 @@ import tempfile
 import time
 
 from gearviz.features import feature_matrix
-from gearviz.pipeline import Condition, Pipeline, Scenario
+from gearviz.pipeline import Pipeline
 from gearviz.pitting import Pit
 from gearviz.reproduce import reproduce
+from gearviz.scenario import Condition, Scenario
 
 
 def _median_ms(fn, repeat: int) -> float:

@@ -38,8 +38,8 @@ import scipy.io
 from gearviz.cluster import check_scheduler
 from gearviz.errors import InputError
 from gearviz.measured import read_record
-from gearviz.pipeline import Scenario
 from gearviz.pitting import Pit, PitLayout
+from gearviz.scenario import Scenario
 from gearviz.ui.layout import decode_scenario
 
 

@@ -88,7 +88,7 @@ def _modes(modes: list[str], records: int, seeds: int, repeat: int) -> dict[str,
 
 def _stages(repeat: int = 5) -> dict[str, float]:
     """Median ms of each stage of one record with 20 seeds x 5 SNRs, in process (caches cleared between)."""
-    from gearviz.pipeline import Scenario
+    from gearviz.scenario import Scenario
     from gearviz.sweep import SweepSpec
 
     sc = single_pit_scenario()

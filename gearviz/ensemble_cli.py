@@ -171,7 +171,8 @@ def run_ensemble(args: argparse.Namespace, out: TextIO | None = None, err: TextI
     err = sys.stderr if err is None else err
     from .ensemble import check_ensemble, ensemble_features, features_csv, ranking_csv
     from .outpaths import check_out_dir
-    from .pipeline import Scenario, shared_pipeline
+    from .pipeline import shared_pipeline
+    from .scenario import Scenario
 
     if args.tach is None and args.pulses_per_rev is not None:
         raise InputError("--pulses-per-rev", "is the tachometer's pulses per revolution: give it with --tach NAME")

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError
-from .params import Integer, Number, Schema, check_param
+from .params import COMMON, Integer, Number, Schema, check_param
 
 __all__ = ["GearPair", "ToothGeometry", "PairGeometry", "derive", "involute"]
 
@@ -39,13 +39,17 @@ def involute(alpha: float) -> float:
 class GearPair(Schema):
     """A spur-gear pair: pinion (driving, index 1) and gear (driven, index 2). Defaults: paper Table 1."""
 
-    Z1 = Integer(19, bounds=(8, 200), doc="Pinion number of teeth [-]")
-    Z2 = Integer(31, bounds=(8, 400), doc="Gear number of teeth [-]")
-    module_mm = Number(3.2, bounds=(0.5, 20.0), unit="mm", doc="Module m [mm]")
-    pressure_angle_deg = Number(20.0, bounds=(14.5, 30.0), unit="deg", doc="Pressure angle α0 [deg]")
-    face_width_mm = Number(38.1, bounds=(1.0, 500.0), unit="mm", doc="Face width L, both gears [mm]")
-    youngs_modulus_gpa = Number(206.8, bounds=(1.0, 1000.0), unit="GPa", doc="Young's modulus E [GPa]")
-    poisson = Number(0.3, bounds=(0.0, 0.49), doc="Poisson's ratio ν [-]")
+    Z1 = Integer(19, bounds=(8, 200), label="Teeth on the pinion Z1", precedence=COMMON, doc="Pinion number of teeth [-]")
+    Z2 = Integer(31, bounds=(8, 400), label="Teeth on the gear Z2", precedence=COMMON, doc="Gear number of teeth [-]")
+    module_mm = Number(3.2, bounds=(0.5, 20.0), unit="mm", label="Module m [mm]", precedence=COMMON,
+                       doc="Module m [mm]")
+    pressure_angle_deg = Number(20.0, bounds=(14.5, 30.0), unit="deg", label="Pressure angle α0 [deg]",
+                                precedence=COMMON, doc="Pressure angle α0 [deg]")
+    face_width_mm = Number(38.1, bounds=(1.0, 500.0), unit="mm", label="Face width L [mm]", precedence=COMMON,
+                           doc="Face width L, both gears [mm]")
+    youngs_modulus_gpa = Number(206.8, bounds=(1.0, 1000.0), unit="GPa", label="Young's modulus E [GPa]",
+                                doc="Young's modulus E [GPa]")
+    poisson = Number(0.3, bounds=(0.0, 0.49), label="Poisson's ratio ν", doc="Poisson's ratio ν [-]")
 
     def geometry(self) -> PairGeometry:
         """Derived geometry of this pair; raises :class:`InputError` for an impossible pair."""

@@ -213,7 +213,8 @@ def model_comparison(values: np.ndarray, top: int = 5, result=None) -> list[str]
     default study if already run.
     """
     from .features import FEATURE_NAMES
-    from .pipeline import Pipeline, Scenario
+    from .pipeline import Pipeline
+    from .scenario import Scenario
 
     res = result if result is not None else Pipeline().run(Scenario())
     names = [c.name for c in res.scenario.conditions]

@@ -14,7 +14,31 @@ import param
 
 from .errors import InputError, check_int, check_range, excerpt
 
-__all__ = ["Schema", "Number", "Integer", "check_param"]
+__all__ = ["Schema", "Number", "Integer", "check_param", "COMMON", "HIDDEN", "schema_fields", "dashboard_fields",
+           "schema_labels"]
+
+#: ``precedence`` of a parameter shown on the dashboard's first screen; without a precedence a parameter is shown in
+#: the *advanced* card, with :data:`HIDDEN` not at all (it stays settable by the scenario JSON, the API and the CLI).
+COMMON = 1.0
+HIDDEN = -1.0
+
+
+def schema_fields(owner: type[param.Parameterized]) -> tuple[str, ...]:
+    """Every parameter of ``owner`` in declaration order (param's own ``name`` left out)."""
+    return tuple(n for n in owner.param if n != "name")
+
+
+def dashboard_fields(owner: type[param.Parameterized], common: bool) -> tuple[str, ...]:
+    """The parameters of ``owner`` the dashboard shows on its first screen (``common``) or in its advanced card."""
+    def shown(p: param.Parameter) -> bool:
+        prec = p.precedence
+        return prec == COMMON if common else prec is None or (prec >= 0 and prec != COMMON)
+    return tuple(n for n in schema_fields(owner) if shown(owner.param[n]))
+
+
+def schema_labels(*owners: type[param.Parameterized]) -> dict[str, str]:
+    """``{field: label}`` of every parameter of ``owners``: the words a user sees for it."""
+    return {n: o.param[n].label for o in owners for n in schema_fields(o)}
 
 
 def check_param(owner: type[param.Parameterized], name: str, value: Any, field: str | None = None) -> Any:

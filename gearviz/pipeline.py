@@ -1,8 +1,7 @@
 """The one cached chain: gear pair + layouts → stiffness → simulation → signals → features → ranking.
 
-A :class:`Scenario` is the whole "what if?" of one user: the gear pair, the health conditions (named pit
-layouts, with optional labels), the dynamic model's settings, the noise (SNR, seeds) and the signal
-options. It is frozen, hashable and round-trips through JSON (for links and downloads).
+A :class:`~gearviz.scenario.Scenario` is the whole "what if?" of one user (the gear pair, the health conditions, the
+dynamic model's settings, the noise and the signal options), checked against its schema when it is built.
 
 :class:`Pipeline` evaluates it stage by stage, each stage cached by exactly the inputs it depends on:
 
@@ -26,275 +25,31 @@ normalised trend (Eq. 20) runs from the first to the last condition.
 
 from __future__ import annotations
 
-import json
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from functools import lru_cache
-from typing import Any
 
 import numpy as np
 
 from .cache import BoundedCache
-from .dynamics import DynamicsConfig, DynamicsParams, DynamicsResult
+from .dynamics import DynamicsParams, DynamicsResult
 from .dynamics import simulate as simulate_dynamics
-from .errors import InputError, check_int, check_range, excerpt, parse_json
 from .features import FEATURE_NAMES, feature_matrix
-from .geometry import GearPair, PairGeometry, derive
-from .params import check_param
-from .pitting import LEVELS, PAPER_FLANK_AREA_MM2, PitLayout, pitted_area_fraction, preset_layout, validate_layout
-from .ranking import FeatureScore, check_labels, rank_features
-from .signals import (
-    SIGNAL_KEYS,
-    SIGNAL_LABELS,
-    SNR_RANGE_DB,
-    SignalSet,
-    check_signal_options,
-    make_signals,
-    noise_reference_var,
-    unit_noise,
-    with_noise,
-)
+from .geometry import PairGeometry
+from .pitting import PitLayout, validate_layout
+from .ranking import FeatureScore, rank_features
+from .scenario import Scenario
+from .signals import SIGNAL_KEYS, SIGNAL_LABELS, SignalSet, make_signals, noise_reference_var, unit_noise, with_noise
 from .stiffness import MeshStiffness, mean_healthy_stiffness, mesh_stiffness
 
-__all__ = ["Condition", "Scenario", "Pipeline", "StudyResult", "FeatureScore", "shared_pipeline",
-           "default_conditions", "PAIR_FIELDS", "DYNAMICS_FIELDS", "NOISE_REFERENCES", "negligible_features"]
-
-PAIR_FIELDS: tuple[str, ...] = tuple(n for n in GearPair.param if n != "name")
-DYNAMICS_FIELDS: tuple[str, ...] = tuple(n for n in DynamicsConfig.param if n not in ("name", "zeta"))
+__all__ = ["Pipeline", "StudyResult", "FeatureScore", "shared_pipeline", "negligible_features"]
 
 Progress = Callable[[str, float], None]
-
-#: Per-scenario limits (also the per-session limits of a shared server, docs/deploy.md).
-MAX_CONDITIONS = 12
-MAX_SEEDS = 64
-
-#: What the SNR of the added noise refers to (docs/model.md §6): ``"each"`` condition's own RAW variance (the
-#: paper's reading, the default) or the first (healthy) condition's, the same absolute noise for every condition.
-NOISE_REFERENCES: tuple[str, ...] = ("each", "reference")
-MAX_NAME_CHARS = 40
-#: Largest total analysed: samples per record × conditions × noise seeds.
-MAX_WORK_SAMPLES = 40_000_000
-
-
-@dataclass(frozen=True)
-class Condition:
-    """One health condition of the propagation: a name, a pit layout and an optional damage label."""
-
-    name: str
-    layout: PitLayout
-    label: float | None = None
-
-    def to_dict(self) -> dict:
-        return {"name": self.name, "label": self.label, "layout": self.layout.to_dict()}
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name.strip() or len(self.name) > MAX_NAME_CHARS:
-            raise InputError("condition name", f"must be a non-empty text of at most {MAX_NAME_CHARS} characters, "
-                                               f"got {excerpt(self.name)}")
-        if not isinstance(self.layout, PitLayout):
-            raise InputError(f"{self.name}.layout", f"must be a PitLayout, got {type(self.layout).__name__}")
-        if self.label is not None:
-            object.__setattr__(self, "label", check_range(f"{self.name}.label", self.label))
-
-    @classmethod
-    def from_dict(cls, d: Any, where: str = "condition") -> Condition:
-        if not isinstance(d, Mapping):
-            raise InputError(where, f"must be an object with 'name', 'layout' and optionally 'label', got {excerpt(d)}")
-        unknown = set(d) - {"name", "label", "layout"}
-        if unknown:
-            raise InputError(where, f"unknown keys {excerpt(sorted(map(str, unknown)))}; allowed: name, label, layout")
-        if "name" not in d or "layout" not in d:
-            raise InputError(where, "a condition needs a 'name' and a 'layout'")
-        name = d["name"]
-        if not isinstance(name, str):
-            raise InputError(f"{where}.name", f"must be a text, got {excerpt(name)}")
-        layout = d["layout"]
-        if not isinstance(layout, Mapping):
-            raise InputError(f"{name}.layout", f"must be an object with 'Z1' and 'teeth', got {excerpt(layout)}")
-        try:
-            lay = PitLayout.from_dict(layout)
-        except InputError as e:
-            raise InputError(f"{name}.{e.field}", e.message) from None
-        return cls(name=name, layout=lay, label=d.get("label"))
-
-@lru_cache(maxsize=64)
-def _geometry(pair: tuple[tuple[str, Any], ...]) -> PairGeometry:
-    return derive(**dict(pair))
 
 
 @lru_cache(maxsize=64)
 def _kbar(geo: PairGeometry) -> float:
     return mean_healthy_stiffness(geo)
-
-
-@lru_cache(maxsize=256)
-def _dynamics(dynamics: tuple[tuple[str, Any], ...], zeta: float, geo: PairGeometry) -> DynamicsParams:
-    return DynamicsConfig(**dict(dynamics), zeta=zeta).snapshot(geo)
-
-
-def default_conditions(geo: PairGeometry | None = None, n: int = 3) -> tuple[Condition, ...]:
-    """perfect → slight → moderate → severe (docs/model.md §3 presets) with the most damaged tooth ``n``."""
-    geo = geo or derive()
-    return tuple(Condition(lvl, preset_layout(lvl, geo, n=n)) for lvl in LEVELS)
-
-
-def _freeze(d: Any, owner: type, allowed: Sequence[str], what: str) -> tuple[tuple[str, Any], ...]:
-    """Overrides as a sorted tuple of (field, value), each checked against ``owner``'s parameter schema."""
-    if d is None:
-        return ()
-    try:
-        items = dict(d)
-    except (TypeError, ValueError):
-        raise InputError(what, f"must map field names to values, got {excerpt(d)}") from None
-    out = {}
-    for k, v in items.items():
-        if k not in allowed:
-            raise InputError(f"{what}.{str(k)[:24]}", f"unknown field; allowed: {', '.join(allowed)}")
-        out[k] = check_param(owner, k, v)
-    return tuple(sorted(out.items()))
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """Everything one analysis depends on. Frozen and hashable; build variants with :meth:`replace`.
-
-    Parameters
-    ----------
-    pair
-        Overrides of :class:`~gearviz.geometry.GearPair` fields (Table 1 defaults otherwise).
-    conditions
-        The health conditions, healthy reference first (default: the four docs/model.md §3 presets).
-    zeta
-        Mesh damping ratio ζ (docs/model.md §5.2).
-    dynamics
-        Overrides of the other :class:`~gearviz.dynamics.DynamicsConfig` fields.
-    snr_db
-        Signal-to-noise ratio of the added white noise [dB]; ``None``: no noise (docs/model.md §6).
-    seeds, seed
-        Number of noise realisations and the first seed (seeds ``seed … seed + seeds − 1``); ignored
-        without noise.
-    noise_reference
-        What the SNR refers to (:data:`NOISE_REFERENCES`): ``"each"`` (default, the paper's) scales the noise to
-        each condition's own RAW variance; ``"reference"`` to the first (healthy) condition's, so every
-        condition gets the same absolute noise (docs/model.md §6).
-    n_harmonics, sideband_orders
-        Signal options of :func:`gearviz.signals.make_signals`.
-    flank_area_mm2
-        Flank area of the pitted-area labels (paper: 194 mm²).
-    """
-
-    pair: tuple[tuple[str, Any], ...] = ()
-    conditions: tuple[Condition, ...] = field(default_factory=default_conditions)
-    zeta: float = 0.07
-    dynamics: tuple[tuple[str, Any], ...] = ()
-    snr_db: float | None = None
-    seeds: int = 1
-    seed: int = 0
-    n_harmonics: int | None = None
-    noise_reference: str = "each"
-    sideband_orders: int = 1
-    flank_area_mm2: float = PAPER_FLANK_AREA_MM2
-
-    def __post_init__(self) -> None:
-        set_ = object.__setattr__
-        set_(self, "pair", _freeze(self.pair, GearPair, PAIR_FIELDS, "pair"))
-        set_(self, "dynamics", _freeze(self.dynamics, DynamicsConfig, DYNAMICS_FIELDS, "dynamics"))
-        set_(self, "zeta", check_param(DynamicsConfig, "zeta", self.zeta))
-        if self.snr_db is not None:
-            set_(self, "snr_db", check_range("snr_db", self.snr_db, *SNR_RANGE_DB, unit=" dB"))
-        set_(self, "seeds", check_int("seeds", self.seeds, 1, MAX_SEEDS))
-        set_(self, "seed", check_int("seed", self.seed, 0, 2**31))
-        if not isinstance(self.noise_reference, str) or self.noise_reference not in NOISE_REFERENCES:
-            raise InputError("noise_reference", "must be 'each' (the noise scaled to each condition's own variance, "
-                                                "the paper's) or 'reference' (to the first, healthy condition's), got "
-                                                f"{excerpt(self.noise_reference)}")
-        n_h, orders = check_signal_options(self.n_harmonics, self.sideband_orders)
-        set_(self, "n_harmonics", n_h)
-        set_(self, "sideband_orders", orders)
-        set_(self, "flank_area_mm2", check_range("flank_area_mm2", self.flank_area_mm2, 0.01, 1e6, unit=" mm²"))
-        if not isinstance(self.conditions, list | tuple):
-            raise InputError("conditions", f"must be a list of health conditions, got {excerpt(self.conditions)}")
-        set_(self, "conditions", tuple(self.conditions))
-        n = len(self.conditions)
-        if not 3 <= n <= MAX_CONDITIONS:
-            raise InputError("conditions", f"need at least 3 (and at most {MAX_CONDITIONS}) health conditions to "
-                                           f"rank features, got {n}")
-        for c in self.conditions:
-            if not isinstance(c, Condition):
-                raise InputError("conditions", f"each must be a Condition, got {excerpt(c)}")
-        names = [c.name for c in self.conditions]
-        if len(set(names)) != len(names):
-            raise InputError("conditions", f"condition names must be unique, got {excerpt(names, 120)}")
-        # the pair, the dynamics and every layout against their bounds now (memoised), not at the first run
-        geo = self.geometry()
-        for c in self.conditions:
-            try:
-                validate_layout(c.layout, geo)
-            except InputError as e:
-                raise InputError(f"{c.name}.{e.field}", e.message) from None
-        samples = self.dynamics_params().n_samples
-        work = samples * n * self.seeds
-        if work > MAX_WORK_SAMPLES:
-            raise InputError("seeds", f"{n} conditions × {self.seeds} seeds × {samples:,} samples per record = "
-                                      f"{work:,} samples to analyse, more than the limit {MAX_WORK_SAMPLES:,}: "
-                                      "use fewer seeds or conditions, or a shorter record (n_rev, fs)")
-
-    def replace(self, **changes: Any) -> Scenario:
-        return replace(self, **changes)
-
-    # --- derived inputs ----------------------------------------------------------------------------
-    def geometry(self) -> PairGeometry:
-        return _geometry(self.pair)
-
-    def dynamics_params(self) -> DynamicsParams:
-        return _dynamics(self.dynamics, self.zeta, self.geometry())
-
-    def labels(self) -> np.ndarray:
-        """Per-condition labels: given ones, else the largest pitted-area fraction of any tooth (docs/model.md §8)."""
-        lab = [c.label if c.label is not None else float(pitted_area_fraction(c.layout, self.flank_area_mm2).max())
-               for c in self.conditions]
-        if np.ptp(lab) == 0 and any(c.label is None for c in self.conditions):
-            raise InputError("conditions", "every condition has the same damage label (largest pitted area of a "
-                                           "tooth): pit some condition more, or give labels")
-        return check_labels(lab, len(lab))
-
-    def noise_seeds(self) -> tuple[int | None, ...]:
-        return (None,) if self.snr_db is None else tuple(self.seed + i for i in range(self.seeds))
-
-    # --- JSON ----------------------------------------------------------------------------------------
-    def to_dict(self) -> dict:
-        return {"pair": dict(self.pair), "conditions": [c.to_dict() for c in self.conditions], "zeta": self.zeta,
-                "dynamics": dict(self.dynamics), "snr_db": self.snr_db, "seeds": self.seeds, "seed": self.seed,
-                "n_harmonics": self.n_harmonics, "sideband_orders": self.sideband_orders,
-                "flank_area_mm2": self.flank_area_mm2, "noise_reference": self.noise_reference}
-
-    def to_json(self, **kw: Any) -> str:
-        return json.dumps(self.to_dict(), **kw)
-
-    @classmethod
-    def from_dict(cls, d: Any) -> Scenario:
-        if not isinstance(d, Mapping):
-            raise InputError("scenario", f"must be a JSON object of scenario fields, got {excerpt(d)}")
-        kw = dict(d)
-        unknown = set(kw) - {f for f in cls.__dataclass_fields__}
-        if unknown:
-            raise InputError("scenario", f"unknown keys {excerpt(sorted(map(str, unknown)), 120)}")
-        for key in ("pair", "dynamics"):
-            if key in kw and not isinstance(kw[key], Mapping):
-                raise InputError(key, f"must be an object of field: value, got {excerpt(kw[key])}")
-        if "conditions" in kw:
-            conds = kw["conditions"]
-            if not isinstance(conds, list):
-                raise InputError("conditions", f"must be a list of health conditions, got {excerpt(conds)}")
-            if not 3 <= len(conds) <= MAX_CONDITIONS:
-                raise InputError("conditions", f"need at least 3 (and at most {MAX_CONDITIONS}) health conditions, "
-                                               f"got {len(conds)}")
-            kw["conditions"] = tuple(Condition.from_dict(c, where=f"conditions[{i}]") for i, c in enumerate(conds))
-        return cls(**kw)
-
-    @classmethod
-    def from_json(cls, text: str) -> Scenario:
-        return cls.from_dict(parse_json(text, "scenario"))
 
 
 @dataclass(frozen=True, eq=False)

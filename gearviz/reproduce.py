@@ -18,8 +18,9 @@ from .errors import check_int
 from .features import FEATURE_NAMES
 from .geometry import derive
 from .outpaths import check_out_dir
-from .pipeline import MAX_SEEDS, Pipeline, Scenario
+from .pipeline import Pipeline
 from .pitting import preset_layout
+from .scenario import MAX_SEEDS, Scenario
 from .stiffness import mesh_stiffness, reduction_table
 from .studies import damping_insensitive, damping_study, noise_study, recommended_features, stable_features
 

@@ -48,6 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError, check_int, check_range
 from .order_domain import Decomposition, _as_signal, _readonly, decompose, order_resample
+from .params import COMMON, Integer, Number, Schema, check_param
 from .spectra import amplitude_spectrum, envelope, envelope_from_rfft, one_sided_scale, order_spectrum
 
 __all__ = [
@@ -59,6 +60,7 @@ __all__ = [
     "SIGNAL_KEYS",
     "SIGNAL_LABELS",
     "SNR_RANGE_DB",
+    "SignalOptions",
     "order_resample",
     "decompose",
     "amplitude_spectrum",
@@ -87,27 +89,41 @@ _TWO_PI = 2.0 * math.pi
 # --------------------------------------------------------------------------------------------------
 #: Allowed SNR range [dB].
 SNR_RANGE_DB: tuple[float, float] = (-60.0, 200.0)
-
-
-def check_snr(snr_db: object) -> float | None:
-    return None if snr_db is None else check_range("snr_db", snr_db, *SNR_RANGE_DB, unit=" dB")
-
-
-def check_seed(seed: object) -> int:
-    return check_int("seed", seed, 0, 2**32 - 1)
-
-
 #: Largest mesh-harmonic count and sideband order a request may name (the record's Nyquist order bounds them
 #: further, :func:`decompose`).
 MAX_HARMONICS: int = 1000
 MAX_SIDEBAND_ORDERS: int = 100
 
 
+class SignalOptions(Schema):
+    """The noise and decomposition settings of an analysis (docs/model.md §6): one description of each."""
+
+    snr_db = Number(None, allow_None=True, bounds=SNR_RANGE_DB, unit="dB", label="SNR [dB]", precedence=COMMON,
+                    doc="Signal-to-noise ratio of the added white noise [dB]; empty: no noise")
+    seed = Integer(0, bounds=(0, 2**31), label="first seed",
+                   doc="Seed of the first noise realisation (seeds seed … seed + seeds − 1)")
+    n_harmonics = Integer(None, allow_None=True, bounds=(1, MAX_HARMONICS), label="mesh harmonics removed",
+                          doc="Mesh harmonics removed from RAW for RES and DIFF; empty: every one below Nyquist")
+    sideband_orders = Integer(1, bounds=(1, MAX_SIDEBAND_ORDERS), label="sideband orders",
+                              doc="Shaft-order sidebands on each side of a mesh harmonic removed for DIFF and kept "
+                                  "for FSB")
+
+
+def check_snr(snr_db: object) -> float | None:
+    """``snr_db`` in its range (``None``: no noise), else :class:`InputError` naming the field."""
+    return check_param(SignalOptions, "snr_db", snr_db)
+
+
+def check_seed(seed: object) -> int:
+    """``seed`` as a whole number in its range, else :class:`InputError` naming the field."""
+    return check_param(SignalOptions, "seed", seed)
+
+
 def check_signal_options(n_harmonics: object, sideband_orders: object) -> tuple[int | None, int]:
     """``n_harmonics`` (``None``: all below Nyquist) and ``sideband_orders`` as whole numbers in their ranges, else
     :class:`InputError` naming the field; where a request enters (API, scenario), before any cache key is built."""
-    n_h = None if n_harmonics is None else check_int("n_harmonics", n_harmonics, 1, MAX_HARMONICS)
-    return n_h, check_int("sideband_orders", sideband_orders, 1, MAX_SIDEBAND_ORDERS)
+    return (check_param(SignalOptions, "n_harmonics", n_harmonics),
+            check_param(SignalOptions, "sideband_orders", sideband_orders))
 
 
 def add_noise(y: ArrayLike, snr_db: float | None, seed: int = 0, reference_var: float | None = None) -> NDArray[np.float64]:

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 from .cluster import check_scheduler, dask_client
 from .errors import InputError, check_range
-from .pipeline import FeatureScore, Pipeline, Scenario, shared_pipeline
+from .pipeline import FeatureScore, Pipeline, shared_pipeline
+from .scenario import Scenario
 
 __all__ = ["DAMPING_LEVELS", "SNR_LEVELS", "StudyTable", "damping_study", "noise_study", "stable_features",
            "damping_insensitive", "recommended_features", "snr_key", "run_rankings"]

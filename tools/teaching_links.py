@@ -12,8 +12,8 @@ import sys
 from urllib.parse import urlencode
 
 from gearviz.geometry import derive
-from gearviz.pipeline import Condition, Scenario
 from gearviz.pitting import Pit, PitLayout
+from gearviz.scenario import Condition, Scenario
 from gearviz.ui.layout import encode_scenario
 
 BASE = "http://127.0.0.1:5006/app"

@@ -15,7 +15,7 @@ import param
 
 from ..errors import InputError, check_range
 from ..geometry import GearPair
-from ..params import Integer, Number, Schema, check_param
+from ..params import COMMON, HIDDEN, Integer, Number, Schema, check_param
 
 __all__ = ["MAX_RECORD_SAMPLES", "DynamicsConfig", "DynamicsParams", "record_grid"]
 
@@ -37,42 +37,50 @@ class DynamicsConfig(Schema):
     """
 
     # Lower bounds: physical minima, not zero: a mass of 1e-320 kg is positive but overflows the model's matrices
-    m1 = Number(0.700, bounds=(1e-3, 1e3), unit="kg", doc="Pinion mass m1 [kg]")
-    m2 = Number(1.822, bounds=(1e-3, 1e3), unit="kg", doc="Gear mass m2 [kg]")
-    k1 = Number(5.0e8, bounds=(1e3, 1e12), unit="N/m", doc="Pinion bearing stiffness k1 (y) [N/m]")
-    k2 = Number(5.0e8, bounds=(1e3, 1e12), unit="N/m", doc="Gear bearing stiffness k2 (y) [N/m]")
-    c1 = Number(4.0e5, bounds=(0.0, 1e8), unit="N·s/m", doc="Pinion bearing damping c1 (y) [N·s/m]")
-    c2 = Number(4.0e5, bounds=(0.0, 1e8), unit="N·s/m", doc="Gear bearing damping c2 (y) [N·s/m]")
-    kp = Number(4.0e7, bounds=(1.0, 1e10), unit="N·m/rad", doc="Motor–pinion coupling torsional stiffness kp [N·m/rad]")
-    kg = Number(4.0e7, bounds=(1.0, 1e10), unit="N·m/rad", doc="Gear–load coupling torsional stiffness kg [N·m/rad]")
-    cp = Number(3.0e4, bounds=(0.0, 1e7), unit="N·m·s/rad",
-                 doc="Motor–pinion coupling torsional damping cp [N·m·s/rad]")
-    cg = Number(3.0e4, bounds=(0.0, 1e7), unit="N·m·s/rad",
-                 doc="Gear–load coupling torsional damping cg [N·m·s/rad]")
-    M1 = Number(11.9, bounds=(0.01, 1e4), unit="N·m",
-                 doc="Motor torque M1, constant [N·m]; the model keeps the teeth in contact, so it needs a load")
-    f_load = Number(18.4, bounds=(0.01, 1e3), unit="Hz",
-                     doc="Load (gear) shaft speed, imposed [Hz]; the pinion turns at f_load·Z2/Z1")
-    zeta = Number(0.07, bounds=(0.0, 1.0), unit="",
-                   doc="Mesh damping ratio ζ [-]: c_t = 2ζ√(m_e/k̄)·k_t (docs/model.md §5.2, resolved Eq. 21)")
-    I1 = Number(None, allow_None=True, bounds=(1e-9, 10.0), unit="kg·m²",
-                 doc="Pinion inertia [kg·m²]; None: solid disc at the pitch radius, m1·R1²/2")
-    I2 = Number(None, allow_None=True, bounds=(1e-9, 10.0), unit="kg·m²",
-                 doc="Gear inertia [kg·m²]; None: solid disc at the pitch radius, m2·R2²/2")
-    Im = Number(1.0e-3, bounds=(1e-9, 10.0), unit="kg·m²",
-                 doc="Motor inertia Im [kg·m²] (not in the paper; the vibration size depends strongly on it)")
-    fs = Number(100e3, bounds=(0.0, 1e7), inclusive_bounds=_POS, unit="Hz",
-                 doc="Sampling rate [Hz]; the record uses the nearest rate with a whole number of samples "
-                     "per pinion revolution")
-    n_rev = Integer(4, bounds=(1, 1000), doc="Record length in whole pinion revolutions [-]")
-    max_harmonic = Integer(5, bounds=(1, 1000),
-                            doc="Highest mesh harmonic analysed; fs must exceed 2·max_harmonic·f_mesh [-]")
-    theta0 = Number(0.0, bounds=(-1e3, 1e3), unit="rad",
-                     doc="Pinion angle at t = 0 (stiffness phase) [rad]; k_t is taken at θ0 + Ω1 t")
-    method = param.Selector(default="fast", objects=["fast", "reference"],
+    m1 = Number(0.700, bounds=(1e-3, 1e3), unit="kg", label="Pinion mass m1 [kg]", doc="Pinion mass m1 [kg]")
+    m2 = Number(1.822, bounds=(1e-3, 1e3), unit="kg", label="Gear mass m2 [kg]", doc="Gear mass m2 [kg]")
+    I1 = Number(None, allow_None=True, bounds=(1e-9, 10.0), unit="kg·m²", label="Pinion inertia I1 [kg·m²]",
+                doc="Pinion inertia [kg·m²]; empty: a solid disc at the pitch radius, m1·R1²/2")
+    I2 = Number(None, allow_None=True, bounds=(1e-9, 10.0), unit="kg·m²", label="Gear inertia I2 [kg·m²]",
+                doc="Gear inertia [kg·m²]; empty: a solid disc at the pitch radius, m2·R2²/2")
+    Im = Number(1.0e-3, bounds=(1e-9, 10.0), unit="kg·m²", label="Motor inertia Im [kg·m²]",
+                doc="Motor inertia Im [kg·m²] (not in the paper; the vibration size depends strongly on it)")
+    k1 = Number(5.0e8, bounds=(1e3, 1e12), unit="N/m", label="Pinion bearing stiffness k1 [N/m]",
+                doc="Pinion bearing stiffness k1 (y) [N/m]")
+    k2 = Number(5.0e8, bounds=(1e3, 1e12), unit="N/m", label="Gear bearing stiffness k2 [N/m]",
+                doc="Gear bearing stiffness k2 (y) [N/m]")
+    c1 = Number(4.0e5, bounds=(0.0, 1e8), unit="N·s/m", label="Pinion bearing damping c1 [N·s/m]",
+                doc="Pinion bearing damping c1 (y) [N·s/m]")
+    c2 = Number(4.0e5, bounds=(0.0, 1e8), unit="N·s/m", label="Gear bearing damping c2 [N·s/m]",
+                doc="Gear bearing damping c2 (y) [N·s/m]")
+    kp = Number(4.0e7, bounds=(1.0, 1e10), unit="N·m/rad", label="Motor–pinion coupling stiffness kp [N·m/rad]",
+                doc="Motor–pinion coupling torsional stiffness kp [N·m/rad]")
+    kg = Number(4.0e7, bounds=(1.0, 1e10), unit="N·m/rad", label="Gear–load coupling stiffness kg [N·m/rad]",
+                doc="Gear–load coupling torsional stiffness kg [N·m/rad]")
+    cp = Number(3.0e4, bounds=(0.0, 1e7), unit="N·m·s/rad", label="Motor–pinion coupling damping cp [N·m·s/rad]",
+                doc="Motor–pinion coupling torsional damping cp [N·m·s/rad]")
+    cg = Number(3.0e4, bounds=(0.0, 1e7), unit="N·m·s/rad", label="Gear–load coupling damping cg [N·m·s/rad]",
+                doc="Gear–load coupling torsional damping cg [N·m·s/rad]")
+    M1 = Number(11.9, bounds=(0.01, 1e4), unit="N·m", label="Motor torque M1 [N·m]",
+                doc="Motor torque M1, constant [N·m]; the model keeps the teeth in contact, so it needs a load")
+    f_load = Number(18.4, bounds=(0.01, 1e3), unit="Hz", label="Load shaft speed f_load [Hz]",
+                    doc="Load (gear) shaft speed, imposed [Hz]; the pinion turns at f_load·Z2/Z1")
+    zeta = Number(0.07, bounds=(0.0, 1.0), unit="", label="mesh damping ratio ζ", precedence=COMMON,
+                  doc="Mesh damping ratio ζ [-]: c_t = 2ζ√(m_e/k̄)·k_t (docs/model.md §5.2, resolved Eq. 21)")
+    fs = Number(100e3, bounds=(0.0, 1e7), inclusive_bounds=_POS, unit="Hz", label="Sampling rate fs [Hz]",
+                doc="Sampling rate [Hz]; the record uses the nearest rate with a whole number of samples "
+                    "per pinion revolution")
+    n_rev = Integer(4, bounds=(1, 1000), label="Record length n_rev [revolutions]",
+                    doc="Record length in whole pinion revolutions [-]")
+    max_harmonic = Integer(5, bounds=(1, 1000), label="Highest mesh harmonic analysed",
+                           doc="Highest mesh harmonic analysed; fs must exceed 2·max_harmonic·f_mesh [-]")
+    theta0 = Number(0.0, bounds=(-1e3, 1e3), unit="rad", label="Pinion angle at t = 0, θ0 [rad]",
+                    doc="Pinion angle at t = 0 (stiffness phase) [rad]; k_t is taken at θ0 + Ω1 t")
+    # not dashboard fields: the reference ODE solver takes 15–40 s a record
+    method = param.Selector(default="fast", objects=["fast", "reference"], label="solver", precedence=HIDDEN,
                             doc="Solver: exact discretisation ('fast') or solve_ivp ('reference')")
-    solver = param.Selector(default="BDF", objects=["BDF", "Radau"],
-                            doc="solve_ivp method of the reference solver")
+    solver = param.Selector(default="BDF", objects=["BDF", "Radau"], label="reference solver's method",
+                            precedence=HIDDEN, doc="solve_ivp method of the reference solver")
 
     def snapshot(self, geometry: Any) -> DynamicsParams:
         """Hashable solver input from this config and a :class:`~gearviz.geometry.PairGeometry`."""

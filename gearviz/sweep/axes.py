@@ -14,7 +14,7 @@ Field groups:
   row of ``pit_count`` pits of radius ``radius_mm`` and depth ``depth_mm`` centred at height ``u_mm``;
   ``tooth`` moves that row to another tooth;
 * **noise fields** (:data:`NOISE_FIELDS`) re-use the clean record: ``snr_db`` and ``noise_reference``
-  (0 = each condition's own variance, 1 = the healthy record's, :data:`gearviz.pipeline.NOISE_REFERENCES`);
+  (0 = each condition's own variance, 1 = the healthy record's, :data:`gearviz.scenario.NOISE_REFERENCES`);
 * **model fields**: ``zeta``, every numeric :class:`GearPair` field (``module_mm``, ``Z2`` …) and every numeric
   :class:`DynamicsConfig` field (``f_load``, ``M1``, ``n_rev`` …).
 """
@@ -34,8 +34,8 @@ import param
 from ..dynamics import DynamicsConfig
 from ..errors import InputError, check_int, excerpt, parse_float, range_text
 from ..geometry import GearPair, PairGeometry
-from ..pipeline import DYNAMICS_FIELDS, PAIR_FIELDS, Scenario
 from ..pitting import MAX_PITS_PER_TOOTH
+from ..scenario import DYNAMICS_FIELDS, PAIR_FIELDS, Scenario
 from ..signals import SNR_RANGE_DB
 
 __all__ = ["Axis", "AxisField", "parse_axis", "axis_fields", "check_axes", "latin_hypercube", "grid_size",

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
-from ..pipeline import Scenario
+from ..scenario import Scenario
 
 __all__ = ["add_sweep", "main"]
 

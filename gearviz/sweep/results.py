@@ -15,9 +15,10 @@ from numpy.typing import NDArray
 
 from ..errors import InputError, excerpt
 from ..features import FEATURE_NAMES, feature_index, feature_info
-from ..pipeline import Scenario, negligible_features
+from ..pipeline import negligible_features
 from ..prognostics import prognostic_metrics
 from ..ranking import rank_features
+from ..scenario import Scenario
 from . import detect
 from .spec import DEFAULT_BUDGET, SweepBudget, SweepSpec
 

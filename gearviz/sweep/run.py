@@ -31,8 +31,9 @@ from ..cache import BoundedCache
 from ..cluster import check_scheduler, dask_client
 from ..errors import InputError
 from ..features import FEATURE_NAMES, feature_matrix
-from ..pipeline import NOISE_REFERENCES, Pipeline, Scenario
+from ..pipeline import Pipeline
 from ..pitting import pitted_area_fraction
+from ..scenario import NOISE_REFERENCES, Scenario
 from ..signals import SIGNAL_KEYS, SignalSet, UnitNoise, _noise_sigma, noise_reference_var, unit_noise
 from .axes import Axis
 from .results import SweepResult

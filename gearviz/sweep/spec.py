@@ -21,8 +21,8 @@ import param
 from ..dynamics import DynamicsConfig
 from ..errors import InputError, check_int, excerpt, parse_json
 from ..geometry import GearPair, PairGeometry, derive
-from ..pipeline import DYNAMICS_FIELDS, MAX_SEEDS, NOISE_REFERENCES, PAIR_FIELDS, Condition, Scenario
 from ..pitting import PitLayout, carry_layout, pit_row, preset_layout
+from ..scenario import DYNAMICS_FIELDS, MAX_SEEDS, NOISE_REFERENCES, PAIR_FIELDS, Condition, Scenario
 from .axes import (
     NOISE_FIELDS,
     PIT_FIELDS,
@@ -87,7 +87,7 @@ class SweepSpec:
     axes
         The swept fields (:class:`~gearviz.sweep.axes.Axis`).
     seeds
-        Noise seeds per point (``scenario.seed …``), 2 … :data:`gearviz.pipeline.MAX_SEEDS`.
+        Noise seeds per point (``scenario.seed …``), 2 … :data:`gearviz.scenario.MAX_SEEDS`.
     method
         ``"grid"``: every combination of the axes' values; ``"lhs"``: ``n_points`` Latin-hypercube points over
         the axes' ranges (``lhs_seed``).

@@ -13,7 +13,7 @@ from typing import Any
 import panel as pn
 
 from ..errors import InputError
-from ..pipeline import MAX_SEEDS, Scenario
+from ..scenario import MAX_SEEDS, Scenario
 from ..sweep import Axis, SweepBudget, SweepSpec, axis_fields, parse_axis
 from ..sweep import single_pit_scenario as one_pit
 from .fields import FIELD_ERROR_STYLE, parse_number

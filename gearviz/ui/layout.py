@@ -25,7 +25,7 @@ import panel as pn
 from panel.io.document import unlocked
 
 from ..errors import InputError, excerpt
-from ..pipeline import Scenario
+from ..scenario import Scenario
 from .compat import (
     OfflineVanilla,
     apply_page_entries,
@@ -39,7 +39,7 @@ from .messages import humanise
 from .page_shim import NARROW_CSS, attach_page_script
 from .pit_editor import PitEditor
 from .player import PropagationPlayer
-from .scenario import ScenarioPanel
+from .scenario_panel import ScenarioPanel
 from .state import SessionState
 from .text import PlainText, md
 from .top_features import TopFeatures

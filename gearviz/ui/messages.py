@@ -11,46 +11,18 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 
+from ..dynamics import DynamicsConfig
+from ..geometry import GearPair
+from ..params import schema_labels
+from ..scenario import ScenarioOptions
+
 __all__ = ["FIELD_LABELS", "field_label", "humanise", "tooth_name"]
 
 FIELD_LABELS: dict[str, str] = {
-    # gear pair (GearPair)
-    "Z1": "Teeth on the pinion Z1",
-    "Z2": "Teeth on the gear Z2",
-    "module_mm": "Module m [mm]",
-    "pressure_angle_deg": "Pressure angle α0 [deg]",
-    "face_width_mm": "Face width L [mm]",
-    "youngs_modulus_gpa": "Young's modulus E [GPa]",
-    "poisson": "Poisson's ratio ν",
-    # dynamic model (DynamicsConfig)
-    "m1": "Pinion mass m1 [kg]",
-    "m2": "Gear mass m2 [kg]",
-    "I1": "Pinion inertia I1 [kg·m²]",
-    "I2": "Gear inertia I2 [kg·m²]",
-    "Im": "Motor inertia Im [kg·m²]",
-    "k1": "Pinion bearing stiffness k1 [N/m]",
-    "k2": "Gear bearing stiffness k2 [N/m]",
-    "c1": "Pinion bearing damping c1 [N·s/m]",
-    "c2": "Gear bearing damping c2 [N·s/m]",
-    "kp": "Motor–pinion coupling stiffness kp [N·m/rad]",
-    "kg": "Gear–load coupling stiffness kg [N·m/rad]",
-    "cp": "Motor–pinion coupling damping cp [N·m·s/rad]",
-    "cg": "Gear–load coupling damping cg [N·m·s/rad]",
-    "M1": "Motor torque M1 [N·m]",
-    "f_load": "Load shaft speed f_load [Hz]",
-    "fs": "Sampling rate fs [Hz]",
-    "n_rev": "Record length n_rev [revolutions]",
-    "max_harmonic": "Highest mesh harmonic analysed",
-    "theta0": "Pinion angle at t = 0, θ0 [rad]",
-    # the rest of the sidebar
-    "zeta": "mesh damping ratio ζ",
-    "snr_db": "SNR [dB]",
+    # the schema's labels: gear pair, dynamic model, noise and signal options
+    **schema_labels(GearPair, DynamicsConfig, ScenarioOptions),
+    # the dashboard's own controls
     "snr": "noise",
-    "seeds": "noise seeds",
-    "seed": "first seed",
-    "n_harmonics": "mesh harmonics removed",
-    "sideband_orders": "sideband orders",
-    "flank_area_mm2": "flank area for labels [mm²]",
     "labels": "damage labels",
     "conditions": "health conditions",
     "most damaged tooth n": "most damaged tooth n (presets)",

@@ -35,12 +35,13 @@ from bokeh.models import BasicTicker, ColorBar, DataRange1d, LabelSet, LinearCol
 from bokeh.palettes import Reds256
 
 from ..errors import InputError
-from ..pipeline import Condition, StudyResult
+from ..pipeline import StudyResult
 from ..pitting import PAPER_FLANK_AREA_MM2, Pit, pitted_area_fraction
+from ..scenario import Condition
+from .fields import set_value
 from .figures import FigureView, angle_figure, hover, plain_figure
 from .messages import humanise, tooth_name
 from .pit_rows import NEW_PIT, PIT_COLUMNS, PIT_TITLES, edited_pit, free_spot, pits_frame, pits_from_columns, pits_table
-from .scenario import set_value
 from .state import SessionState
 from .text import PlainText, md
 

@@ -34,7 +34,8 @@ import param
 
 from ..cluster import env_scheduler
 from ..errors import InputError
-from ..pipeline import Pipeline, Scenario, StudyResult, shared_pipeline
+from ..pipeline import Pipeline, StudyResult, shared_pipeline
+from ..scenario import Scenario
 from ..signals import SIGNAL_KEYS
 from ..studies import StudyTable, damping_study, noise_study
 from .history import HISTORY_LENGTH, History
@@ -55,7 +56,7 @@ class Cancelled(Exception):
 
 
 class SessionState(param.Parameterized):
-    """One user's what-if: a :class:`~gearviz.pipeline.Scenario` and what the pipeline made of it."""
+    """One user's what-if: a :class:`~gearviz.scenario.Scenario` and what the pipeline made of it."""
 
     scenario = param.ClassSelector(class_=Scenario, doc="The latest accepted scenario (always a valid one)")
     result = param.ClassSelector(class_=StudyResult, allow_None=True, doc="The evaluation on screen")

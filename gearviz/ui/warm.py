@@ -7,7 +7,8 @@ page of each process costs what every later page costs.
 
 import os
 
-from gearviz.pipeline import Scenario, shared_pipeline
+from gearviz.pipeline import shared_pipeline
+from gearviz.scenario import Scenario
 from gearviz.ui import layout  # noqa: F401 - imports Panel, Bokeh and every dashboard module once
 
 shared_pipeline().run(Scenario())

@@ -14,9 +14,9 @@ from hypothesis import strategies as st
 
 import gearviz
 from gearviz.errors import InputError
-from gearviz.pipeline import Scenario
 from gearviz.pitting import Pit, PitLayout
 from gearviz.ranking import check_labels
+from gearviz.scenario import Scenario
 
 ANY = st.one_of(
     st.none(), st.booleans(), st.integers(-10**400, 10**400), st.integers(-5, 25),

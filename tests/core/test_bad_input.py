@@ -16,9 +16,10 @@ import pytest
 
 from gearviz.errors import MAX_JSON_DEPTH, InputError, check_int, check_range, parse_json
 from gearviz.order_domain import _fast_points_per_rev
-from gearviz.pipeline import MAX_CONDITIONS, Pipeline, Scenario
+from gearviz.pipeline import Pipeline
 from gearviz.pitting import MAX_PITS_PER_TOOTH, PitLayout
 from gearviz.ranking import rank_features
+from gearviz.scenario import MAX_CONDITIONS, Scenario
 from gearviz.ui.layout import decode_scenario, encode_scenario
 
 
@@ -241,7 +242,7 @@ def test_an_overflowing_pit_radius_names_the_radius_not_the_labels():
 
 
 def test_equal_default_labels_name_the_conditions_not_an_internal_field():
-    from gearviz.pipeline import Condition
+    from gearviz.scenario import Condition
 
     healthy = Scenario().conditions[0].layout
     sc = Scenario(conditions=tuple(Condition(n, healthy) for n in ("a", "b", "c")))

@@ -12,7 +12,8 @@ import pytest
 
 from gearviz.cluster import check_scheduler, env_scheduler
 from gearviz.errors import InputError
-from gearviz.pipeline import Pipeline, Scenario
+from gearviz.pipeline import Pipeline
+from gearviz.scenario import Scenario
 from gearviz.studies import run_rankings
 
 distributed = pytest.importorskip("dask.distributed")

@@ -18,7 +18,8 @@ from gearviz.errors import InputError
 from gearviz.features import FEATURE_NAMES
 from gearviz.measured import read_record
 from gearviz.ordertrack import analyse, record_features
-from gearviz.pipeline import Pipeline, Scenario, negligible_features
+from gearviz.pipeline import Pipeline, negligible_features
+from gearviz.scenario import Scenario
 
 LEVELS = ("perfect", "slight", "moderate", "severe")
 REVS = 2            # short records: the model study below is made with the same n_rev

@@ -22,9 +22,10 @@ from hypothesis import strategies as st
 from gearviz.dynamics import DynamicsConfig
 from gearviz.errors import InputError
 from gearviz.geometry import GearPair
-from gearviz.pipeline import DYNAMICS_FIELDS, PAIR_FIELDS, Pipeline, Scenario
+from gearviz.pipeline import Pipeline
 from gearviz.pitting import PitLayout
 from gearviz.ranking import rank_features
+from gearviz.scenario import DYNAMICS_FIELDS, PAIR_FIELDS, Scenario
 
 _N = int(os.environ.get("GEARVIZ_FUZZ_EXAMPLES", "150"))  # more (and random) for a longer campaign
 # CI runs the same bounded examples every time (a red CI must mean a changed program); a campaign explores anew

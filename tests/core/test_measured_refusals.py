@@ -568,7 +568,8 @@ def test_f23_at_the_model_length_is_independent_of_the_record_length(tmp_path: P
 
 
 def test_model_lines_is_the_default_studys() -> None:
-    from gearviz.pipeline import Pipeline, Scenario
+    from gearviz.pipeline import Pipeline
+    from gearviz.scenario import Scenario
     res = Pipeline().run(Scenario())
     assert {s.angle.size // 2 + 1 for s in res.signals[0]} == {MODEL_LINES}
 

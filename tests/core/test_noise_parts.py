@@ -11,7 +11,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from gearviz.errors import InputError
-from gearviz.pipeline import Pipeline, Scenario
+from gearviz.pipeline import Pipeline
+from gearviz.scenario import Scenario
 from gearviz.signals import add_noise, decompose, make_signals, order_resample, unit_noise, with_noise
 
 N_REV, Z1 = 4, 19

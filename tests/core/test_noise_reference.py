@@ -11,8 +11,9 @@ import pytest
 
 from gearviz.errors import InputError
 from gearviz.features import FEATURE_NAMES
-from gearviz.pipeline import NOISE_REFERENCES, Pipeline, Scenario
+from gearviz.pipeline import Pipeline
 from gearviz.pitting import Pit
+from gearviz.scenario import NOISE_REFERENCES, Scenario
 from gearviz.signals import add_noise, make_signals
 from gearviz.studies import noise_study
 

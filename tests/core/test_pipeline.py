@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from gearviz.errors import InputError
-from gearviz.pipeline import Condition, Pipeline, Scenario
+from gearviz.pipeline import Pipeline
 from gearviz.pitting import Pit
+from gearviz.scenario import Condition, Scenario
 
 
 @pytest.fixture(scope="module")

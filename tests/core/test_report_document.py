@@ -10,8 +10,9 @@ from bokeh.document import Document
 from bokeh.io import curdoc
 from bokeh.io.state import curstate
 
-from gearviz.pipeline import Scenario, shared_pipeline
+from gearviz.pipeline import shared_pipeline
 from gearviz.report import scenario_report
+from gearviz.scenario import Scenario
 from gearviz.studies import damping_study, noise_study
 
 

@@ -88,7 +88,8 @@ def test_cli_simulate_arrays_give_the_pipelines_features(tmp_path, outdir):
     """One chain: the arrays `gearviz simulate --out` writes for the four presets give
     exactly the features of the same scenario through the pipeline (what `reproduce` writes to features.csv)."""
     from gearviz.features import feature_matrix
-    from gearviz.pipeline import Pipeline, Scenario
+    from gearviz.pipeline import Pipeline
+    from gearviz.scenario import Scenario
 
     sets, fs = [], []
     for lvl in ("perfect", "slight", "moderate", "severe"):

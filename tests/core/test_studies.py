@@ -3,7 +3,8 @@
 import pytest
 
 from gearviz.errors import InputError
-from gearviz.pipeline import Pipeline, Scenario
+from gearviz.pipeline import Pipeline
+from gearviz.scenario import Scenario
 from gearviz.studies import (
     damping_insensitive,
     damping_study,

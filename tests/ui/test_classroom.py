@@ -19,7 +19,7 @@ from helpers import (
     wait_until,
 )
 
-from gearviz.pipeline import Scenario
+from gearviz.scenario import Scenario
 from gearviz.ui.layout import encode_scenario
 
 pytestmark = pytest.mark.ui

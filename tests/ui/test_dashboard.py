@@ -39,8 +39,8 @@ from helpers import (
 )
 
 from gearviz.geometry import derive
-from gearviz.pipeline import Condition, Scenario, default_conditions
 from gearviz.pitting import Pit
+from gearviz.scenario import Condition, Scenario, default_conditions
 from gearviz.ui.layout import decode_scenario, encode_scenario
 
 pytestmark = pytest.mark.ui

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gearviz.pipeline import Scenario
+from gearviz.scenario import Scenario
 from gearviz.ui.figures import angle_range, changed_columns
 from gearviz.ui.pit_editor import PitEditor
 from gearviz.ui.state import SessionState

@@ -7,7 +7,8 @@ from __future__ import annotations
 import pytest
 from helpers import Loop, gated_pipeline
 
-from gearviz.pipeline import Pipeline, Scenario
+from gearviz.pipeline import Pipeline
+from gearviz.scenario import Scenario
 from gearviz.ui.history import History
 from gearviz.ui.state import SessionState
 

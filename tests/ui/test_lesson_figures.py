@@ -8,8 +8,8 @@ import math
 import numpy as np
 
 from gearviz.geometry import derive
-from gearviz.pipeline import Condition, Scenario, default_conditions
 from gearviz.pitting import Pit
+from gearviz.scenario import Condition, Scenario, default_conditions
 from gearviz.ui.curves import contact_intervals, signal_curve, stiffness_curve
 from gearviz.ui.figures import angle_range
 from gearviz.ui.lesson import FADED, PINNED_ALPHA, lesson_options, pinned_pairs

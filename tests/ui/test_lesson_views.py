@@ -28,8 +28,8 @@ from helpers import (
 )
 
 from gearviz.geometry import derive
-from gearviz.pipeline import Condition, Scenario
 from gearviz.pitting import Pit
+from gearviz.scenario import Condition, Scenario
 from gearviz.ui.layout import encode_scenario
 
 pytestmark = pytest.mark.ui

@@ -13,7 +13,7 @@ from gearviz.ensemble import ensemble_features
 from gearviz.features import FEATURE_NAMES
 from gearviz.measured import read_record
 from gearviz.ordertrack import analyse
-from gearviz.pipeline import Scenario
+from gearviz.scenario import Scenario
 from gearviz.ui.measured_ensemble import MeasuredEnsemble
 from gearviz.ui.measured_panel import MeasuredPanel
 from gearviz.ui.state import SessionState

@@ -17,7 +17,7 @@ from gearviz.features import FEATURE_NAMES
 from gearviz.measured import read_record
 from gearviz.measured_cli import at_model_length
 from gearviz.ordertrack import analyse, record_features
-from gearviz.pipeline import Scenario
+from gearviz.scenario import Scenario
 from gearviz.ui.measured_overlay import MeasuredRecord, record_curve, record_spectrum
 from gearviz.ui.measured_panel import UPLOAD_LIMIT_BYTES, UPLOAD_VALUES, MeasuredPanel
 from gearviz.ui.state import SessionState

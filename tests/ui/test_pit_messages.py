@@ -5,11 +5,11 @@ from __future__ import annotations
 import pytest
 
 from gearviz.geometry import derive
-from gearviz.pipeline import Scenario
 from gearviz.pitting import Pit
+from gearviz.scenario import Scenario
 from gearviz.ui.messages import field_label, humanise
 from gearviz.ui.pit_editor import PitEditor, free_spot
-from gearviz.ui.scenario import ScenarioPanel
+from gearviz.ui.scenario_panel import ScenarioPanel
 from gearviz.ui.state import SessionState
 
 NAMES = ["perfect", "slight", "moderate", "severe"]

@@ -10,8 +10,9 @@ import pytest
 from bokeh.models import Title
 
 from gearviz.features import FEATURE_NAMES, feature_index
-from gearviz.pipeline import FeatureScore, Scenario, shared_pipeline
+from gearviz.pipeline import FeatureScore, shared_pipeline
 from gearviz.ranking import normalised_trend
+from gearviz.scenario import Scenario
 from gearviz.studies import damping_insensitive, damping_study, noise_study, recommended_features, stable_features
 from gearviz.ui.ranking_table import (
     ROUNDOFF_NOTE,

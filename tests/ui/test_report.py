@@ -114,7 +114,8 @@ def test_csv_downloads_name_every_feature_with_its_unit():
     import io
 
     from gearviz.features import FEATURE_NAMES
-    from gearviz.pipeline import Pipeline, Scenario
+    from gearviz.pipeline import Pipeline
+    from gearviz.scenario import Scenario
     from gearviz.ui.downloads import features_csv, ranking_csv
     from gearviz.ui.layout import features_csv as re_exported
 
@@ -154,7 +155,7 @@ def test_noise_reference_widget_rescales_the_noise_and_rides_the_link(page_facto
 
     from helpers import cds, changed, deep_text, no_traceback, open_dashboard, wait_sources, wait_until
 
-    from gearviz.pipeline import Scenario
+    from gearviz.scenario import Scenario
     from gearviz.ui.layout import decode_scenario, encode_scenario
 
     sc = Scenario(snr_db=-10.0)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gearviz.pipeline import Scenario
-from gearviz.ui.scenario import ScenarioPanel
+from gearviz.scenario import Scenario
+from gearviz.ui.scenario_panel import ScenarioPanel
 from gearviz.ui.state import SessionState
 
 

@@ -10,7 +10,8 @@ import threading
 import pytest
 from helpers import Loop, gated_pipeline, wait_until
 
-from gearviz.pipeline import Pipeline, Scenario
+from gearviz.pipeline import Pipeline
+from gearviz.scenario import Scenario
 from gearviz.ui.state import SessionState
 
 CountingPipeline = gated_pipeline(Pipeline)

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from gearviz.pipeline import Pipeline, Scenario
+from gearviz.pipeline import Pipeline
+from gearviz.scenario import Scenario
 from gearviz.ui.state import SessionState
 from gearviz.ui.top_features import DOWN, HINT, UP, Move, TopFeatures, hover_data, moves, table_data
 

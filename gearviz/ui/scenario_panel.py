@@ -13,7 +13,6 @@ sampling rate, harmonics); the reference ODE solver (15–40 s per record) is no
 from __future__ import annotations
 
 import logging
-import re
 from collections.abc import Callable
 from typing import Any
 
@@ -22,11 +21,12 @@ import param
 from bokeh.models import Tooltip
 
 from ..dynamics import DynamicsConfig
-from ..errors import InputError, range_text
+from ..errors import InputError
 from ..geometry import GearPair, derive
-from ..pipeline import MAX_SEEDS, Condition, Scenario
-from ..pitting import LEVELS, PitLayout, carry_layout, preset_layout
-from ..signals import SNR_RANGE_DB
+from ..params import dashboard_fields
+from ..pitting import LEVELS, carry_layout
+from ..scenario import Condition, Scenario, ScenarioOptions
+from . import condition_edits as edits
 from .curves import SIGNAL_BUTTONS
 from .fields import UI_LIMITS, FieldMessage, check_bounds, parse_number, remove_button, set_value
 from .fields import fmt as _fmt
@@ -38,20 +38,17 @@ from .text import PlainText, md
 
 log = logging.getLogger("gearviz.ui")
 
-__all__ = ["ScenarioPanel", "COMMON_PAIR", "ADVANCED_PAIR", "DYNAMICS_UI", "UI_LIMITS", "ZETA_SLIDER", "check_bounds",
-           "parse_number", "set_value"]
+__all__ = ["ScenarioPanel", "COMMON_PAIR", "ADVANCED_PAIR", "DYNAMICS_UI", "ZETA_SLIDER"]
 
-COMMON_PAIR = ("Z1", "Z2", "module_mm", "pressure_angle_deg", "face_width_mm")
-ADVANCED_PAIR = ("youngs_modulus_gpa", "poisson")
-DYNAMICS_UI = ("m1", "m2", "I1", "I2", "Im", "k1", "k2", "c1", "c2", "kp", "kg", "cp", "cg", "M1", "f_load",
-               "fs", "n_rev", "max_harmonic", "theta0")
+# the fields the sidebar shows, in the schema's order: on the first screen, and in the advanced card
+COMMON_PAIR = dashboard_fields(GearPair, common=True)
+ADVANCED_PAIR = dashboard_fields(GearPair, common=False)
+DYNAMICS_UI = dashboard_fields(DynamicsConfig, common=False)
 ZETA_SLIDER: tuple[float, float] = (0.0, 0.3)
 """Range of the ζ slider (the paper's damping study and some margin); the box beside it takes the model's range."""
 
 SNR_LEVELS = {"none": None, "10 dB": 10.0, "0 dB": 0.0, "−10 dB": -10.0}
 SIGNAL_NAMES = {label: key for key, label in SIGNAL_BUTTONS.items()}
-
-
 
 
 class ScenarioPanel(pn.viewable.Viewer):
@@ -67,26 +64,17 @@ class ScenarioPanel(pn.viewable.Viewer):
                                     css_classes=["gv-scenario-error"])
         self._pair_w = {n: self._make(GearPair, n) for n in COMMON_PAIR + ADVANCED_PAIR}
         self._dyn_w = {n: self._make(DynamicsConfig, n) for n in DYNAMICS_UI}
-        zp = DynamicsConfig.param["zeta"]
         # a slider (submits on release, value_throttled) and a box for exact values (submits on Enter)
-        zeta_tip = f"{zp.doc}. Allowed range {_range_text(zp, 'zeta')}; the paper's damping study uses 0–0.15."
         self._zeta_slider = pn.widgets.FloatSlider(label="", start=ZETA_SLIDER[0], end=ZETA_SLIDER[1], step=0.01,
                                                    value=state.scenario.zeta,
                                                    show_value=False, sizing_mode="stretch_width",
                                                    css_classes=["gv-zeta-slider"])
-        self._zeta = pn.widgets.TextInput(label="mesh damping ratio ζ", value=_fmt(state.scenario.zeta), width=150,
-                                          css_classes=["gv-zeta"], description=zeta_tip + " Code name: zeta.")
+        self._zeta = self._make(DynamicsConfig, "zeta", width=150, css=("gv-zeta",))
         self._snr = pn.widgets.RadioButtonGroup(label="noise", options=[*SNR_LEVELS, "custom"], value="none",
                                                 color="primary", variant="outline", sizing_mode="stretch_width",
                                                 css_classes=["gv-snr"])
-        self._snr_db = pn.widgets.TextInput(label="SNR [dB] (custom)", value="", width=120, css_classes=["gv-snr-db"],
-                                            description="Signal-to-noise ratio of the added white noise [dB], range "
-                                                        f"{range_text(*SNR_RANGE_DB).replace('-', '−')}; empty: no "
-                                                        "noise (docs/model.md §6)")
-        self._seeds = pn.widgets.TextInput(label="noise seeds", value=str(state.scenario.seeds), width=100,
-                                           css_classes=["gv-seeds"],
-                                           description=f"Number of noise realisations (1–{MAX_SEEDS}); the ranking shows "
-                                                       "their mean ± spread. Ignored without noise.")
+        self._snr_db = self._make(ScenarioOptions, "snr_db", label="SNR [dB] (custom)", width=120, css=("gv-snr-db",))
+        self._seeds = self._make(ScenarioOptions, "seeds", width=100, css=("gv-seeds",))
         self._noise_ref = pn.widgets.RadioButtonGroup(   # what the SNR refers to (docs/model.md §6, noise reference)
             options={"each condition": "each", "the healthy condition": "reference"},
             value=state.scenario.noise_reference, color="primary", variant="outline", sizing_mode="stretch_width",
@@ -96,17 +84,13 @@ class ScenarioPanel(pn.viewable.Viewer):
         # a plain-text Tooltip: a text given as str would be rendered as Markdown into one more (HTML) model
         self._noise_ref_tip = pn.widgets.TooltipIcon(value=Tooltip(content=self._noise_ref.description, position="right"),
                                                      margin=(8, 0))
-        self._seed = pn.widgets.TextInput(label="first seed", value=str(state.scenario.seed), width=90,
-                                          description="Seeds used: first … first + n − 1 (reproducible noise)")
+        self._seed = self._make(ScenarioOptions, "seed", width=90)
         self._signal = pn.widgets.RadioButtonGroup.from_param(state.param.signal, options=SIGNAL_NAMES, label="signal shown",
                                                               color="primary", variant="outline",
                                                               sizing_mode="stretch_width")
-        self._n_harm = pn.widgets.TextInput(label="mesh harmonics removed (empty: all)", value="", width=140,
-                                            description="RES = RAW without the mesh harmonics 1…n (empty: all up to Nyquist)")
-        self._sb = pn.widgets.TextInput(label="sideband orders", value=str(state.scenario.sideband_orders), width=110,
-                                       description="DIFF = RES without the sidebands ±1…k around each mesh harmonic")
-        self._flank = pn.widgets.TextInput(label="flank area for labels [mm²]", value="", width=140,
-                                           description="Pitted-area labels are pit area / this flank area (paper: 194 mm²)")
+        self._n_harm = self._make(ScenarioOptions, "n_harmonics", label="mesh harmonics removed (empty: all)")
+        self._sb = self._make(ScenarioOptions, "sideband_orders")
+        self._flank = self._make(ScenarioOptions, "flank_area_mm2")
         self._labels = pn.widgets.TextInput(
             label="damage labels (empty: pitted area)", value="", sizing_mode="stretch_width", css_classes=["gv-labels"],
             description="One number per condition, in order, e.g. 0, 1, 2, 3 for the propagation stages; empty: each "
@@ -133,17 +117,11 @@ class ScenarioPanel(pn.viewable.Viewer):
         self._zeta_slider.param.watch(self._callback(self._set_zeta, self._zeta), "value_throttled")
         self._snr.param.watch(self._callback(self._set_snr_choice, self._snr), "value")
         self._snr_db.param.watch(self._callback(self._set_snr_text, self._snr_db), "value")
-        self._seeds.param.watch(self._callback(
-            lambda v: self._submit(seeds=parse_number(v, integer=True, field="seeds")), self._seeds), "value")
-        self._seed.param.watch(self._callback(
-            lambda v: self._submit(seed=parse_number(v, integer=True, field="seed")), self._seed), "value")
+        for n, w in (("seeds", self._seeds), ("seed", self._seed), ("n_harmonics", self._n_harm),
+                     ("sideband_orders", self._sb), ("flank_area_mm2", self._flank)):
+            w.param.watch(self._callback(lambda v, n=n: self._submit(**{n: _parse_field(ScenarioOptions, n, v)}), w),
+                          "value")
         self._noise_ref.param.watch(self._callback(lambda v: self._submit(noise_reference=v), self._noise_ref), "value")
-        self._n_harm.param.watch(self._callback(
-            lambda v: self._submit(n_harmonics=parse_number(v, allow_none=True, integer=True, field="n_harmonics")),
-            self._n_harm), "value")
-        self._sb.param.watch(self._callback(
-            lambda v: self._submit(sideband_orders=parse_number(v, integer=True, field="sideband_orders")), self._sb),
-            "value")
         self._labels.param.watch(self._callback(self._set_labels, self._labels), "value")
         self._flank.param.watch(self._callback(
             lambda v: self._submit(flank_area_mm2=parse_number(v, field="flank_area_mm2")), self._flank), "value")
@@ -160,7 +138,9 @@ class ScenarioPanel(pn.viewable.Viewer):
             self._show_error(self._last_widget)
 
     # ---- widget factory ------------------------------------------------------------------------------------
-    def _make(self, cls: type[param.Parameterized], name: str) -> pn.widgets.Widget:
+    def _make(self, cls: type[param.Parameterized], name: str, *, label: str | None = None, width: int | None = None,
+              css: tuple[str, ...] = ()) -> pn.widgets.TextInput:
+        """The text box of ``cls.param[name]``: its label, doc, range and default from the schema."""
         p = cls.param[name]
         doc = (p.doc or name).strip()
         default = p.default
@@ -170,9 +150,10 @@ class ScenarioPanel(pn.viewable.Viewer):
         if getattr(p, "allow_None", False) and default is None:
             tip += " Leave empty for the default."
         tip += f" Code name: {name} (scenario JSON, CLI)."
+        size: dict[str, Any] = {"width": width} if width else {"sizing_mode": "stretch_width"}
         # a text box for integers too: a number box silently drops typed letters, a text box lets us say why
-        return pn.widgets.TextInput(label=field_label(name), value=_fmt(default), description=tip,
-                                    sizing_mode="stretch_width", css_classes=[f"gv-field-{name}"])
+        return pn.widgets.TextInput(label=label or field_label(name), value=_fmt(default), description=tip,
+                                    css_classes=[f"gv-field-{name}", *css], **size)
 
     # ---- callbacks --------------------------------------------------------------------------------------------
     def _callback(self, fn: Callable[[Any], Any], widget: Any = None) -> Callable[[Any], None]:
@@ -326,47 +307,21 @@ class ScenarioPanel(pn.viewable.Viewer):
         self._submit(conditions=conds, slow=names_change)
 
     def _rename(self, i: int, name: str) -> None:
-        name = (name or "").strip()
-        if not name:
-            raise InputError(f"conditions[{i}].name", "a condition needs a name")
-        sc = self.state.scenario
-        c = sc.conditions[i]
-        if name == c.name:
-            return
-        self._replace_conditions(sc.conditions[:i] + (Condition(name, c.layout.renamed(name), c.label),) + sc.conditions[i + 1:])
+        if (name or "").strip() != self.state.scenario.conditions[i].name:
+            self._replace_conditions(edits.renamed(self.state.scenario, i, name))
 
     def _reset(self, i: int, level: str) -> None:
-        if level not in LEVELS:
-            return
-        sc = self.state.scenario
-        n = self._preset_tooth()
-        c = sc.conditions[i]
-        lay = preset_layout(level, sc.geometry(), n=n).renamed(c.name)
-        self._replace_conditions(sc.conditions[:i] + (Condition(c.name, lay, c.label),) + sc.conditions[i + 1:])
+        if level in LEVELS:
+            self._replace_conditions(edits.reset_to(self.state.scenario, i, level, self._preset_tooth()))
 
     def _set_labels(self, text: str) -> None:
-        """Labels of the conditions from "0, 1, 2, 3" (one number each), or none (pitted area) when empty."""
-        sc = self.state.scenario
-        parts = [p for p in re.split(r"[,;\s]+", (text or "").strip()) if p]
-        if parts and len(parts) != len(sc.conditions):
-            raise InputError("labels", f"give one number per condition ({len(sc.conditions)}, in order), got {len(parts)}")
-        labels = ([float(parse_number(p, field=f"labels[{i}]")) for i, p in enumerate(parts)] if parts
-                  else [None] * len(sc.conditions))
-        self._replace_conditions(tuple(Condition(c.name, c.layout, lab)
-                                       for c, lab in zip(sc.conditions, labels, strict=True)))
+        self._replace_conditions(edits.with_labels(self.state.scenario, text))
 
     def _remove(self, i: int) -> None:
-        sc = self.state.scenario
-        self._replace_conditions(sc.conditions[:i] + sc.conditions[i + 1:])
+        self._replace_conditions(edits.removed(self.state.scenario, i))
 
     def _add_condition(self) -> None:
-        sc = self.state.scenario
-        names = {c.name for c in sc.conditions}
-        k = len(sc.conditions) + 1
-        while f"condition {k}" in names:
-            k += 1
-        name = f"condition {k}"
-        self._replace_conditions(sc.conditions + (Condition(name, PitLayout.healthy(sc.geometry().pinion.Z, name=name)),))
+        self._replace_conditions(edits.added(self.state.scenario))
 
     def _condition_rows(self) -> list[pn.viewable.Viewable]:
         rows: list[pn.viewable.Viewable] = []
@@ -408,9 +363,11 @@ class ScenarioPanel(pn.viewable.Viewer):
             pair = dict(sc.pair)
             for n, w in self._pair_w.items():
                 set_value(w, _fmt(pair.get(n, GearPair.param[n].default)))
-            dyn = dict(sc.dynamics)
+            dyn, snap = dict(sc.dynamics), sc.dynamics_params()
             for n, w in self._dyn_w.items():
                 set_value(w, _fmt(dyn.get(n, DynamicsConfig.param[n].default)))
+                if DynamicsConfig.param[n].allow_None:   # empty: derived (the inertias), the value it takes shown
+                    w.placeholder = f"derived: {getattr(snap, n):.3g}"
             set_value(self._zeta, _fmt(sc.zeta))
             set_value(self._zeta_slider, min(max(sc.zeta, ZETA_SLIDER[0]), ZETA_SLIDER[1]))
             set_value(self._snr, next((k for k, v in SNR_LEVELS.items() if v == sc.snr_db), "custom"))
@@ -442,7 +399,6 @@ class ScenarioPanel(pn.viewable.Viewer):
         return self._layout
 
     def _build_layout(self) -> pn.viewable.Viewable:
-        harm_row = pn.Row(self._n_harm, self._sb)
         noise_row = pn.Row(self._snr_db, self._seeds)
         cond_row = pn.Row(self._add_cond, self._preset_n)
         sc_help = pn.pane.Markdown("Changes apply on Enter or when leaving a field; hover the (?) marks for units and ranges.",
@@ -450,7 +406,7 @@ class ScenarioPanel(pn.viewable.Viewer):
         contents = [
             pn.pane.Markdown("**Material**", margin=(0, 5)), *(self._pair_w[n] for n in ADVANCED_PAIR),
             pn.pane.Markdown("**Dynamic model** (docs/model.md §5)", margin=(0, 5)), *self._dyn_w.values(),
-            pn.pane.Markdown("**Signal options** (docs/model.md §6)", margin=(0, 5)), harm_row,
+            pn.pane.Markdown("**Signal options** (docs/model.md §6)", margin=(0, 5)), self._n_harm, self._sb,
             self._flank, self._seed, pn.pane.Markdown("**Ranking**", margin=(0, 5)), self._labels]
         # filled when first opened: ~25 widgets fewer to build and lay out for the first page
         advanced = pn.Card(pn.pane.Markdown("…", margin=(0, 5)), title="advanced", collapsed=True,
@@ -479,10 +435,9 @@ class ScenarioPanel(pn.viewable.Viewer):
             self._field_msg.anchor(w, column, noise_row)
         for w in (self._add_cond, self._preset_n):
             self._field_msg.anchor(w, column, cond_row)
-        for w in (*(self._pair_w[n] for n in ADVANCED_PAIR), *self._dyn_w.values(), self._flank, self._seed, self._labels):
+        for w in (*(self._pair_w[n] for n in ADVANCED_PAIR), *self._dyn_w.values(), self._n_harm, self._sb,
+                  self._flank, self._seed, self._labels):
             self._field_msg.anchor(w, advanced, w)
-        for w in (self._n_harm, self._sb):
-            self._field_msg.anchor(w, advanced, harm_row)
         return column
 
     @property
