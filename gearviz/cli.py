@@ -51,13 +51,53 @@ def _snr(text: str) -> float | None:
     return v
 
 
+def _settable_fields() -> dict[str, type]:
+    """``{field: owner}`` of every field ``--set`` takes: the gear pair's and the dynamic model's, from their schema."""
+    from .dynamics import DynamicsConfig
+    from .geometry import GearPair
+    from .params import schema_fields
+
+    dyn = (n for n in schema_fields(DynamicsConfig) if n != "method")   # the solver has a flag of its own
+    return {**{n: GearPair for n in schema_fields(GearPair)}, **{n: DynamicsConfig for n in dyn}}
+
+
+def field_settings(items: Sequence[str]) -> tuple[dict, dict]:
+    """``--set FIELD=VALUE`` items → (gear-pair fields, dynamics fields), each value typed and checked by its schema."""
+    import param
+
+    from .errors import parse_float
+    from .params import check_param
+
+    owners = _settable_fields()
+    pair: dict = {}
+    dyn: dict = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or name not in owners:
+            raise InputError("--set", f"give FIELD=VALUE with FIELD one of {', '.join(owners)}, got {item[:60]!r}")
+        owner = owners[name]
+        p = owner.param[name]
+        value: object = text.strip()
+        if p.allow_None and text.strip().lower() in ("", "none"):
+            value = None
+        elif not isinstance(p, param.Selector):
+            value = parse_float(f"--set {name}", text)
+            if isinstance(p, param.Integer) and value.is_integer():
+                value = int(value)
+        (pair if owner.__name__ == "GearPair" else dyn)[name] = check_param(owner, name, value, field=f"--set {name}")
+    return pair, dyn
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .api import simulate
+    from .geometry import GearPair
     from .outpaths import check_out_file
 
+    pair, dyn = field_settings(args.set or ())
     out = check_out_file(args.out, ".npz")
-    sim = simulate(layout=args.level, zeta=args.zeta, snr_db=args.snr, seed=args.seed, method=args.method,
-                   tooth=args.tooth, dynamics={"n_rev": args.revs, "fs": args.fs})
+    sim = simulate(pair=GearPair(**pair), layout=args.level, zeta=args.zeta, snr_db=args.snr, seed=args.seed,
+                   method=args.method, tooth=args.tooth, dynamics={"n_rev": args.revs, "fs": args.fs} | dyn)
     try:
         sim.to_npz(out)
     except OSError as e:
@@ -81,6 +121,9 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", choices=("fast", "reference"), default="fast", help="solver (default fast)")
     p.add_argument("--revs", type=int, default=4, help="pinion revolutions in the record (default 4)")
     p.add_argument("--fs", type=float, default=100e3, help="sampling rate [Hz] (default 100 kHz)")
+    p.add_argument("--set", action="append", metavar="FIELD=VALUE",
+                   help="a gear-pair or dynamic-model field (repeat for more; docs/model.md Table 1): "
+                        + ", ".join(_settable_fields()))
     p.add_argument("--out", required=True, help="output .npz file")
     p.set_defaults(func=_cmd_simulate)
 

@@ -73,10 +73,30 @@ def test_cli_simulate_writes_npz(tmp_path):
     (["simulate", "--zeta", "-0.5"], "zeta"),
     (["simulate", "--revs", "0"], "n_rev"),
     (["simulate", "--fs", "2000"], "fs"),
+    (["simulate", "--set", "m1=1e9"], "--set m1: 1e+09 kg is outside the allowed range [0.001, 1000] kg"),
+    (["simulate", "--set", "Z1=19.5"], "--set Z1: must be a whole number in [8, 200]"),
+    (["simulate", "--set", "k1=stiff"], "--set k1: 'stiff' is not a number"),
+    (["simulate", "--set", "mass=1"], "--set: give FIELD=VALUE with FIELD one of Z1, Z2,"),
+    (["simulate", "--set", "solver=Euler"], "--set solver: must be one of 'BDF', 'Radau'"),
 ])
 def test_cli_simulate_errors_name_the_field(argv, field, tmp_path, capsys):
     assert main([*argv, "--out", str(tmp_path / "x.npz")]) == 2
     assert field in capsys.readouterr().err
+    assert not (tmp_path / "x.npz").exists()
+
+
+def test_cli_simulate_set_takes_any_schema_field(tmp_path):
+    """``--set`` reaches the gear pair and the dynamic model: the record written is the API's for those fields."""
+    from gearviz.api import simulate
+    from gearviz.geometry import GearPair
+
+    out = tmp_path / "z25.npz"
+    assert main(["simulate", "--set", "Z1=25", "--set", "m1=0.8", "--set", "I1=none", "--out", str(out)]) == 0
+    d = np.load(out)
+    p = json.loads(str(d["params"]))
+    assert p["dynamics"]["Z1"] == 25 and p["dynamics"]["m1"] == 0.8
+    ref = simulate(pair=GearPair(Z1=25), dynamics={"m1": 0.8, "n_rev": 4, "fs": 100e3})
+    np.testing.assert_array_equal(d["raw"], ref.raw)
 
 
 def test_cli_rejects_non_numeric_snr(tmp_path):
