@@ -4,7 +4,8 @@ import logging
 
 import panel as pn
 
-from gearviz.ui.layout import build_dashboard, serve, session_state
+from gearviz.ui.layout import build_dashboard, serve
+from gearviz.ui.links import session_state
 from gearviz.ui.url_state import link_args
 
 # reconnect: a dropped websocket (Wi-Fi, a proxy) re-attaches to the session instead of freezing the page; when that

@@ -1,6 +1,6 @@
 """The links of docs/teaching.md, one per step of the lesson (``python tools/teaching_links.py [BASE_URL]``).
 
-Each link opens the dashboard on one exercise: the scenario (``s=``, :func:`gearviz.ui.layout.encode_scenario`)
+Each link opens the dashboard on one exercise: the scenario (``s=``, :func:`gearviz.ui.links.encode_scenario`)
 and the view (``tab``, ``signal``, ``cond``, ``tooth``, ``h``, ``unit``, ``focus``, ``diff``:
 :mod:`gearviz.ui.url_state`). ``tests/ui/test_teaching.py`` checks that docs/teaching.md holds exactly these links,
 opens each in Chromium and writes the lesson's screenshots (docs/teaching_<step>.png).
@@ -14,7 +14,7 @@ from urllib.parse import urlencode
 from gearviz.geometry import derive
 from gearviz.pitting import Pit, PitLayout
 from gearviz.scenario import Condition, Scenario
-from gearviz.ui.layout import encode_scenario
+from gearviz.ui.links import encode_scenario
 
 BASE = "http://127.0.0.1:5006/app"
 ONE_PIT_TOOTH = 9

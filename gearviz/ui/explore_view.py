@@ -34,6 +34,7 @@ from ..sweep import (
     SweepSpec,
     run_spec,
 )
+from .column_data import write_columns
 from .explore_controls import SESSION_BUDGET, AxisRow, SweepControls
 from .explore_maps import (
     axis_title,
@@ -49,7 +50,6 @@ from .explore_maps import (
     value_text,
 )
 from .fields import FIELD_ERROR_STYLE
-from .figures import write_columns
 from .state import STUDY_POOL, SessionState
 from .text import PlainText
 

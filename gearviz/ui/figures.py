@@ -19,10 +19,9 @@ from __future__ import annotations
 import logging
 import math
 import weakref
-from collections.abc import Callable, Hashable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Sequence
 from typing import Any
 
-import numpy as np
 import panel as pn
 from bokeh.models import (
     AllIndices,
@@ -49,12 +48,13 @@ from bokeh.plotting import figure
 from panel.io.document import unlocked
 
 from ..pipeline import StudyResult
+from .column_data import write_columns
 from .state import SessionState
 from .text import md
 
 log = logging.getLogger("gearviz.ui")
 
-__all__ = ["FigureView", "changed_columns", "write_columns", "angle_range", "shared_range", "shared_data_range",
+__all__ = ["FigureView", "angle_range", "shared_range", "shared_data_range",
            "follow_window", "angle_figure", "plain_figure", "hover", "padded", "set_range", "ANGLE_LABEL", "ANGLE_BORDERS",
            "session_parts", "share_parts"]
 
@@ -321,7 +321,7 @@ class FigureView(pn.viewable.Viewer):
     def put(self, name: str, key: tuple[Any, ...], compute: Callable[[], dict[str, Any]]) -> bool:
         """Write ``compute()`` into source ``name`` unless ``key`` equals the key of its current data.
 
-        Only the columns whose values changed are sent (:func:`changed_columns`): a new damping ratio re-sends the
+        Only the columns whose values changed are sent (:mod:`.column_data`): a new damping ratio re-sends the
         waveforms' values, not their angle grid and tooth numbers.
 
         ``key`` holds what the data are made of (objects compared by identity and kept alive with the key,
@@ -423,39 +423,6 @@ class FigureView(pn.viewable.Viewer):
 
     def __panel__(self) -> pn.viewable.Viewable:
         return pn.Column(*self.parts(), sizing_mode="stretch_width")
-
-
-def write_columns(src: ColumnDataSource, data: dict[str, Any]) -> bool:
-    """Write ``data`` into ``src``: only the columns that changed (:func:`changed_columns`), or the whole dict when a
-    column's length or the column names changed. Returns whether anything was written."""
-    changed = changed_columns(src.data, data)
-    if changed is None:
-        src.data = data
-    elif changed:
-        src.data.update(changed)
-    return changed is None or bool(changed)
-
-
-def changed_columns(old: Mapping[str, Any], new: Mapping[str, Any]) -> dict[str, Any] | None:
-    """The columns of ``new`` whose values differ from ``old``'s, or ``None`` when only a whole new data dict will do
-    (other column names, or a column of another length: a partial update would leave columns of unequal length).
-
-    Equal means the same length, kind of values (numbers, strings, …) and elements (``NaN`` never equals).
-    """
-    if set(old) != set(new):
-        return None
-    out = {}
-    for c, v in new.items():
-        if len(old[c]) != len(v):
-            return None
-        try:
-            a, b = np.asarray(old[c]), np.asarray(v)
-        except ValueError:          # ragged (lists of lists): sent as it is
-            out[c] = v
-            continue
-        if a.shape != b.shape or a.dtype.kind != b.dtype.kind or not np.array_equal(a, b):
-            out[c] = v
-    return out
 
 
 def _eq(a: Any, b: Any) -> bool:

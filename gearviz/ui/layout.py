@@ -5,18 +5,15 @@ waveform views on the first tab, sharing one linked pinion-angle axis; spectrum,
 next tabs, rendered when first opened). Nothing here computes: the components read the session's
 :class:`~gearviz.ui.state.SessionState`.
 
-The scenario travels in the URL as ``?s=<zlib + base64url of Scenario.to_json()>`` (:func:`encode_scenario`),
-so a link restores the what-if; the downloads are the scenario JSON and the features and ranking as CSV.
+The scenario travels in the URL (:mod:`gearviz.ui.links`), so a link restores the what-if; the downloads are the
+scenario JSON and the features and ranking as CSV.
 """
 
 from __future__ import annotations
 
-import base64
-import binascii
 import io
 import logging
 import time
-import zlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -24,8 +21,6 @@ from typing import Any
 import panel as pn
 from panel.io.document import unlocked
 
-from ..errors import InputError, excerpt
-from ..scenario import Scenario
 from .compat import (
     OfflineVanilla,
     apply_page_entries,
@@ -33,9 +28,9 @@ from .compat import (
     one_model_walk,
     serve_own_stylesheets,
 )
-from .downloads import features_csv, ranking_csv  # re-exported: the CSV downloads live in downloads.py
+from .downloads import features_csv, ranking_csv
 from .history_controls import undo_redo_buttons
-from .messages import humanise
+from .links import encode_scenario
 from .page_shim import NARROW_CSS, attach_page_script
 from .pit_editor import PitEditor
 from .player import PropagationPlayer
@@ -53,11 +48,7 @@ log = logging.getLogger("gearviz.ui")
 # gearviz/ui/compat, docs/internals.md; GEARVIZ_COMPAT=off keeps Panel's and Bokeh's own behaviour).
 apply_page_entries()
 
-__all__ = ["encode_scenario", "decode_scenario", "session_state", "Dashboard", "build_dashboard", "serve", "features_csv",
-           "ranking_csv", "HELP", "MAX_LINK_BYTES"]
-
-MAX_LINK_BYTES = 2_000_000
-"""Largest decompressed scenario accepted from a link (a guard against zip bombs)."""
+__all__ = ["Dashboard", "build_dashboard", "serve", "HELP"]
 
 HELP = {
     "pits": """**Pit editor — where is the damage?** Pick a condition and a tooth (tap the strip). The strip sits on
@@ -84,57 +75,8 @@ shaft orders to read the sidebands as 19h ± k.""",
 
 
 # ---------------------------------------------------------------------------------------------------
-# URL and downloads
+# downloads
 # ---------------------------------------------------------------------------------------------------
-def encode_scenario(sc: Scenario) -> str:
-    """A compact, URL-safe text for ``sc``: base64url (no padding) of zlib-compressed ``Scenario.to_json()``."""
-    raw = sc.to_json(separators=(",", ":")).encode()
-    return base64.urlsafe_b64encode(zlib.compress(raw, 9)).rstrip(b"=").decode("ascii")
-
-
-def decode_scenario(text: str) -> Scenario:
-    """Inverse of :func:`encode_scenario`; raises :class:`InputError` for anything that is not a scenario link."""
-    if not isinstance(text, str) or len(text) > 4 * MAX_LINK_BYTES:
-        raise InputError("s", f"the link is not a gearviz scenario link (longer than {4 * MAX_LINK_BYTES} characters)")
-    try:
-        data = base64.urlsafe_b64decode(text.strip() + "=" * (-len(text.strip()) % 4))
-        d = zlib.decompressobj()
-        raw = d.decompress(data, MAX_LINK_BYTES)
-        if d.unconsumed_tail:
-            raise InputError("s", f"the linked scenario is larger than {MAX_LINK_BYTES} bytes")
-    except (binascii.Error, zlib.error, ValueError) as e:
-        if isinstance(e, InputError):
-            raise
-        raise InputError("s", "the link does not hold a gearviz scenario (it is truncated or altered)") from None
-    try:
-        return Scenario.from_json(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise InputError("s", "the link does not hold a gearviz scenario") from None
-    except InputError as e:
-        raise InputError("s", f"the linked scenario is refused: {excerpt(str(e), 200)}") from None
-    except (KeyError, TypeError, AttributeError, ValueError, OverflowError, RecursionError) as e:
-        raise InputError("s", f"the linked scenario is incomplete ({type(e).__name__}: {excerpt(str(e), 120)})") from None
-
-
-def session_state(link: str | None = None) -> SessionState:
-    """A new session's state, from the ``s`` link parameter when given (a refused link falls back to the default
-    scenario, with the reason in ``state.error``)."""
-    scenario, problem = None, ""
-    if link:
-        try:
-            scenario = decode_scenario(link)
-        except InputError as e:
-            problem = str(e)
-    state = SessionState(scenario=scenario)
-    if state.result is None:   # the linked scenario was refused by the pipeline
-        problem = state.error
-        state.submit(Scenario())
-    if problem:
-        state.error = f"the link's scenario could not be used ({humanise(problem)}); showing the default scenario"
-        state.origin = "link"
-    return state
-
-
 def _downloads(state: SessionState) -> pn.Card:
     """The "share and download" card of the sidebar: collapsed, and filled the first time it is opened (its six
     controls and their tooltips are not models of every first page)."""

@@ -18,7 +18,8 @@ from bokeh.plotting import figure
 
 from ..pipeline import StudyResult
 from ..ranking import FeatureScore
-from .figures import derived_glyphs, session_parts, share_parts, write_columns
+from .column_data import write_columns
+from .figures import derived_glyphs, session_parts, share_parts
 from .state import SessionState
 
 __all__ = ["TopFeatures", "Move", "moves", "table_data", "hover_data", "TOP_N"]

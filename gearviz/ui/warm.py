@@ -9,7 +9,7 @@ import os
 
 from gearviz.pipeline import shared_pipeline
 from gearviz.scenario import Scenario
-from gearviz.ui import layout  # noqa: F401 - imports Panel, Bokeh and every dashboard module once
+from gearviz.ui import layout, links  # noqa: F401 - imports Panel, Bokeh and every dashboard module once
 
 shared_pipeline().run(Scenario())
 
@@ -25,7 +25,7 @@ def _build_one_page() -> None:
 
     doc = Document()
     with set_curdoc(doc):
-        page = layout.build_dashboard(layout.session_state())
+        page = layout.build_dashboard(links.session_state())
         with one_model_walk(doc):
             page.template.server_doc(doc)
     doc.to_json()

@@ -28,7 +28,7 @@ CHECKS = textwrap.dedent('''
     from gearviz.pipeline import Pipeline
     from gearviz.scenario import Scenario
     from gearviz.sweep.axes import axis_fields
-    from gearviz.ui.layout import decode_scenario, encode_scenario
+    from gearviz.ui.links import decode_scenario, encode_scenario
     from gearviz.ui.scenario_panel import ScenarioPanel
     from gearviz.ui.state import SessionState
 

@@ -12,7 +12,7 @@ import panel as pn
 from bokeh.document import Document
 from panel.io.resources import CDN_DIST, LOCAL_DIST
 
-from gearviz.ui import compat, layout
+from gearviz.ui import compat, layout, links
 from gearviz.ui.page_shim import PAGE_JS, attach_page_script
 
 _ID = re.compile(r"\bp\d{3,}\b")                           # Bokeh model ids
@@ -28,7 +28,7 @@ def page_document() -> Document:
     sheets, the page script)."""
     doc = Document()
     with pn.io.server.set_curdoc(doc):
-        page = layout.build_dashboard(layout.session_state(None))
+        page = layout.build_dashboard(links.session_state(None))
         with compat.one_model_walk(doc):
             page.template.server_doc(doc)
             compat.serve_own_stylesheets(doc)

@@ -15,7 +15,8 @@ import panel as pn
 from bokeh.document import Document
 
 from gearviz.ui._panel_compat import one_model_walk
-from gearviz.ui.layout import build_dashboard, session_state
+from gearviz.ui.layout import build_dashboard
+from gearviz.ui.links import session_state
 
 
 def _package(filename: str) -> str:

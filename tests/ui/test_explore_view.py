@@ -242,7 +242,7 @@ CELL_XY = """([name, k]) => { const d = Bokeh.documents[0];
 def test_browser_sweep_progress_cancel_restart_and_tap(app_url: str, page) -> None:
     from helpers import LOAD_TIMEOUT, cds, click_tab, deep_text, no_traceback, output, settle, wait_sources, wait_until
 
-    from gearviz.ui.layout import decode_scenario
+    from gearviz.ui.links import decode_scenario
 
     page.goto(app_url, timeout=LOAD_TIMEOUT)
     wait_sources(page, ["strip:source"], timeout=90)

@@ -7,7 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gearviz.scenario import Scenario
-from gearviz.ui.figures import angle_range, changed_columns
+from gearviz.ui.column_data import changed_columns
+from gearviz.ui.figures import angle_range
 from gearviz.ui.pit_editor import PitEditor
 from gearviz.ui.state import SessionState
 from gearviz.ui.views import SpectrumView, StiffnessView, WaveformView, stiffness_curve

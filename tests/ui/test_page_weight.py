@@ -12,7 +12,8 @@ from bokeh.models import AllIndices, ColumnDataSource, GlyphRenderer, LinearScal
 from bokeh.plotting import figure
 
 from gearviz.ui.compat import one_model_walk
-from gearviz.ui.layout import build_dashboard, session_state
+from gearviz.ui.layout import build_dashboard
+from gearviz.ui.links import session_state
 
 pytestmark = pytest.mark.ui
 
