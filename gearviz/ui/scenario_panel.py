@@ -327,12 +327,10 @@ class ScenarioPanel(pn.viewable.Viewer):
         rows: list[pn.viewable.Viewable] = []
         self._tags, self._name_inputs = [], []
         for i, c in enumerate(self.state.scenario.conditions):
-            name = pn.widgets.TextInput(value=c.name, width=120, margin=(2, 4), css_classes=[f"gv-cond-name-{i}"],
-                                        description="Rename (names must be unique); the first condition is the "
-                                                    "healthy reference")
+            # what the boxes do is said once above the rows (a tooltip each would be two models a row)
+            name = pn.widgets.TextInput(value=c.name, width=120, margin=(2, 4), css_classes=[f"gv-cond-name-{i}"])
             preset = pn.widgets.Select(options=["reset to…", *LEVELS], value="reset to…", width=105, margin=(2, 4),
-                                       css_classes=[f"gv-cond-preset-{i}"],
-                                       description="Replace this condition's pits by a preset level (docs/model.md §3)")
+                                       css_classes=[f"gv-cond-preset-{i}"])
             remove = remove_button(c.name, i)
             row = pn.Row(name, preset, pn.pane.Bokeh(remove, margin=(2, 4)), sizing_mode="stretch_width")
             name.param.watch(self._callback(lambda v, i=i: self._rename(i, v), row), "value")
@@ -423,7 +421,9 @@ class ScenarioPanel(pn.viewable.Viewer):
             pn.pane.Markdown("noise (SNR)", margin=(0, 10)), self._snr, noise_row,
             pn.Row(pn.pane.Markdown("noise scaled to", margin=(0, 10)), self._noise_ref_tip), self._noise_ref,
             pn.pane.Markdown("signal shown", margin=(0, 10)), self._signal,
-            pn.pane.Markdown("### Health conditions", margin=(0, 5)), self._conditions,
+            pn.pane.Markdown("### Health conditions\nThe first is the healthy reference. Type a new name in a box "
+                             "(names are unique); *reset to…* replaces a condition's pits by a preset (docs/model.md "
+                             "§3); ✕ removes it.", margin=(0, 5)), self._conditions,
             cond_row, advanced, sizing_mode="stretch_width", css_classes=["gv-view-scenario"])
         # where a refusal is shown: right under the field (or the row holding it)
         for n in COMMON_PAIR:
