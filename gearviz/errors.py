@@ -52,12 +52,17 @@ def excerpt(value: Any, limit: int = 48) -> str:
     return r if len(r) <= limit else r[: limit - 1] + "…"
 
 
+def _bound(x: float) -> str:
+    """A range end as typed: whole numbers in full (``4294967295``, not ``4.29497e+09``), others by ``:g``."""
+    return str(int(x)) if isinstance(x, numbers.Integral) else f"{x:g}"
+
+
 def range_text(lo: float | None, hi: float | None, lo_open: bool = False, hi_open: bool = False, unit: str = "") -> str:
     """``[lo, hi]`` / ``(lo, hi)`` as the checks quote it (``-inf``/``inf`` for a missing end), unit appended."""
     left = "(" if lo_open or lo is None else "["
     right = ")" if hi_open or hi is None else "]"
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
+    lo_s = "-inf" if lo is None else _bound(lo)
+    hi_s = "inf" if hi is None else _bound(hi)
     return f"{left}{lo_s}, {hi_s}{right}{unit}"
 
 

@@ -100,7 +100,7 @@ class SignalOptions(Schema):
 
     snr_db = Number(None, allow_None=True, bounds=SNR_RANGE_DB, unit="dB", label="SNR [dB]", precedence=COMMON,
                     doc="Signal-to-noise ratio of the added white noise [dB]; empty: no noise")
-    seed = Integer(0, bounds=(0, 2**31), label="first seed",
+    seed = Integer(0, bounds=(0, 2**32 - 1), label="first seed",
                    doc="Seed of the first noise realisation (seeds seed … seed + seeds − 1)")
     n_harmonics = Integer(None, allow_None=True, bounds=(1, MAX_HARMONICS), label="mesh harmonics removed",
                           doc="Mesh harmonics removed from RAW for RES and DIFF; empty: every one below Nyquist")
