@@ -29,6 +29,8 @@ still empty waits for them (``ready`` ≥ ``open``). The time until the server's
 the page on the student's own machine). With ``--client bokeh`` the ``pull`` time also holds this process's
 deserialising (≈ 0.5–0.8 s of CPU a page), which the GIL serialises: when 20 documents arrive together the
 last one waits ≈ 10 s for this client, not for the server.
+The first document holds the sidebar and the pits; each client then reports the document ready, as BokehJS does
+once it has rendered a page, and the stiffness and vibration sections follow ("first tab with data").
 
 **Edits.** After its page is open a session waits a think time (uniform ``--think`` s, default 3–10) before
 each edit, for ``--duration`` s; the edits cycle ζ → SNR → pit drag (starting at kind ``i mod 3``):
@@ -333,7 +335,7 @@ class Student(threading.Thread):
 
     async def edit(self, kind: str) -> None:
         a = self.args
-        self._marker, self._marker_t, self._last_patch = {self.ids[kind]}, None, None
+        self._marker, self._marker_t, self._last_patch = {self._marker_id(kind)}, None, None
         status_before = self.status_text()
         t_send = perf()
         value = await self._apply(kind)
@@ -408,6 +410,9 @@ class BokehStudent(Student):
                 raise RuntimeError(f"page open failed: {session.error_reason} {session.error_detail}")
             self.session, self.doc = session, session.document
             self._find_models()
+            # as BokehJS does once the page is rendered: the rest of the first tab is built on this event
+            from bokeh.events import DocumentReady
+            self.doc.callbacks.send_event(DocumentReady())
             self.page_ready = self.page_open if self._first_tab_ready() else None
             loop.add_callback(self.script, t0)
             session._connection.loop_until_closed()
@@ -431,8 +436,11 @@ class BokehStudent(Student):
                 by_css.setdefault(c, m)
         self.zeta, self.snr, self.status = by_css["gv-zeta"], by_css["gv-snr-db"], by_css["gv-status"]
         self.flank = self.doc.get_model_by_name("flank:source")
-        self.ids = {"status": self.status.id, **{k: self.doc.get_model_by_name(v).id for k, v in MARKER.items()}}
+        self.ids = {"status": self.status.id}
         self.cosmetic = {m.id for m in self.doc.models if getattr(m, "name", None) == "busy_indicator"}
+
+    def _marker_id(self, kind: str) -> str:
+        return self.doc.get_model_by_name(MARKER[kind]).id
 
     def _first_tab_ready(self) -> bool:
         for name in FIRST_TAB:
@@ -602,6 +610,9 @@ class LightStudent(Student):
         found: dict[str, dict[str, Any]] = {}
         _models_in(json.loads(content)["doc"], found)
         self._find_models(found, bufs)
+        # as BokehJS does once the page is rendered: the rest of the first tab is built on this event
+        await self._send("PATCH-DOC", {"events": [{"kind": "MessageSent", "msg_type": "bokeh_event", "msg_data": {
+            "type": "event", "name": "document_ready", "values": {"type": "map", "entries": []}}}]})
 
     def _find_models(self, found: dict[str, dict[str, Any]], bufs: dict[str, bytes]) -> None:
         by_css: dict[str, str] = {}
@@ -614,7 +625,7 @@ class LightStudent(Student):
                 self.names.setdefault(attrs["name"], mid)
         self.zeta, self.snr, self.status = by_css["gv-zeta"], by_css["gv-snr-db"], by_css["gv-status"]
         self.flank = self.names["flank:source"]
-        self.ids = {"status": self.status, **{k: self.names[v] for k, v in MARKER.items()}}
+        self.ids = {"status": self.status}
         self.cosmetic = {mid for mid, m in found.items() if (m.get("attributes") or {}).get("name") == "busy_indicator"}
         self._keep(found, bufs)
 
@@ -677,6 +688,9 @@ class LightStudent(Student):
     # -- what the script reads and sends --------------------------------------------------------------------
     def status_text(self) -> str:
         return self.models[self.status].get("text") or ""
+
+    def _marker_id(self, kind: str) -> str:
+        return self.names[MARKER[kind]]
 
     def _first_tab_ready(self) -> bool:
         for name in FIRST_TAB:

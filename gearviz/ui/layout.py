@@ -11,6 +11,7 @@ scenario JSON and the features and ranking as CSV.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import logging
 import time
@@ -318,9 +319,17 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     # the player's and the list's own columns, sized here (not wrapped in one more column each)
     lesson = pn.Row(player.__panel__().clone(width=300, sizing_mode="fixed"),
                     top.__panel__().clone(min_width=200), sizing_mode="stretch_width", css_classes=["gv-lesson-bar"])
-    first = pn.Column(lesson, section("pits", pits, "gv-view-pits"), section("stiffness", stiff, "gv-view-stiffness"),
-                      section("waveform", wave, "gv-view-waveform"), name="Teeth → stiffness → vibration",
+    first = pn.Column(lesson, section("pits", pits, "gv-view-pits"), name="Teeth → stiffness → vibration",
                       sizing_mode="stretch_width")
+
+    def rest_of_first_tab() -> None:
+        """The stiffness and vibration sections, added once the page is on the student's screen (Panel's onload:
+        the browser reported the document ready) in one patch and one walk of the document's models, so the first
+        page a session's server builds and sends is the sidebar and the pits."""
+        doc = pn.state.curdoc
+        with (one_model_walk(doc) if doc is not None else contextlib.nullcontext()), unlocked():
+            first.extend([section("stiffness", stiff, "gv-view-stiffness"), section("waveform", wave, "gv-view-waveform")])
+    pn.state.onload(rest_of_first_tab)
     tabs = pn.Tabs(
         first,
         pn.Column(later(lambda: section("spectrum", spec, "gv-view-spectrum")), name="Spectrum",
