@@ -1,9 +1,11 @@
 """The links of docs/teaching.md, one per step of the lesson (``python tools/teaching_links.py [BASE_URL]``).
 
-Each link opens the dashboard on one exercise: the scenario (``s=``, :func:`gearviz.ui.layout.encode_scenario`)
-and the view (``tab``, ``signal``, ``cond``, ``tooth``, ``h``, ``unit``, ``focus``, ``diff``:
-:mod:`gearviz.ui.url_state`). ``tests/ui/test_teaching.py`` checks that docs/teaching.md holds exactly these links,
-opens each in Chromium and writes the lesson's screenshots (docs/teaching_<step>.png).
+Each link opens the dashboard on one exercise: the scenario (``s=``, :func:`gearviz.ui.layout.encode_scenario`),
+the view (``tab``, ``signal``, ``cond``, ``tooth``, ``h``, ``unit``, ``focus``, ``diff``: :mod:`gearviz.ui.url_state`)
+and the part of the page scrolled into view (``at``: :data:`gearviz.ui.lesson.LANDINGS`), so that the step's plots are
+on the first screen. Step 2 has two links: its stiffness, then its vibration. ``tests/ui/test_teaching.py`` checks
+that docs/teaching.md holds exactly these links, opens each in Chromium at 1400 × 1000 and 900 × 800, checks that
+the step's plots are in view and writes the lesson's screenshots (docs/teaching_<step>.png, _900.png).
 """
 
 from __future__ import annotations
@@ -38,11 +40,13 @@ def one_pit_scenario() -> Scenario:
 def steps() -> list[tuple[str, Scenario | None, dict[str, str]]]:
     """(step key, scenario or None for the default propagation, view arguments) of each lesson step."""
     one = one_pit_scenario()
+    pit = {"tab": "teeth", "cond": "one pit", "tooth": str(ONE_PIT_TOOTH + 1), "diff": "1"}
     return [
-        ("1-pits", None, {"tab": "teeth", "cond": "severe", "tooth": "4"}),
-        ("2-one-pit", one, {"tab": "teeth", "cond": "one pit", "tooth": str(ONE_PIT_TOOTH + 1), "diff": "1"}),
-        ("3-vibration", None, {"tab": "teeth", "signal": "raw", "focus": "severe"}),
-        ("4-spectrum", None, {"tab": "spectrum", "signal": "raw", "h": "1", "unit": "order"}),
+        ("1-pits", None, {"tab": "teeth", "cond": "severe", "tooth": "4", "at": "pits"}),
+        ("2-one-pit", one, {**pit, "at": "stiffness"}),
+        ("2-one-pit-vibration", one, {**pit, "at": "waveform"}),
+        ("3-vibration", None, {"tab": "teeth", "signal": "raw", "focus": "severe", "at": "waveform"}),
+        ("4-spectrum", None, {"tab": "spectrum", "signal": "raw", "h": "1", "unit": "order", "at": "spectrum"}),
         ("5-features", None, {"tab": "ranking"}),
         ("6-robustness", None, {"tab": "studies"}),
     ]

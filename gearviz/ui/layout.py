@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import panel as pn
+from bokeh.models import CustomJS
 from panel.io.document import unlocked
 
 from ..errors import InputError, excerpt
@@ -35,6 +36,7 @@ from .compat import (
 )
 from .downloads import features_csv, ranking_csv  # re-exported: the CSV downloads live in downloads.py
 from .history_controls import undo_redo_buttons
+from .lesson import landing, landing_js
 from .messages import humanise
 from .page_shim import NARROW_CSS, attach_page_script
 from .pit_editor import PitEditor
@@ -306,7 +308,7 @@ class Dashboard:
     scenario, pits, stiffness, waveform, spectrum
         The components of the sidebar and of the first two tabs.
     tabs, player, top
-        The page's tabs, the propagation player and the "top features now" list (first tab).
+        The page's tabs, the propagation player (above the waveforms) and the "top features now" list (first tab).
     """
 
     template: OfflineVanilla
@@ -319,6 +321,8 @@ class Dashboard:
     tabs: pn.Tabs
     player: PropagationPlayer
     top: TopFeatures
+    landing: str = ""
+    """The CSS selector the page scrolls to once drawn (the link's ``at``: :func:`~gearviz.ui.lesson.landing`)."""
 
 
 def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] | None = ranking_view,
@@ -335,7 +339,8 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
         (``None``: a placeholder).
     view
         The link's arguments (``tab``, ``signal``, ``cond``, ``tooth``, ``h``, ``unit``, ``focus``:
-        gearviz/ui/url_state.py); a value that cannot be used is left out with a message on the page.
+        gearviz/ui/url_state.py; ``at``, the part scrolled into view: gearviz/ui/lesson.py); a value that cannot be
+        used is left out with a message on the page.
     """
     scenario = ScenarioPanel(state)
     pits, stiff, wave, spec = PitEditor(state), StiffnessView(state), WaveformView(state), SpectrumView(state)
@@ -364,21 +369,20 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
         if not event.new and alert.visible:
             alert.visible = False
     state.param.watch(on_error, ["error"])
-    def section(key: str, view: Any, css: str) -> pn.Column:
+    def section(key: str, view: Any, css: str, *extra: Any) -> pn.Column:
         # the view's parts straight in the section's column: no column of the view's own (one model fewer)
-        return pn.Column(_help(key), *view.parts(), css_classes=[css], sizing_mode="stretch_width")
+        return pn.Column(_help(key), *extra, *view.parts(), css_classes=[css], sizing_mode="stretch_width")
 
     def later(make: Callable[[], Any]) -> pn.param.ParamFunction:
         """Content built the first time its tab is shown (the tabs are dynamic), not with the page."""
         return pn.param.ParamFunction(make, lazy=True, sizing_mode="stretch_width")
 
     player, top = PropagationPlayer(state, editor=pits), TopFeatures(state)
-    # the player's and the list's own columns, sized here (not wrapped in one more column each)
-    lesson = pn.Row(player.__panel__().clone(width=300, sizing_mode="fixed"),
-                    top.__panel__().clone(min_width=200), sizing_mode="stretch_width", css_classes=["gv-lesson-bar"])
-    first = pn.Column(lesson, section("pits", pits, "gv-view-pits"), section("stiffness", stiff, "gv-view-stiffness"),
-                      section("waveform", wave, "gv-view-waveform"), name="Teeth → stiffness → vibration",
-                      sizing_mode="stretch_width")
+    # the list on top of the tab; the player above the waveforms it steps through (one screen with them)
+    first = pn.Column(top.__panel__(), section("pits", pits, "gv-view-pits"),
+                      section("stiffness", stiff, "gv-view-stiffness"),
+                      section("waveform", wave, "gv-view-waveform", player.__panel__()),
+                      name="Teeth → stiffness → vibration", sizing_mode="stretch_width")
     tabs = pn.Tabs(
         first,
         pn.Column(later(lambda: section("spectrum", spec, "gv-view-spectrum")), name="Spectrum",
@@ -396,6 +400,8 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     values, problems = parse_view(view or {}, [str(t.name) for t in tabs.objects],
                                   [c.name for c in state.scenario.conditions], state.scenario.geometry().pinion.Z,
                                   SpectrumView.param.harmonic.bounds)
+    target, off = landing(view or {})
+    problems += off
     apply_view(values, tabs=tabs, state=state, editor=pits, spectrum=spec)
     sync_view(tabs=tabs, state=state, editor=pits, spectrum=spec, now=bool(problems))
     view_note = pn.pane.Alert("**Part of the link not used:** " + "; ".join(map(md, problems)) + ".", alert_type="warning",
@@ -419,7 +425,7 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
         header_background="#0072B5", busy_indicator=None)
     template.config.raw_css.append(NARROW_CSS)
     return Dashboard(template=template, state=state, scenario=scenario, pits=pits, stiffness=stiff, waveform=wave,
-                     spectrum=spec, tabs=tabs, player=player, top=top)
+                     spectrum=spec, tabs=tabs, player=player, top=top, landing=target)
 
 
 def _one_patch(fn: Callable[[], None]) -> Callable[[], None]:
@@ -448,6 +454,8 @@ def serve(page: Dashboard) -> None:
             serve_own_stylesheets(doc)
             local_styles_for_detached_models()
             attach_page_script(doc)
+            if page.landing:
+                doc.js_on_event("document_ready", CustomJS(code=landing_js(page.landing)))
     if doc.session_context is not None:
         state = page.state
         state.attach(lambda fn: doc.add_next_tick_callback(_one_patch(fn)))   # edits evaluated off the loop (state.py)

@@ -10,10 +10,14 @@ the pitted teeth's contact bands.
 * **Contact bands** (:func:`contact_bands`): a light band over the angles where each pitted tooth of the
   emphasised condition is in contact, labelled with its 1-based tooth number, so a single pit's effect is seen at
   its angle.
+* **Landing** (:func:`landing`, the link's ``at`` key): the part of the first tab or of the spectrum a lesson step is
+  about is scrolled to the top of the main area once the page is drawn (:func:`landing_js`), so a class opening the
+  step's link sees its plots on the first screen.
 """
 
 from __future__ import annotations
 
+import json
 import weakref
 from typing import Any
 
@@ -29,7 +33,8 @@ from .state import SessionState
 from .text import PlainText
 
 __all__ = ["LessonOptions", "lesson_options", "Emphasis", "FADED", "PINNED_ALPHA", "PINNED_DASH", "pinned_pairs",
-           "compare_controls", "contact_bands", "band_columns", "band_key", "put_bands", "BAND_COLUMNS"]
+           "compare_controls", "contact_bands", "band_columns", "band_key", "put_bands", "BAND_COLUMNS", "LANDINGS", "landing",
+           "landing_js"]
 
 FADED = 0.2
 """Alpha factor of the conditions other than the focused one."""
@@ -201,3 +206,61 @@ def band_columns(res: StudyResult, focus: str, height: int) -> dict[str, Any]:
     top = height - 4.0
     ly = [top - 11.0 * (k % 2) for k in range(len(spans))] if not long else [top] * len(spans)
     return {"x0": x0, "x1": x1, "xm": (x0 + x1) / 2, "label": label, "text": text, "ly": ly}
+
+
+LANDINGS = {"pits": ".gv-pit-controls", "stiffness": ".gv-stiffness-controls", "waveform": ".gv-view-waveform",
+            "spectrum": ".gv-spectrum-controls"}
+"""The link's ``at`` values and the element each brings to the top of the main area: the pit editor's controls (strip
+and flank below), the stiffness view's controls (k_t or ΔK and the Eq. 10 table below), the waveform section (the
+player, the signal buttons and the waveforms) and the spectrum's controls (both spectra below)."""
+
+
+def landing(args: Any) -> tuple[str, list[str]]:
+    """The CSS selector of the link's ``at`` value (``''`` without one) and a message if it is not one of
+    :data:`LANDINGS` (left out, as the other view keys of a link are)."""
+    text = str(args.get("at", "") if args else "").strip().lower()
+    if not text:
+        return "", []
+    if text in LANDINGS:
+        return LANDINGS[text], []
+    shown = text if len(text) <= 40 else text[:39] + "…"
+    return "", [f"at={shown} ignored (at is one of {', '.join(LANDINGS)})"]
+
+
+# Polls for the element (a tab built when first shown appears later; figures change height as they render) and
+# scrolls its nearest scrolling ancestor so that the element's top is at that ancestor's top; stops when the user
+# scrolls, types or clicks, once the element has stayed in place for 2 s, or after 20 s.
+_LANDING_JS = """
+const sel = SELECTOR;
+const find = (root) => { const e = root.querySelector(sel); if (e) return e;
+  for (const el of root.querySelectorAll('*')) if (el.shadowRoot) { const r = find(el.shadowRoot); if (r) return r; }
+  return null; };
+const scroller = (el) => { for (let n = el; n; n = n.parentNode || n.host) {
+    if (n.nodeType === 1 && n.scrollHeight > n.clientHeight + 1 && /(auto|scroll)/.test(getComputedStyle(n).overflowY))
+      return n; }
+  return document.scrollingElement; };
+let done = false, ticks = 0, still = 0;
+const stop = () => { done = true; };
+for (const ev of ['wheel', 'touchstart', 'keydown', 'mousedown']) window.addEventListener(ev, stop, {capture: true, once: true});
+const tick = () => {
+  if (done) return;
+  const el = find(document);
+  const r = el && el.getBoundingClientRect();
+  if (r && r.height > 0) {
+    const box = scroller(el);
+    const top = box === document.scrollingElement ? 0 : box.getBoundingClientRect().top;
+    const dy = Math.round(r.top - top);
+    const before = box.scrollTop;
+    if (Math.abs(dy) > 2) box.scrollTop += dy;
+    still = box.scrollTop === before ? still + 1 : 0;
+    window.__gvLanded = sel;
+  }
+  if (++ticks < 80 && still < 8) setTimeout(tick, 250);
+};
+tick();
+"""
+
+
+def landing_js(selector: str) -> str:
+    """The page script that brings ``selector`` (from :func:`landing`) to the top of its scrolling area."""
+    return _LANDING_JS.replace("SELECTOR", json.dumps(selector))

@@ -20,13 +20,17 @@ __all__ = ["PropagationPlayer", "ALL"]
 
 ALL = "all"
 """The player's stop where no condition is emphasised (``state.focus == ''``)."""
+INTERVAL_MS = 3000
+"""Time on each condition while playing: long enough to point at a spike and say what grew (a play-through of the
+four default conditions lasts about 12 s)."""
 
 
 class PropagationPlayer:
     """Step through the conditions of ``state.scenario``; ``editor`` (a :class:`~gearviz.ui.pit_editor.PitEditor`,
     or anything with a ``condition`` parameter) follows the condition shown."""
 
-    def __init__(self, state: SessionState, editor: param.Parameterized | None = None, interval_ms: int = 1500) -> None:
+    def __init__(self, state: SessionState, editor: param.Parameterized | None = None,
+                 interval_ms: int = INTERVAL_MS) -> None:
         self.state = state
         self.editor = editor
         self._names = self._condition_names()
@@ -74,4 +78,5 @@ class PropagationPlayer:
             self.state.focus = ""
 
     def __panel__(self) -> pn.viewable.Viewable:
-        return pn.Column(self.widget, self.note, css_classes=["gv-player-box"], sizing_mode="stretch_width")
+        # the note beside the buttons: the player is one row above the waveforms it steps through
+        return pn.Row(self.widget, self.note, css_classes=["gv-player-box"], sizing_mode="stretch_width")

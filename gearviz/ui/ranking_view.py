@@ -100,25 +100,28 @@ class RankingView(pn.viewable.Viewer):
                         "monotonicity": "right"},
             widths={"rank": 48, "feature": 100, "signal": 76, "trend": 118},
             # all 114 rows in the DOM (no virtual rendering): cheap at this size, and readable by tests
-            configuration={"renderVertical": "basic", "columnDefaults": {"headerSort": True}},
+            # columns that do not fit the width (a narrow screen) are hidden from the right, not cut
+            configuration={"renderVertical": "basic", "columnDefaults": {"headerSort": True}, "responsiveLayout": "hide"},
             selection=[0] if len(self._frame) else [],
         )
         self.table.add_filter(pn.bind(filter_signal, signal=self.param.signal))
         self.table.param.watch(self._on_selection, "selection")
         self._filter = pn.widgets.RadioButtonGroup.from_param(self.param.signal, label="signal type",
-                                                              color="primary", variant="outline")
+                                                              color="primary", variant="outline", width=300)
         self.trend = pn.pane.HoloViews(self._trend_dmap(), sizing_mode="stretch_width", height=340,
                                        name="trend", min_width=320)
         self.definition = pn.pane.Markdown(self._definition_text(), sizing_mode="stretch_width",
                                            css_classes=["gv-definition"], name="definition")
-        self._count = pn.pane.Markdown(self._count_text(), margin=(0, 10))
+        self._count = pn.pane.Markdown(self._count_text(), margin=(0, 10), width=300)
         state.param.watch(self._on_result, "result")
         state.param.watch(self._on_measured, "measured")
         self.param.watch(self._on_feature, "feature")
         self.param.watch(lambda e: setattr(self._count, "object", self._count_text()), "signal")
         self._layout = pn.Column(
             pn.pane.Markdown(_RANKING_HELP, sizing_mode="stretch_width", styles={"font-size": "0.9em"}),
-            pn.Row(pn.pane.Markdown("**Signal type:**", margin=(0, 5, 0, 10), align="center"), self._filter, self._count),
+            # a FlexBox: on a narrow screen the count wraps under the buttons instead of over them
+            pn.FlexBox(pn.pane.Markdown("**Signal type:**", margin=(0, 5, 0, 10), align="center", width=100), self._filter,
+                       self._count, flex_wrap="wrap", align_items="center", sizing_mode="stretch_width"),
             self.table,
             # a FlexBox: beside a narrow sidebar the definition wraps under the trend instead of cutting it off
             pn.FlexBox(self.trend, pn.Column(self.definition, width=380, margin=(10, 10)), flex_wrap="wrap",

@@ -16,7 +16,7 @@ from . import measured_overlay
 from .curves import SIGNAL_LABELS, condition_color, spectrum
 from .figures import FigureView, hover, plain_figure, set_range
 from .lesson import PINNED_ALPHA, PINNED_DASH, Emphasis, compare_controls, pinned_pairs
-from .stiffness_view import legend
+from .stiffness_view import fit_to_width, legend
 from .text import tip
 
 __all__ = ["SpectrumView"]
@@ -61,7 +61,7 @@ class SpectrumView(FigureView):
                                            description="Zoom around f_m·h"),
             pn.widgets.IntInput.from_param(self.param.sidebands, label="sideband markers K", width=140,
                                            description="Markers at f_m·h ± k·f_s, k = 1 … K"),
-            sizing_mode="stretch_width"), compare_controls(state)]
+            sizing_mode="stretch_width", css_classes=["gv-spectrum-controls"]), compare_controls(state)]
 
     def _structure(self, res: StudyResult) -> Hashable:
         pairs = tuple(n for _, _, n in pinned_pairs(res, self.state.baseline)[0])
@@ -130,6 +130,7 @@ class SpectrumView(FigureView):
             pins.append(LegendItem(label=f"pinned: {name}", renderers=[self._emph.add(name, r, PINNED_ALPHA)]))
         legend(self._zoomfig, [*items, LegendItem(label="h·f_m", renderers=[centre]), *pins,
                                LegendItem(label="h·f_m + k·f_s (k written on top)", renderers=[bands])])
+        fit_to_width([self._full, self._zoomfig])
         measured_overlay.add_to_spectrum(self, self._full, self._zoomfig)   # the measured record, own y axes
         return [self._full, self._zoomfig]
 
@@ -190,13 +191,12 @@ class SpectrumView(FigureView):
             + [f"{h}·f_m = {centre:.1f} Hz" if unit == "Hz" else f"{h}·f_m = order {centre:g}"]})
         # texts follow the signal and the unit
         label = f"{SIGNAL_LABELS[sig]} amplitude (nm)"
-        what = "Hz" if unit == "Hz" else "shaft orders"
         r0 = res.records[0]
+        # short enough for a 900 px screen (the legends say what the lines and markers are)
         freqs = (f"f_m = {r0.f_mesh:.1f} Hz (mesh), f_s = {r0.f_shaft:.2f} Hz (pinion shaft)" if unit == "Hz" else
-                 f"f_m = order {fm:g} ({r0.f_mesh:.1f} Hz), f_s = order 1 ({r0.f_shaft:.2f} Hz)")
-        titles = ((self._full, f"Amplitude spectrum of {SIGNAL_LABELS[sig]} against {what}: {freqs}"),
-                  (self._zoomfig, f"{SIGNAL_LABELS[sig]} around {h}·f_m: red h·f_m, green h·f_m + k·f_s "
-                                  f"(sideband index k, spacing f_s = {fsh:.2f} {xu})"))
+                 f"in shaft orders: f_m = order {fm:g} ({r0.f_mesh:.1f} Hz), f_s = order 1")
+        titles = ((self._full, f"Spectrum of {SIGNAL_LABELS[sig]}{':' if unit == 'Hz' else ''} {freqs}"),
+                  (self._zoomfig, f"{SIGNAL_LABELS[sig]} around {h}·f_m: sidebands k, f_s = {fsh:.2f} {xu} apart"))
         for fig, title in titles:
             if fig.title.text != title:
                 fig.title.text = title

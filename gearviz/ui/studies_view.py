@@ -81,10 +81,13 @@ class StudiesView(pn.viewable.Viewer):
         self._status = pn.pane.Markdown("", margin=(8, 10))
         self._follow = pn.widgets.Checkbox.from_param(self.param.follow, label="recompute on every scenario change",
                                                       margin=(14, 10))
+        # each heat map at least 420 px wide (side by side on a wide screen, one under the other on a narrow one)
         self.damping_plot = pn.pane.HoloViews(self._placeholder("damping"), sizing_mode="stretch_width",
-                                              min_height=360, name="damping heat map")
+                                              min_height=360, min_width=420, styles={"flex": "1 1 420px"},
+                                              name="damping heat map")
         self.noise_plot = pn.pane.HoloViews(self._placeholder("noise"), sizing_mode="stretch_width",
-                                            min_height=360, name="noise heat map")
+                                            min_height=360, min_width=420, styles={"flex": "1 1 420px"},
+                                            name="noise heat map")
         self.lists = pn.pane.Markdown("", sizing_mode="stretch_width", name="study lists")
         self._stable = pn.pane.Markdown("", sizing_mode="stretch_width", name="stable features")
         state.param.watch(self._on_studies, ["damping", "noise"])
@@ -93,7 +96,7 @@ class StudiesView(pn.viewable.Viewer):
         self._layout = pn.Column(
             pn.pane.Markdown(_STUDIES_HELP, sizing_mode="stretch_width", styles={"font-size": "0.9em"}),
             pn.Row(self.button, self._spinner, self._follow, self._status),
-            pn.Row(self.damping_plot, self.noise_plot, sizing_mode="stretch_width"),
+            pn.FlexBox(self.damping_plot, self.noise_plot, flex_wrap="wrap", sizing_mode="stretch_width"),
             pn.Row(self.lists, self._stable, sizing_mode="stretch_width"), sizing_mode="stretch_width", name="Studies")
         self._refresh()
 

@@ -25,7 +25,7 @@ from .lesson import (
     pinned_pairs,
     put_bands,
 )
-from .stiffness_view import difference_toggle, legend
+from .stiffness_view import difference_toggle, fit_to_width, legend
 from .text import tip
 
 __all__ = ["WaveformView", "SIGNAL_BUTTONS"]
@@ -91,7 +91,9 @@ class WaveformView(FigureView):
             if fig is None or not overlaid:
                 fig = angle_figure(self.state, cond.name, self._height(overlaid, last), None,
                                    x_label=overlaid or last, z=z, y_range=y_range)
-                if not overlaid:
+                if overlaid:    # the same frame whatever the legend's rows (the band labels sit at its top)
+                    fig.frame_height = self._height(True, False) - 90
+                else:
                     fig.yaxis.ticker.desired_num_ticks = 4
                 bands = contact_bands(fig, band_src)
                 self._figs.append(fig)
@@ -116,6 +118,7 @@ class WaveformView(FigureView):
             band_item = [LegendItem(label="pitted tooth in contact", renderers=[bands])]
             legend(self._figs[0], [it for i in shown for it in items[i][:1]] + band_item
                    + [it for i in shown for it in items[i][1:]])
+            fit_to_width(self._figs[:1])
         measured_overlay.add_to_waveform(self, self._figs[0])   # the measured record, on its own y axis
         return list(self._figs)
 
@@ -167,11 +170,11 @@ class WaveformView(FigureView):
                 self.put(f"pin:wave:{n}", (owner, sig), lambda j=j: dict(zip(("angle", "w"), signal_curve(base, j, sig),
                                                                               strict=True)))
         if diff:
-            titles = ([f"Difference of {what} from '{ref}' (each condition minus '{ref}') over one pinion revolution"]
+            titles = ([f"Δ {what}: each condition minus '{ref}', over one pinion revolution"]
                       if len(self._figs) == 1 else [f"{c.name} − {ref}: Δ {what}" for c in conds[1:]])
             y_label = f"Δ {label} (nm)"
         else:
-            titles = ([f"Vibration {what} of every condition over one pinion revolution"] if len(self._figs) == 1
+            titles = ([f"Vibration {what} of every condition over one revolution"] if len(self._figs) == 1
                       else [f"{c.name}: {what}" for c in conds])
             y_label = f"{label} (nm)"
         for fig, title in zip(self._figs, titles, strict=True):
