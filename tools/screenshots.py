@@ -2,8 +2,9 @@
 
 A test run writes its screenshots to a build directory, never to docs/ (the tree stays as it was). This script runs
 the tests marked ``screenshots`` (the browser tests that photograph the dashboard, the lesson steps and the report)
-with that output directory set to ``--out``, then, for every ``docs/*.png``, copies the file of the same name from it
-and prints what changed, what stayed the same and what was not produced::
+with that output directory set to ``--out``, then, for every docs image (each ``docs/*.png``, and each image a
+``docs/*.md`` page shows by a bare name, such as a new lesson step's ``teaching_<step>_900.png``), copies the file of
+the same name from it and prints what changed, what is new, what stayed the same and what was not produced::
 
     python3 tools/screenshots.py                    # run, then copy into docs/ (if the tests passed)
     python3 tools/screenshots.py --dry-run          # run, report what would change, copy nothing
@@ -18,6 +19,7 @@ from __future__ import annotations
 import argparse
 import filecmp
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -39,13 +41,26 @@ def run_tests(out: Path, extra: list[str]) -> int:
     return subprocess.call(cmd, cwd=ROOT, env=env)
 
 
+def doc_images() -> list[str]:
+    """The names of the docs images: the ``docs/*.png`` files and the PNGs the ``docs/*.md`` pages show by a bare
+    name (``![…](name.png)``), present yet or not."""
+    names = {p.name for p in DOCS.glob("*.png")}
+    for page in DOCS.glob("*.md"):
+        names.update(re.findall(r"!\[[^\]]*\]\(([\w.-]+\.png)\)", page.read_text(encoding="utf-8")))
+    return sorted(names)
+
+
 def refresh(out: Path, dry_run: bool = False) -> dict[str, list[str]]:
-    """Copy ``out/<name>`` over ``docs/<name>`` for each docs image; the names by outcome."""
-    outcome: dict[str, list[str]] = {"changed": [], "unchanged": [], "missing": []}
-    for doc in sorted(DOCS.glob("*.png")):
-        new = out / doc.name
+    """Copy ``out/<name>`` over ``docs/<name>`` for each docs image (:func:`doc_images`); the names by outcome."""
+    outcome: dict[str, list[str]] = {"changed": [], "new": [], "unchanged": [], "missing": []}
+    for name in doc_images():
+        doc, new = DOCS / name, out / name
         if not new.is_file():
             outcome["missing"].append(doc.name)
+        elif not doc.is_file():
+            outcome["new"].append(doc.name)
+            if not dry_run:
+                shutil.copyfile(new, doc)
         elif filecmp.cmp(new, doc, shallow=False):
             outcome["unchanged"].append(doc.name)
         else:
@@ -76,7 +91,9 @@ def main(argv: list[str] | None = None) -> int:
     verb = "would change" if args.dry_run else "changed"
     for name in outcome["changed"]:
         print(f"{verb}: docs/{name}")
-    print(f"{len(outcome['changed'])} {verb}, {len(outcome['unchanged'])} unchanged, "
+    for name in outcome["new"]:
+        print(f"{'would add' if args.dry_run else 'added'}: docs/{name}")
+    print(f"{len(outcome['changed'])} {verb}, {len(outcome['new'])} new, {len(outcome['unchanged'])} unchanged, "
           f"{len(outcome['missing'])} not produced")
     for name in outcome["missing"]:
         print(f"not produced (docs/{name} kept): no {out / name}", file=sys.stderr)
