@@ -22,7 +22,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import panel as pn
-from bokeh.models import CustomJS
 from panel.io.document import unlocked
 
 from ..errors import InputError, excerpt
@@ -36,7 +35,7 @@ from .compat import (
 )
 from .downloads import features_csv, ranking_csv  # re-exported: the CSV downloads live in downloads.py
 from .history_controls import undo_redo_buttons
-from .lesson import landing, landing_js
+from .lesson import attach_landing, landing
 from .messages import humanise
 from .page_shim import NARROW_CSS, attach_page_script
 from .pit_editor import PitEditor
@@ -454,8 +453,7 @@ def serve(page: Dashboard) -> None:
             serve_own_stylesheets(doc)
             local_styles_for_detached_models()
             attach_page_script(doc)
-            if page.landing:
-                doc.js_on_event("document_ready", CustomJS(code=landing_js(page.landing)))
+            attach_landing(doc, page.landing)
     if doc.session_context is not None:
         state = page.state
         state.attach(lambda fn: doc.add_next_tick_callback(_one_patch(fn)))   # edits evaluated off the loop (state.py)

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import panel as pn
 import param
-from bokeh.models import ColumnDataSource, LabelSet
+from bokeh.models import ColumnDataSource, CustomJS, LabelSet
 
 from ..pipeline import StudyResult
 from .curves import contact_intervals, emphasised
@@ -34,7 +34,7 @@ from .text import PlainText
 
 __all__ = ["LessonOptions", "lesson_options", "Emphasis", "FADED", "PINNED_ALPHA", "PINNED_DASH", "pinned_pairs",
            "compare_controls", "contact_bands", "band_columns", "band_key", "put_bands", "BAND_COLUMNS", "LANDINGS", "landing",
-           "landing_js"]
+           "landing_js", "attach_landing"]
 
 FADED = 0.2
 """Alpha factor of the conditions other than the focused one."""
@@ -264,3 +264,10 @@ tick();
 def landing_js(selector: str) -> str:
     """The page script that brings ``selector`` (from :func:`landing`) to the top of its scrolling area."""
     return _LANDING_JS.replace("SELECTOR", json.dumps(selector))
+
+
+def attach_landing(doc: Any, selector: str) -> None:
+    """Run :func:`landing_js` for ``selector`` once ``doc``'s page is ready (nothing without a selector: a page opened
+    without ``at`` holds no model for it)."""
+    if selector:
+        doc.js_on_event("document_ready", CustomJS(code=landing_js(selector)))
