@@ -254,6 +254,11 @@ def test_step_3_vibration_focus(pages, app_url, size):
     player = pg.evaluate(BOXES, [".gv-player", None])
     assert player, "the propagation player"
     _on_first_screen(page, player[0], "the propagation player")    # beside the waveforms it steps through
+    # a play-through of the four conditions lasts long enough to point at each (it was 4.5 s)
+    interval = pg.evaluate("""() => Array.from(Bokeh.documents[0]._all_models.values())
+      .filter((m) => m.interval !== undefined && Array.isArray(m.options) && m.options.includes('severe'))
+      .map((m) => m.interval)""")
+    assert len(interval) == 1 and 4 * interval[0] >= 10_000, interval
     _fits(page, ["wave:severe"])
     _angle_ticks(page, "wave:severe")
     assert "tooth 4" in " ".join(cds(pg, "wavecontact:source")["text"])
