@@ -31,7 +31,7 @@ import numpy as np
 import panel as pn
 import param
 from bokeh import events
-from bokeh.models import BasicTicker, ColorBar, DataRange1d, LabelSet, LinearColorMapper, PointDrawTool, Range1d
+from bokeh.models import BasicTicker, ColorBar, LabelSet, LinearColorMapper, Range1d
 from bokeh.palettes import Reds256
 
 from ..errors import InputError
@@ -39,7 +39,8 @@ from ..pipeline import StudyResult
 from ..pitting import PAPER_FLANK_AREA_MM2, Pit, pitted_area_fraction
 from ..scenario import Condition
 from .fields import set_value
-from .figures import FigureView, angle_figure, hover, plain_figure
+from .figures import FigureView, angle_figure, hover
+from .flank_figure import flank_figure
 from .messages import humanise, tooth_name
 from .pit_rows import NEW_PIT, PIT_COLUMNS, PIT_TITLES, edited_pit, free_spot, pits_frame, pits_from_columns, pits_table
 from .state import SessionState
@@ -156,39 +157,9 @@ class PitEditor(FigureView):
         return fig
 
     def _build_flank(self, geo: Any) -> Any:
-        """The tooth flank to scale: root block, involute flank, base/pitch/tip lines, and the pits (draggable)."""
-        t = geo.pinion
-        base, pitch, tip, L = t.base_height * 1e3, t.pitch_height * 1e3, t.tip_height * 1e3, geo.L * 1e3
-        fig = plain_figure("Tooth flank", 300, "across the face width z (mm)", "height u (mm)", tools="pan,wheel_zoom,reset",
-                           match_aspect=True, x_range=DataRange1d(), y_range=DataRange1d())
-        # root block, flank, and an invisible box that leaves room for the line labels (the ranges fit all three)
-        frame = fig.quad("left", "right", "top", "bottom", source=self.fixed(
-            left=[0.0, 0.0, -0.5], right=[L, L, 1.25 * L], bottom=[0.0, base, -0.3], top=[base, tip, tip + 0.4],
-            fill=["#d9d9d9", "#fff7e6", "#ffffff"], line=["#999999", "#555555", "#ffffff"], width=[1.0, 1.5, 0.0],
-            alpha=[1.0, 1.0, 0.0]), fill_color="fill", line_color="line", line_width="width", fill_alpha="alpha",
-            line_alpha="alpha")
-        fig.segment("x0", "y0", "x1", "y1", source=self.fixed(x0=[0.0] * 3, y0=[base, pitch, tip], x1=[L] * 3,
-                                                             y1=[base, pitch, tip]),
-                    line_color="#1f77b4", line_dash="dashed", line_width=1.2)
-        fig.add_layout(LabelSet(x="x", y="y", text="text", source=self.fixed(
-            x=[L + 0.4] * 3 + [L * 0.01], y=[base, pitch, tip, base / 2],
-            text=[f"base {base:.2f} mm", f"pitch {pitch:.2f} mm", f"tip {tip:.2f} mm",
-                  "root–base block (no pits in the model)"]), text_align="left", text_baseline="middle",
-            text_font_size="8pt", text_color="#333333"))
-        fig.x_range.renderers = fig.y_range.renderers = [frame]
-        src = self.source("flank", PIT_COLUMNS)
-        pits = fig.circle("z_mm", "u_mm", radius="radius_mm", source=src, fill_color="#b2182b", fill_alpha=0.55,
-                          line_color="#67000d", name="flank")
-        fig.add_tools(hover([pits], [("z", "@z_mm{0.00} mm"), ("u", "@u_mm{0.00} mm"), ("radius", "@radius_mm{0.00} mm"),
-                                     ("depth", "@depth_mm{0.00} mm")]))
-        # a tap fills the new row's other columns from default_overrides (else a numeric column gets 0)
-        draw = PointDrawTool(renderers=[pits], empty_value=1.0, default_overrides=dict(NEW_PIT), add=True, drag=True,
-                             description="Pits: tap the flank to add one there (radius 1 mm, 1 mm deep), drag to move, "
-                                         "select + Backspace to delete")
-        fig.add_tools(draw)
-        fig.toolbar.active_tap = draw
-        fig.toolbar.active_drag = draw
-        src.on_change("data", self._on_draw)
+        """The tooth flank to scale (:func:`~gearviz.ui.flank_figure.flank_figure`), its pits in source ``flank``."""
+        fig = flank_figure(self, geo)
+        self._sources["flank"].on_change("data", self._on_draw)
         self._flank_fig = fig
         return fig
 
@@ -440,7 +411,8 @@ class PitEditor(FigureView):
         self._first_show()
         # a FlexBox, not a Row: it wraps on a narrow screen (a Row's minimum width is the sum of its widgets')
         controls = pn.FlexBox(self._cond_select, self._tooth_input, self._add, self._clear, self._copy,
-                              flex_wrap="wrap", align_items="flex-end", sizing_mode="stretch_width")
+                              flex_wrap="wrap", align_items="flex-end", sizing_mode="stretch_width",
+                              css_classes=["gv-pit-controls"])
         return [controls, self._alert, self._holder,
                 pn.FlexBox(self._numbers, self._info, flex_wrap="wrap", sizing_mode="stretch_width")]
 
