@@ -8,6 +8,8 @@ counts it.
 
 from __future__ import annotations
 
+import threading
+
 import panel as pn
 import pytest
 from bokeh.document import Document
@@ -46,8 +48,13 @@ def test_the_first_page_a_server_sends_holds_the_pits_and_at_most_its_budget_of_
     import panel.models  # noqa: F401 - Panel's Bokeh models, so the pulled document deserialises
     from bokeh.client import pull_session
 
-    with pull_session(url=app_url) as session:
-        models = list(session.document.models)
+    def pull() -> None:   # in a thread of its own: a browser test's event loop may be running in this one
+        with pull_session(url=app_url) as session:
+            models.extend(session.document.models)
+    models: list = []
+    worker = threading.Thread(target=pull)
+    worker.start()
+    worker.join(120)
     names = {m.name for m in models}
     assert len(models) <= FIRST_PAGE_MODELS, f"{len(models)} Bokeh models on the first page sent"
     assert {"strip:source", "flank:source"} <= names        # the pit editor is on it
