@@ -1,11 +1,20 @@
-"""The page-side script and style sheet of the dashboard: keyboard use of the tab headers, the undo/redo shortcuts,
-and the layout on narrow screens.
+"""The page-side script and style sheet of the dashboard: keyboard use of the tab headers, a skip link, names for
+icon-only controls, the undo/redo shortcuts, and the layout on narrow screens.
 
 * **Tab headers.** Bokeh's ``Tabs`` headers react to the mouse only (and, in Panel's tabs, are not in the Tab
   order). The script puts them in it (``tabIndex = 0``) and, with one ``keydown`` listener on the page, makes
-  Enter/Space open the focused header's tab and the arrow keys,
-  Home and End move to (and open) the neighbouring, first and last tab, as WAI-ARIA's tabs pattern does; it also
-  marks the headers ``role="tab"`` with ``aria-selected``.
+  Enter/Space open the focused header's tab and the arrow keys, Home and End move to (and open) the neighbouring,
+  first and last tab, as WAI-ARIA's tabs pattern does; it also marks the headers ``role="tab"`` with
+  ``aria-selected``. A tab built when first opened re-renders the headers and the focus falls back to the page: the
+  header of the *last* key pressed gets it back (one pending refocus, not one per key, so a later key is never
+  overridden by an earlier one), and a key pressed while the focus is on the page meanwhile acts on that header.
+* **Skip link.** The first focusable element of the page is a "Skip to the tabs" link, shown only while it has
+  the focus (WCAG 2.4.1, *bypass blocks*): Tab, Enter reach the tab headers instead of some forty presses through
+  the sidebar.
+* **Names.** Controls that show only an icon or sit beside a shared label get an ``aria-label`` (the spinners'
+  arrows, the card toggles, the condition rows' name boxes and preset menus, the damping slider, the player's
+  slider and buttons), applied when the page is ready and again after a click or key (new controls come with the
+  server's answer).
 * **Ctrl+Z / Ctrl+Shift+Z (Ctrl+Y)** press the header's undo/redo buttons, except in a text box (where they undo
   typing).
 * **Narrow screens.** Under 1100 px the sidebar is 310 px wide (the main area keeps ≥ 560 px down to 870 px); under
@@ -38,21 +47,40 @@ NARROW_CSS = f"""
     box-shadow: 4px 0 18px rgba(0, 0, 0, 0.28); }}
 }}
 .bk-tab:focus-visible {{ outline: 2px solid #0072B5; outline-offset: -2px; }}
+.gv-skip {{ position: absolute; left: -10000px; top: 4px; z-index: 1000; padding: 6px 12px; background: #fff;
+  color: #0072B5; font-weight: 600; border-radius: 4px; }}
+.gv-skip:focus {{ left: 8px; outline: 2px solid #0072B5; }}
 """
 
 PAGE_JS = f"""
 if (window.__gearvizPage) return;
 window.__gearvizPage = true;
+const roots = (root, fn) => {{ fn(root);
+  for (const el of root.querySelectorAll('*')) if (el.shadowRoot) roots(el.shadowRoot, fn); }};
 const findDeep = (root, sel) => {{
   const e = root.querySelector(sel); if (e) return e;
   for (const el of root.querySelectorAll('*')) if (el.shadowRoot) {{ const r = findDeep(el.shadowRoot, sel); if (r) return r; }}
   return null; }};
+const deepText = (n) => {{ let t = n.shadowRoot ? deepText(n.shadowRoot) : '';
+  for (const c of n.childNodes)
+    t += c.nodeType === 3 ? c.textContent : (c.nodeType === 1 && c.nodeName !== 'STYLE' ? deepText(c) : '');
+  return t; }};
 const sidebar = document.getElementById('sidebar');
 if (sidebar) {{
   if (window.matchMedia('(max-width: {NARROW_BREAK_PX}px)').matches && typeof closeNav === 'function') closeNav();
   sidebar.classList.add('gv-ready');
 }}
 const headers = (tab) => Array.from(tab.parentNode.children).filter((e) => e.classList.contains('bk-tab'));
+// the header of the last key pressed, to be given the focus back while a tab is built (until `until`)
+let want = null, until = 0, iv = null;
+const refocus = () => {{
+  if (want === null) return;
+  if (Date.now() > until) {{ want = null; return; }}
+  const t = findDeep(document, '.bk-tab'); if (!t) return;
+  const now = headers(t)[want]; const a = document.activeElement;
+  if (now && (a === document.body || a === null)) now.focus(); }};
+const keep = (j) => {{ want = j; until = Date.now() + 20000;
+  if (!iv) iv = setInterval(() => {{ refocus(); if (want === null) {{ clearInterval(iv); iv = null; }} }}, 100); }};
 let watched = null;
 const mark = () => {{
   const any = findDeep(document, '.bk-tab'); if (!any) return;
@@ -62,29 +90,58 @@ const mark = () => {{
     const first = Array.from(root.children).find((c) => c.tagName !== 'STYLE' && c.tagName !== 'LINK');
     if (first && first !== hdr) {{
       const act = root.activeElement; root.insertBefore(hdr, first); if (act && hdr.contains(act)) act.focus(); }}
-    if (watched !== root) {{ watched = root; new MutationObserver(() => mark()).observe(root, {{childList: true}}); }}
+    if (watched !== root) {{
+      watched = root; new MutationObserver(() => {{ mark(); refocus(); }}).observe(root, {{childList: true}}); }}
   }}
   any.parentNode.setAttribute('role', 'tablist');
   for (const h of headers(any)) {{
     if (h.tabIndex !== 0) h.tabIndex = 0;
     h.setAttribute('role', 'tab');
     h.setAttribute('aria-selected', h.classList.contains('bk-active') ? 'true' : 'false'); }} }};
-const names = {{first: 'first stop (all)', previous: 'previous condition', pause: 'pause', play: 'play through the conditions',
-  next: 'next condition', last: 'last condition'}};
-const label = () => {{
-  const p = findDeep(document, '.gv-player'); const root = p && (p.shadowRoot || p); if (!root) return;
-  for (const [cls, text] of Object.entries(names)) {{
-    const b = findDeep(root, 'button.' + cls); if (b && !b.title) {{ b.title = text; b.setAttribute('aria-label', text); }} }} }};
-const titles = {{'.gv-undo': 'Undo the last accepted change of the scenario (Ctrl+Z)',
-  '.gv-redo': 'Redo the change you undid (Ctrl+Shift+Z)'}};
-for (const [sel, text] of Object.entries(titles)) {{
-  const host = findDeep(document, sel); const b = host && findDeep(host.shadowRoot || host, 'button');
-  if (b) {{ b.title = text; b.setAttribute('aria-label', text); }} }}
-mark(); label();
-document.addEventListener('click', () => setTimeout(mark, 0), true);
+// accessible names of controls without a text of their own: [host class, element, name (from the class's match),
+// also as the tooltip]
+const player = {{first: 'first stop (all)', previous: 'previous condition', pause: 'pause',
+  play: 'play through the conditions', next: 'next condition', last: 'last condition'}};
+const named = [
+  [/gv-cond-name-(\\d+)/, 'input', (m) => 'name of condition ' + (+m[1] + 1), false],
+  [/gv-cond-preset-(\\d+)/, 'select', (m) => 'reset condition ' + (+m[1] + 1) + ' to a preset level', false],
+  [/gv-zeta-slider/, '.noUi-handle', () => 'mesh damping ratio ζ', false],
+  [/gv-player\\b/, 'input', () => 'condition shown by the player', false],
+  [/gv-undo/, 'button', () => 'Undo the last accepted change of the scenario (Ctrl+Z)', true],
+  [/gv-redo/, 'button', () => 'Redo the change you undid (Ctrl+Shift+Z)', true]];
+const setName = (el, text, title) => {{ if (el.getAttribute('aria-label') !== text) el.setAttribute('aria-label', text);
+  if (title && !el.title) el.title = text; }};
+const nameIn = (root) => {{
+  const host = root.host; const cls = host ? String(host.className) : '';
+  for (const [re, sel, name, tip] of named) {{ const m = cls.match(re);
+    if (m) for (const el of root.querySelectorAll(sel)) setName(el, name(m), tip); }}
+  if (/gv-player\\b/.test(cls)) for (const [c, text] of Object.entries(player)) {{
+    const b = root.querySelector('button.' + c); if (b) setName(b, text, true); }}
+  for (const b of root.querySelectorAll('button.bk-spin-btn')) {{
+    const l = root.querySelector('label'); const what = l ? (l.firstChild && l.firstChild.textContent || '').trim() : '';
+    setName(b, (what ? what + ': ' : '') + (b.classList.contains('bk-spin-btn-up') ? 'one more' : 'one less')); }}
+  for (const b of root.querySelectorAll('button.card-header')) {{
+    const row = b.querySelector('.card-header-row'); const text = row ? deepText(row).trim() : '';
+    if (text) setName(b, text + ' (show or hide)'); }} }};
+const nameAll = () => roots(document, nameIn);
+let t1 = null, t2 = null;
+const later = () => {{ clearTimeout(t1); clearTimeout(t2); t1 = setTimeout(nameAll, 300); t2 = setTimeout(nameAll, 2000); }};
+// the skip link: the page's first focusable element
+const skip = document.createElement('a');
+skip.href = '#'; skip.className = 'gv-skip'; skip.textContent = 'Skip to the tabs';
+skip.addEventListener('click', (ev) => {{ ev.preventDefault(); mark();
+  const t = findDeep(document, '.bk-tab.bk-active') || findDeep(document, '.bk-tab'); if (t) t.focus(); }});
+document.body.insertBefore(skip, document.body.firstChild);
+mark(); nameAll(); setTimeout(nameAll, 1000); setTimeout(nameAll, 4000);
+document.addEventListener('click', () => {{ setTimeout(mark, 0); later(); }}, true);
+document.addEventListener('mousedown', () => {{ want = null; }}, true);
+document.addEventListener('focusin', (ev) => {{
+  const t = ev.composedPath()[0]; if (t && t.getRootNode) nameIn(t.getRootNode()); }}, true);
 document.addEventListener('keydown', (ev) => {{
   const path = ev.composedPath();
-  const tab = path.find((e) => e.classList && e.classList.contains('bk-tab'));
+  let tab = path.find((e) => e.classList && e.classList.contains('bk-tab'));
+  const lost = document.activeElement === document.body || document.activeElement === null;
+  if (!tab && lost && want !== null) {{ const t = findDeep(document, '.bk-tab'); tab = t && headers(t)[want]; }}
   if (tab && !ev.ctrlKey && !ev.altKey && !ev.metaKey) {{
     const all = headers(tab); const i = all.indexOf(tab); let j = null;
     if (ev.key === 'Enter' || ev.key === ' ') j = i;
@@ -92,16 +149,12 @@ document.addEventListener('keydown', (ev) => {{
     else if (ev.key === 'ArrowLeft' || ev.key === 'ArrowUp') j = (i - 1 + all.length) % all.length;
     else if (ev.key === 'Home') j = 0;
     else if (ev.key === 'End') j = all.length - 1;
-    if (j === null) return;
+    if (j === null) {{ want = null; return; }}
     ev.preventDefault(); all[j].click(); all[j].focus();
-    // a tab built when first shown re-renders the tabs, and the focus falls back to the page: give it back to the
-    // header for up to 20 s, unless the user has moved on
-    const refocus = () => {{ mark(); const t = findDeep(document, '.bk-tab'); if (!t) return;
-      const now = headers(t)[j]; const a = document.activeElement;
-      if (now && (a === document.body || a === null) ) now.focus(); }};
-    let n = 0; const iv = setInterval(() => {{ refocus(); if (++n > 100) clearInterval(iv); }}, 200);
+    keep(j);
     return;
   }}
+  want = null; later();
   if ((ev.ctrlKey || ev.metaKey) && !ev.altKey && ['z', 'Z', 'y', 'Y'].includes(ev.key)) {{
     const t = path[0];
     if (t && (t.tagName === 'INPUT' || t.tagName === 'TEXTAREA' || t.isContentEditable)) return;
