@@ -30,9 +30,13 @@ from .signals import SIGNAL_KEYS, SIGNAL_LABELS, amplitude_spectrum
 from .stiffness import reduction_table, sample_revolution
 from .studies import StudyTable, recommended_features, stable_features
 
-__all__ = ["write_report", "report_html", "scenario_report", "figures"]
+__all__ = ["write_report", "report_html", "scenario_report", "figures", "PERIODS_CAPTION"]
 
 _W = 1100
+
+PERIODS_CAPTION = "period p starts when tooth p enters mesh, teeth counted from 1 as on the dashboard"
+"""How the scenario report's Eq. 10 table counts (docs/model.md §4.3): period p (1-based) begins at the angle
+(p − 1)·2π/Z1 where tooth p (the core's tooth p − 1) enters mesh, as the dashboard's table says."""
 
 
 def _stiffness_fig(res: StudyResult) -> hv.Overlay:
@@ -220,5 +224,4 @@ def scenario_report(res: StudyResult, damping: StudyTable, noise: StudyTable) ->
     stable = stable_features(noise)
     return report_html(res, table, damping, noise, stable, recommended_features(damping, noise),
                        table_title=f"Stiffness reduction per mesh period vs '{res.scenario.conditions[0].name}' "
-                                   "(Eq. 10; period p starts when tooth p enters mesh, teeth counted from 1 as on the "
-                                   "dashboard), %")
+                                   f"(Eq. 10; {PERIODS_CAPTION}), %")

@@ -160,6 +160,17 @@ def _estimate(values: np.ndarray, res: StudyResult) -> Position:
 # ---------------------------------------------------------------------------------------------------
 # the record's curves
 # ---------------------------------------------------------------------------------------------------
+_FORMAT = {False: "0.0000e", True: "0.000"}
+"""Hover number formats: a record in file units (any magnitude), in nm."""
+
+
+def display_unit(unit: str) -> tuple[float, str]:
+    """The factor and unit a record's values are drawn in: a record in metres in nm, the model's displacement
+    unit (its 2e-8 m read 20 nm, not 2.000e−8 m); any other unit as the file has it."""
+    u = unit.strip()
+    return (1e9, "nm") if u == "m" else (1.0, u or "file units")
+
+
 def record_curve(a: Analysis, signal: str) -> tuple[str, np.ndarray, np.ndarray]:
     """The shown signal of the record over its first (or averaged) revolution, sorted by angle.
 
@@ -256,11 +267,13 @@ def refresh_waveform(view: Any, res: StudyResult) -> None:
         _show(parts, False)
         return
     label, deg, y = record_curve(rec.analysis, signal)
+    scale, unit = display_unit(rec.unit)
+    y = y * scale
     view.put(f"wave:{MEASURED}", (rec, signal), lambda: {"angle": deg, "w": y})
     set_range(parts["range"], padded(float(y.min()), float(y.max())))
-    parts["axis"].axis_label = f"{MEASURED} {rec.channel}, {label} ({rec.unit})"
+    parts["axis"].axis_label = f"{MEASURED} {rec.channel}, {label} ({unit})"
     tips = [("condition", f"{MEASURED} ({tip(rec.name)}, channel {tip(rec.channel)})"),
-            ("angle from the first pulse", "@angle{0.00} deg"), (label, f"@w{{0.0000e}} {rec.unit}")]
+            ("angle from the first pulse", "@angle{0.00} deg"), (label, f"@w{{{_FORMAT[unit == 'nm']}}} {unit}")]
     if parts["hover"].tooltips != tips:
         parts["hover"].tooltips = tips
     _show(parts, True)
@@ -294,6 +307,8 @@ def refresh_spectrum(view: Any, res: StudyResult, band: float, window: tuple[flo
         return
     signal, unit = view.state.signal, view.unit
     label, f, amp = record_spectrum(rec.analysis, signal, unit)
+    scale, shown = display_unit(rec.unit)
+    amp = amp * scale
     sel = (f > 0) & (f <= band)
     view.put(f"spec:{MEASURED}", (rec, signal, unit, band), lambda: {"f": f[sel], "amp": amp[sel]})
     top = float(amp[sel].max(initial=0.0))
@@ -306,10 +321,10 @@ def refresh_spectrum(view: Any, res: StudyResult, band: float, window: tuple[flo
     set_range(zoom["range"], (0.0, 1.1 * ztop if ztop > 0 else 1.0))
     xu = "Hz" if unit == "Hz" else "order"
     for parts_, field_ in ((full, "@f"), (zoom, "@line")):
-        parts_["axis"].axis_label = f"{MEASURED} {rec.channel}, {label} amplitude ({rec.unit})"
+        parts_["axis"].axis_label = f"{MEASURED} {rec.channel}, {label} amplitude ({shown})"
         tips = [("condition", f"{MEASURED} ({tip(rec.name)}, channel {tip(rec.channel)})"),
                 ("frequency" if unit == "Hz" else "shaft order", f"{field_}{{0.00}} {xu}"),
-                (f"{label} amplitude", f"@{'amp' if field_ == '@f' else 'y1'}{{0.0000e}} {rec.unit}")]
+                (f"{label} amplitude", f"@{'amp' if field_ == '@f' else 'y1'}{{{_FORMAT[shown == 'nm']}}} {shown}")]
         if parts_["hover"].tooltips != tips:
             parts_["hover"].tooltips = tips
         _show(parts_, True)

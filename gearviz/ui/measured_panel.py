@@ -42,7 +42,7 @@ from ..ranking import normalised_trend
 from ..signals import amplitude_spectrum, order_spectrum
 from .figures import angle_figure, hover, padded, plain_figure, set_range
 from .measured_ensemble import MeasuredEnsemble
-from .measured_overlay import MEASURED_COLOR, TOP, MeasuredRecord, estimate
+from .measured_overlay import MEASURED_COLOR, TOP, MeasuredRecord, display_unit, estimate
 from .text import md
 from .views import SIGNAL_LABELS, condition_color
 
@@ -312,18 +312,21 @@ class MeasuredPanel(pn.viewable.Viewer):
 
     def _draw_wave(self, a: Analysis) -> None:
         label, th, y = self._signal(a)
-        deg, w = _wrap(th, y)
+        scale, unit = display_unit(self._unit.value)
+        deg, w = _wrap(th, y * scale)
         self._sources["measured-wave"].data = {"angle": deg, "w": w}
         set_range(self._wave.y_range, padded(float(w.min()), float(w.max())))
         self._wave.title.text = (f"measured: {label} of {a.record.name}, channel '{a.channel}', over one revolution"
                                  + (" (time-synchronous average)" if a.tsa else ""))
-        self._wave.yaxis.axis_label = f"{label} ({self._unit.value.strip() or 'file units'})"
+        self._wave.yaxis.axis_label = f"{label} ({unit})"
 
     def _draw_spectrum(self, a: Analysis) -> None:
         sig = a.signals
         key = "raw" if self.state.signal == "y1" else self.state.signal
         x = np.asarray(sig[key])
         f, amp = order_spectrum(x, sig.n_rev) if self.unit == "order" else amplitude_spectrum(x, sig.fs)
+        scale, unit = display_unit(self._unit.value)
+        amp = amp * scale
         mesh = float(sig.Z1) if self.unit == "order" else sig.mesh_freq
         band = mesh * 5.5
         sel = f <= band
@@ -334,7 +337,7 @@ class MeasuredPanel(pn.viewable.Viewer):
         set_range(self._spec.y_range, (0.0, 1.08 * top if top > 0 else 1.0))
         self._spec.xaxis.axis_label = "pinion shaft order (-)" if self.unit == "order" else "frequency (Hz)"
         self._spec.title.text = f"measured: amplitude spectrum of {SIGNAL_LABELS[key]} (dashed: mesh harmonics)"
-        self._spec.yaxis.axis_label = f"amplitude ({self._unit.value.strip() or 'file units'})"
+        self._spec.yaxis.axis_label = f"amplitude ({unit})"
 
     def _draw_trend(self) -> None:
         res, values = self.state.result, self.features

@@ -104,14 +104,36 @@ def _where(path: str, names: Sequence[str]) -> str:
     return ", ".join(parts)
 
 
+_FIELD = re.compile(r"(?:^|(?<=: )|(?<=['\"(]))(?P<path>[^\s'\"():][^'\"():]*?): ")
+_QUOTED = re.compile(r"(?<=: )'(?P<inner>[^']+?: [^']*)'")     # a core message quoted inside another
+_TOOTH_RANGE = re.compile(r"tooth index is outside the allowed range \[0, (\d+)\]")
+LINK_FIELDS = ("s",)
+"""Fields that are the link's own parameters (``?s=``): the message says what the link held, not the key."""
+
+
+def _is_path(path: str, names: Sequence[str]) -> bool:
+    """Whether ``path`` (the text before a ``": "``) names a field: a code name or path without spaces, or a
+    condition's path (its name may have spaces)."""
+    return (" " not in path or ".tooth[" in path or path.startswith("conditions[")
+            or any(path == n or path.startswith(n + ".") for n in names))
+
+
 def humanise(message: str, names: Sequence[str] = ()) -> str:
     """A core refusal (``field: what is wrong``) in the page's words, with 1-based tooth and pit numbers.
 
-    ``names`` are the scenario's condition names (to name ``conditions[i]``). Messages without a field path
-    pass through (their ``pit[k]`` references are still renumbered).
+    ``names`` are the scenario's condition names (to name ``conditions[i]``). Every field path of the message is
+    turned into words, also one quoted inside another message (a link's scenario refused:
+    ``s: the linked scenario is refused: 'early.tooth[3].pit[0].radius_mm: …'`` → ``the linked scenario is
+    refused: 'early', tooth 4, pit 1: …``); ``pit[k]`` references and the core's 0-based tooth range are
+    renumbered. Text that names no field passes through.
     """
-    field, sep, rest = message.partition(": ")
-    if not sep or " " in field.strip():
-        return _PIT.sub(lambda m: f"pit {int(m.group(1)) + 1}", message)
-    rest = _PIT.sub(lambda m: f"pit {int(m.group(1)) + 1}", rest)
-    return f"{_where(field.strip(), names)}: {rest}"
+    message = _QUOTED.sub(lambda m: humanise(m.group("inner"), names), message)
+
+    def field(m: re.Match[str]) -> str:
+        path = m.group("path").strip()
+        if path in LINK_FIELDS:
+            return ""
+        return f"{_where(path, names)}: " if _is_path(path, names) else m.group(0)
+    out = _FIELD.sub(field, message)
+    out = _TOOTH_RANGE.sub(lambda m: f"the tooth number is outside 1 … {int(m.group(1)) + 1}", out)
+    return _PIT.sub(lambda m: f"pit {int(m.group(1)) + 1}", out)

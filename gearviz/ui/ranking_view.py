@@ -54,6 +54,19 @@ moderate on. With several noise seeds, **±** and the error bars show the spread
 """
 
 
+def _measured_entry(plot: Any, element: Any) -> None:
+    """The trend's legend entry "measured" only when the record's line has points (the layer is always there, so
+    the DynamicMap updates in place, but without a record its entry would name nothing)."""
+    curve = next((e for e in element if isinstance(e, hv.Curve) and e.label == MEASURED), None)
+    on = curve is not None and len(curve) > 0
+    for legend in plot.state.legend:
+        for item in legend.items:
+            label = item.label
+            text = label.get("value") if isinstance(label, dict) else getattr(label, "value", label)
+            if text == MEASURED and item.visible != on:
+                item.visible = on
+
+
 class RankingView(pn.viewable.Viewer):
     """Tabulator of the 114 features ranked by |PCC|, with the trend and definition of the selected one.
 
@@ -208,7 +221,7 @@ class RankingView(pn.viewable.Viewer):
         stream = hv.streams.Params(self, ["feature", "revision"])
         return hv.DynamicMap(lambda feature, revision: self._trend_overlay(), streams=[stream]).opts(
             hv.opts.Overlay(legend_position="top_left", responsive=True, height=340, show_grid=True,
-                            fontsize={"title": "10.5pt"}, framewise=True),
+                            fontsize={"title": "10.5pt"}, framewise=True, hooks=[_measured_entry]),
             hv.opts.Curve(tools=["hover"], framewise=True), hv.opts.Scatter(tools=["hover"], framewise=True),
             hv.opts.ErrorBars(framewise=True))
 

@@ -14,14 +14,19 @@ from bokeh.models import LabelSet, LegendItem
 from ..pipeline import StudyResult
 from . import measured_overlay
 from .curves import SIGNAL_LABELS, condition_color, spectrum
+from .fields import FIELD_ERROR_STYLE
 from .figures import FigureView, hover, plain_figure, set_range
 from .lesson import PINNED_ALPHA, PINNED_DASH, Emphasis, compare_controls, pinned_pairs
 from .stiffness_view import legend
-from .text import tip
+from .text import PlainText, tip
 
 __all__ = ["SpectrumView"]
 
 MINUS = "−"
+
+BOXES = {"harmonic": ("mesh harmonic h", "Zoom around f_m·h"),
+         "sidebands": ("sideband markers K", "Markers at f_m·h ± k·f_s, k = 1 … K")}
+"""The zoom's number boxes: parameter → (label, tooltip)."""
 
 
 def _signed(k: int) -> str:
@@ -54,14 +59,37 @@ class SpectrumView(FigureView):
         super().__init__(state, **params)
         self._emph = Emphasis()
         self.param.watch(self._on_change, ["unit", "harmonic", "sidebands"])
+        # number boxes without bounds of their own: a value out of range is refused here, with the range, under them
+        self._boxes = {name: pn.widgets.IntInput(label=label, value=getattr(self, name), width=140,
+                                                 description="{}; {} = {} … {}".format(what, label.split()[-1],
+                                                                                      *self.param[name].bounds))
+                       for name, (label, what) in BOXES.items()}
+        self._box_error = PlainText(value="", styles=FIELD_ERROR_STYLE, visible=False, sizing_mode="stretch_width",
+                                    css_classes=["gv-spectrum-error"], margin=(0, 10))
+        for name, box in self._boxes.items():
+            box.param.watch(lambda e, n=name: self._typed(n, e.new), "value")
+        self.param.watch(lambda e: setattr(self._boxes[e.name], "value", e.new), ["harmonic", "sidebands"])
         self._controls = [pn.Row(
             pn.widgets.RadioButtonGroup.from_param(self.param.unit, options={"Hz": "Hz", "shaft orders": "order"},
                                                    color="primary", variant="outline", width=200),
-            pn.widgets.IntInput.from_param(self.param.harmonic, label="mesh harmonic h", width=140,
-                                           description="Zoom around f_m·h"),
-            pn.widgets.IntInput.from_param(self.param.sidebands, label="sideband markers K", width=140,
-                                           description="Markers at f_m·h ± k·f_s, k = 1 … K"),
-            sizing_mode="stretch_width"), compare_controls(state)]
+            *self._boxes.values(), sizing_mode="stretch_width"), self._box_error, compare_controls(state)]
+
+    def _typed(self, name: str, value: int | None) -> None:
+        """A number typed into the box of ``name``: applied when within the parameter's bounds, else refused under
+        the boxes naming the range (the box shows the value kept)."""
+        now = getattr(self, name)
+        if value == now:
+            return
+        lo, hi = self.param[name].bounds
+        if value is None or not lo <= value <= hi:
+            label = BOXES[name][0]
+            typed = "a whole number is required" if value is None else f"{value} is outside {lo} … {hi}"
+            self._box_error.value = f"{label}: {typed}; kept {label.split()[-1]} = {now}"
+            self._box_error.visible = True
+            self._boxes[name].value = now
+            return
+        self._box_error.visible = False
+        setattr(self, name, value)
 
     def _structure(self, res: StudyResult) -> Hashable:
         pairs = tuple(n for _, _, n in pinned_pairs(res, self.state.baseline)[0])

@@ -16,12 +16,14 @@ import panel as pn
 from bokeh.models import ColumnDataSource, HoverTool, LabelSet, Range1d
 from bokeh.plotting import figure
 
+from ..errors import InputError
+from ..features import feature_info
 from ..pipeline import StudyResult
 from ..ranking import FeatureScore
 from .figures import derived_glyphs, session_parts, share_parts, write_columns
 from .state import SessionState
 
-__all__ = ["TopFeatures", "Move", "moves", "table_data", "hover_data", "TOP_N"]
+__all__ = ["TopFeatures", "Move", "moves", "table_data", "hover_data", "plain_name", "TOP_N"]
 
 TOP_N = 5
 
@@ -115,9 +117,18 @@ def table_data(rows: list[Move], changed: bool, n: int = TOP_N) -> dict[str, lis
     return out
 
 
+def plain_name(feature: str) -> str:
+    """The feature with its indicator's name in words: ``"RAW-F14"`` → ``"RAW-F14 (kurtosis)"`` (Table 3)."""
+    try:
+        return f"{feature} ({feature_info(feature)[1].name})"
+    except InputError:
+        return feature
+
+
 def hover_data(rows: list[Move], n: int = TOP_N) -> dict[str, list[Any]]:
     """One invisible band per feature row, carrying what the hover shows."""
     return {"y": [n - i for i in range(len(rows))], "feature": [m.feature for m in rows],
+            "name": [plain_name(m.feature) for m in rows],
             "rank": [m.rank for m in rows], "pcc": [m.pcc for m in rows], "change": [_change(m)[0] for m in rows]}
 
 
@@ -166,7 +177,7 @@ class TopFeatures:
                                 source=self.cells))
         derived_glyphs([fig])
         share_parts(self.state, [fig])
-        fig.add_tools(HoverTool(renderers=[bands], tooltips=[("feature", "@feature"), ("rank now", "@rank"),
+        fig.add_tools(HoverTool(renderers=[bands], tooltips=[("feature", "@name"), ("rank now", "@rank"),
                                                              ("PCC now", "@pcc{+0.000}"),
                                                              ("since last edit", "@change")]))
         return fig
