@@ -75,6 +75,12 @@ class Position:
     high: float
     conditions: tuple[tuple[str, float], ...] = ()
     """The model's conditions and their damage labels (to say the estimate in words)."""
+    beyond: int = 0
+    """How many of the features without a position lie past the model's most damaged condition (the record's value
+    beyond the model's there, in the direction the model's curve moves from the least to the most damaged)."""
+
+    def _last(self) -> str:
+        return f"'{md(max(self.conditions, key=lambda c: c[1])[0])}'" if self.conditions else "the last condition"
 
     def in_words(self) -> str:
         """Where the estimate sits among the model's conditions: "at 'severe'" (within 2 % of the label range of
@@ -100,13 +106,20 @@ class Position:
 
     def text(self) -> str:
         """One sentence: the estimate, its spread, and how it was made."""
+        n = len(self.features)
+        past = (f"; {self.beyond} {'lies' if self.beyond == 1 else 'lie'} beyond {self._last()}, past the model's "
+                "range") if self.beyond else ""
         if not self.used:
             return (f"No estimated position on the model's damage scale: none of the record's values of the model's "
-                    f"{len(self.features)} best-ranked scale-free features lies inside the model's range.")
+                    f"{n} best-ranked scale-free features lies inside the model's range"
+                    + (f" ({self.beyond} beyond {self._last()})." if self.beyond else "."))
         words = self.in_words()
-        spread = (f"all {self.used} features agree" if self.used > 1 and self.high - self.low <= 1e-9 * max(
-            1.0, abs(self.median)) else f"spread {self.low:.3g}–{self.high:.3g} over {self.used} of "
-            f"{len(self.features)} features")
+        if self.used == 1:
+            spread = f"from 1 of {n} features{past}"
+        elif self.high - self.low <= 1e-9 * max(1.0, abs(self.median)):
+            spread = f"all {self.used} features agree{past}"
+        else:
+            spread = f"spread {self.low:.3g}–{self.high:.3g} over {self.used} of {n} features{past}"
         return (f"**Estimated position on the model's damage scale: {self.median:.3g}"
                 + (f", {words}" if words else "") + f"** ({spread}). How: for each of the model's "
                 f"best-ranked scale-free features ({', '.join(self.features)}), the damage label at which the model's "
@@ -151,10 +164,16 @@ def _estimate(values: np.ndarray, res: StudyResult) -> Position:
     free = [s for s in res.ranking if s.pcc is not None and int(s.feature.rsplit("-F", 1)[1]) in SCALE_FREE][:TOP]
     idx = [FEATURE_NAMES.index(s.feature) for s in free]
     vals = np.asarray([float(values[i]) for i in idx])
-    per, med, lo, hi = damage_position(res.mean_features[idx], np.asarray(res.labels, dtype=float), vals)
+    labels = np.asarray(res.labels, dtype=float)
+    model = res.mean_features[idx]
+    per, med, lo, hi = damage_position(model, labels, vals)
+    order = np.argsort(labels, kind="stable")
+    first, last = model[:, order[0]], model[:, order[-1]]
+    beyond = int(np.sum(np.isnan(per) & np.isfinite(vals) & ((last - first) * (vals - last) > 0)))
     return Position(features=tuple(s.feature for s in free), values=tuple(float(v) for v in vals),
                     per_feature=tuple(float(p) for p in per), median=med, low=lo, high=hi,
-                    conditions=tuple((c.name, float(v)) for c, v in zip(res.scenario.conditions, res.labels, strict=True)))
+                    conditions=tuple((c.name, float(v)) for c, v in zip(res.scenario.conditions, res.labels, strict=True)),
+                    beyond=beyond)
 
 
 # ---------------------------------------------------------------------------------------------------

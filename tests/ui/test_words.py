@@ -7,6 +7,7 @@ from __future__ import annotations
 import base64
 import dataclasses
 import json
+import math
 import subprocess
 import sys
 import zlib
@@ -22,7 +23,7 @@ from gearviz.pitting import Pit, PitLayout
 from gearviz.report import PERIODS_CAPTION
 from gearviz.stiffness import mesh_stiffness, reduction_table
 from gearviz.ui.layout import session_state
-from gearviz.ui.measured_overlay import MEASURED, display_unit
+from gearviz.ui.measured_overlay import MEASURED, Position, display_unit
 from gearviz.ui.measured_panel import MeasuredPanel
 from gearviz.ui.messages import humanise
 from gearviz.ui.player import PropagationPlayer
@@ -149,6 +150,16 @@ def test_a_record_in_metres_is_drawn_in_nm(simulated):
         np.testing.assert_allclose(wave, np.sort(raw[:n] * 1e9))
     assert 1 < np.abs(wave).max() < 1e4                                          # nm, not 1e-8
     assert p._wave.yaxis.axis_label.endswith("(nm)") and p._spec.yaxis.axis_label == "amplitude (nm)"
+    # a record made from the severe condition reads 'severe', and says how many features the estimate rests on
+    pos = rec.position
+    assert pos.in_words() == "at 'severe' (label 0.583)", pos.text()
+    words = pos.text()
+    assert f"from 1 of {len(pos.features)}" in words or f"over {pos.used} of" in words or "agree" in words, words
+    assert pos.used + pos.beyond == len(pos.features), words        # each feature inside the range or past 'severe'
+    if pos.beyond:
+        assert f"{pos.beyond} lie" in words and "beyond 'severe'" in words, words
+    if pos.used == 1:
+        assert "spread" not in words, words                          # no zero-width "spread" of one value
     # and the trend's legend names the record now
     view = RankingView(state)
     assert _legend_items(view).get(MEASURED) is True
@@ -191,3 +202,12 @@ def test_the_player_note_names_the_conditions_played():
     conds = [Condition(n, c.layout.renamed(n)) for n, c in zip(("new", "worn", "pitted"), sc.conditions[:3], strict=True)]
     assert state.submit(dataclasses.replace(sc, conditions=tuple(conds)))
     assert player.note.value.startswith("new → worn → pitted:") and "severe" not in player.note.value
+
+
+def test_one_feature_and_features_past_the_last_condition_in_words():
+    conds = (("perfect", 0.0), ("severe", 0.5))
+    one = Position(features=("RAW-F15", "RES-F16", "RAW-F13"), values=(1.0, 2.0, 3.0), per_feature=(0.49, math.nan,
+                   math.nan), median=0.49, low=0.49, high=0.49, conditions=conds, beyond=2)
+    assert "(from 1 of 3 features; 2 lie beyond 'severe', past the model's range)" in one.text()
+    none = dataclasses.replace(one, per_feature=(math.nan,) * 3, median=math.nan, low=math.nan, high=math.nan, beyond=3)
+    assert "lies inside the model's range (3 beyond 'severe')." in none.text()
