@@ -13,8 +13,8 @@ icon-only controls, the undo/redo shortcuts, and the layout on narrow screens.
   the sidebar.
 * **Names.** Controls that show only an icon or sit beside a shared label get an ``aria-label`` (the spinners'
   arrows, the card toggles, the condition rows' name boxes and preset menus, the damping slider, the player's
-  slider and buttons), applied when the page is ready and again after a click or key (new controls come with the
-  server's answer).
+  slider and buttons, check boxes beside their text, multiple choices and file inputs), applied when the page is
+  ready and again after a click, a key or a tab's first build (new controls come with the server's answer).
 * **Ctrl+Z / Ctrl+Shift+Z (Ctrl+Y)** press the header's undo/redo buttons, except in a text box (where they undo
   typing).
 * **Narrow screens.** Under 1100 px the sidebar is 310 px wide (the main area keeps ≥ 560 px down to 870 px); under
@@ -91,7 +91,7 @@ const mark = () => {{
     if (first && first !== hdr) {{
       const act = root.activeElement; root.insertBefore(hdr, first); if (act && hdr.contains(act)) act.focus(); }}
     if (watched !== root) {{
-      watched = root; new MutationObserver(() => {{ mark(); refocus(); }}).observe(root, {{childList: true}}); }}
+      watched = root; new MutationObserver(() => {{ mark(); refocus(); later(); }}).observe(root, {{childList: true}}); }}
   }}
   any.parentNode.setAttribute('role', 'tablist');
   for (const h of headers(any)) {{
@@ -122,7 +122,15 @@ const nameIn = (root) => {{
     setName(b, (what ? what + ': ' : '') + (b.classList.contains('bk-spin-btn-up') ? 'one more' : 'one less')); }}
   for (const b of root.querySelectorAll('button.card-header')) {{
     const row = b.querySelector('.card-header-row'); const text = row ? deepText(row).trim() : '';
-    if (text) setName(b, text + ' (show or hide)'); }} }};
+    if (text) setName(b, text + ' (show or hide)'); }}
+  // a checkbox beside its text, a multiple choice and a file input whose label is not tied to them
+  const own = root.querySelector('label'); const ownText = own ? own.textContent.trim() : '';
+  for (const c of root.querySelectorAll('input[type=checkbox]:not([aria-label])')) {{
+    const t = c.nextElementSibling; if (t && t.textContent.trim()) setName(c, t.textContent.trim()); }}
+  for (const c of root.querySelectorAll('.choices[role=combobox]:not([aria-label])')) if (ownText) setName(c, ownText);
+  for (const f of root.querySelectorAll('input[type=file]:not([aria-label])')) {{
+    const kinds = f.accept ? ' (' + f.accept.split(',').join(', ') + ')' : '';
+    setName(f, ownText || ('choose ' + (f.multiple ? 'files' : 'a file') + kinds)); }} }};
 const nameAll = () => roots(document, nameIn);
 let t1 = null, t2 = null;
 const later = () => {{ clearTimeout(t1); clearTimeout(t2); t1 = setTimeout(nameAll, 300); t2 = setTimeout(nameAll, 2000); }};

@@ -129,3 +129,21 @@ def test_every_control_of_the_first_page_has_a_name(page_factory, app_url):
     wait_until(lambda: "name of condition 5" in _unnamed(pg)[1] and not _unnamed(pg)[0], 30,
                "the new condition row's names")
     no_traceback(pg)
+
+
+# a control each lazily built tab brings (the names are checked once it is on the page)
+TAB_CONTROLS = {"Spectrum": ".gv-view-spectrum", "Feature ranking": ".tabulator", "Studies": ".bk-Checkbox",
+                "Explore": ".gv-explore-features", "Measured record": ".gv-ensemble-files"}
+
+DEEP_COUNT = """(sel) => { let n = 0; const walk = (root) => { n += root.querySelectorAll(sel).length;
+  for (const el of root.querySelectorAll('*')) if (el.shadowRoot) walk(el.shadowRoot); }; walk(document); return n; }"""
+
+
+def test_every_control_of_every_tab_has_a_name(page_factory, app_url):
+    pg = page_factory({"width": 1400, "height": 1000})
+    open_dashboard(pg, app_url)
+    for tab, control in TAB_CONTROLS.items():
+        pg.get_by_text(tab, exact=True).first.click()
+        wait_until(lambda c=control: pg.evaluate(DEEP_COUNT, c) > 0, 60, f"the {tab} tab's controls")
+        wait_until(lambda: not _unnamed(pg)[0], 20, f"every control of {tab} to have a name (without: {_unnamed(pg)[0]})")
+    no_traceback(pg)
