@@ -1,12 +1,12 @@
 """The dashboard by keyboard in a real browser: the skip link, the tab headers while a tab is built when first
-opened, and the accessible names of every control of the first page (as Chromium computes them)."""
-
+opened, the accessible names of every control (as Chromium computes them); and a link's refusal and the spectrum
+zoom's boxes in words."""
 from __future__ import annotations
 
 import time
 
 import pytest
-from helpers import needs_page_script, no_traceback, open_dashboard, wait_until
+from helpers import LOAD_TIMEOUT, deep_text, needs_page_script, no_traceback, open_dashboard, wait_until
 
 pytestmark = [pytest.mark.ui, needs_page_script]
 
@@ -146,4 +146,47 @@ def test_every_control_of_every_tab_has_a_name(page_factory, app_url):
         pg.get_by_text(tab, exact=True).first.click()
         wait_until(lambda c=control: pg.evaluate(DEEP_COUNT, c) > 0, 60, f"the {tab} tab's controls")
         wait_until(lambda: not _unnamed(pg)[0], 20, f"every control of {tab} to have a name (without: {_unnamed(pg)[0]})")
+    no_traceback(pg)
+
+
+# --------------------------------------------------------------------------------------------------
+# words: a link's refusal, the spectrum zoom's boxes
+# --------------------------------------------------------------------------------------------------
+def _bad_pit_link() -> str:
+    """A scenario link whose condition 'early' has a pit of radius 0 on the core's tooth 3, pit 0."""
+    import base64
+    import json
+    import zlib
+
+    from gearviz.pipeline import Scenario
+
+    d = json.loads(Scenario().to_json())
+    d["conditions"][1]["name"] = d["conditions"][1]["layout"]["name"] = "early"
+    d["conditions"][1]["layout"]["teeth"]["3"][0]["radius_mm"] = 0
+    return base64.urlsafe_b64encode(zlib.compress(json.dumps(d).encode())).decode().rstrip("=")
+
+
+def test_a_links_refusal_and_the_spectrum_boxes_in_words(page_factory, app_url):
+    pg = page_factory({"width": 1400, "height": 1000})
+    pg.goto(f"{app_url}?s={_bad_pit_link()}&tab=spectrum", timeout=LOAD_TIMEOUT)
+    alert = wait_until(lambda: deep_text(pg, ".gv-error"), 30, "the link's refusal")
+    assert "'early', tooth 4, pit 1: radius 0 mm must be > 0" in alert, alert
+    assert "tooth[" not in alert and "pit[" not in alert and "radius_mm" not in alert, alert
+    status = deep_text(pg, ".gv-status")
+    assert "the link could not be used" in status and "last change refused" not in status, status
+    wait_until(lambda: active_tab(pg) == "Spectrum", 60, "the linked tab")
+    boxes = pg.locator(".gv-view-spectrum input")
+    wait_until(lambda: boxes.count() >= 2, 60, "the spectrum's boxes")
+    error = pg.locator(".gv-spectrum-error")
+    for i, typed, words, kept in ((0, "0", "mesh harmonic h: 0 is outside 1 … 50; kept h = 1", "1"),
+                                  (1, "50", "sideband markers K: 50 is outside 1 … 10; kept K = 3", "3")):
+        boxes.nth(i).fill(typed)
+        boxes.nth(i).press("Enter")
+        wait_until(lambda w=words: error.count() and error.first.is_visible() and w in deep_text(pg, ".gv-spectrum-error"),
+                   20, f"the refusal of {typed}")
+        wait_until(lambda i=i, k=kept: boxes.nth(i).input_value() == k, 20, "the box to show the value kept")
+    boxes.nth(0).fill("3")
+    boxes.nth(0).press("Enter")
+    wait_until(lambda: not error.first.is_visible(), 20, "the refusal to go with an accepted value")
+    wait_until(lambda: "h=3" in pg.evaluate("() => window.location.search"), 20, "h = 3 applied (the link follows)")
     no_traceback(pg)
