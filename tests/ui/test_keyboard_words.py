@@ -1,6 +1,7 @@
 """The dashboard by keyboard in a real browser: the skip link, the tab headers while a tab is built when first
 opened, the accessible names of every control (as Chromium computes them); and a link's refusal and the spectrum
 zoom's boxes in words."""
+
 from __future__ import annotations
 
 import time
