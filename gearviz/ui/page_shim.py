@@ -76,9 +76,8 @@ let want = null, until = 0, iv = null;
 const refocus = () => {{
   if (want === null) return;
   if (Date.now() > until) {{ want = null; return; }}
-  const t = findDeep(document, '.bk-tab'); if (!t) return;
-  const now = headers(t)[want]; const a = document.activeElement;
-  if (now && (a === document.body || a === null)) now.focus(); }};
+  const a = document.activeElement; if (a !== document.body && a !== null) return;    // the focus is still somewhere
+  const t = findDeep(document, '.bk-tab'); const now = t && headers(t)[want]; if (now) now.focus(); }};
 const keep = (j) => {{ want = j; until = Date.now() + 20000;
   if (!iv) iv = setInterval(() => {{ refocus(); if (want === null) {{ clearInterval(iv); iv = null; }} }}, 100); }};
 let watched = null;
