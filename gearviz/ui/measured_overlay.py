@@ -75,6 +75,12 @@ class Position:
     high: float
     conditions: tuple[tuple[str, float], ...] = ()
     """The model's conditions and their damage labels (to say the estimate in words)."""
+    beyond: int = 0
+    """How many of the features without a position lie past the model's most damaged condition (the record's value
+    beyond the model's there, in the direction the model's curve moves from the least to the most damaged)."""
+
+    def _last(self) -> str:
+        return f"'{md(max(self.conditions, key=lambda c: c[1])[0])}'" if self.conditions else "the last condition"
 
     def in_words(self) -> str:
         """Where the estimate sits among the model's conditions: "at 'severe'" (within 2 % of the label range of
@@ -100,13 +106,20 @@ class Position:
 
     def text(self) -> str:
         """One sentence: the estimate, its spread, and how it was made."""
+        n = len(self.features)
+        past = (f"; {self.beyond} {'lies' if self.beyond == 1 else 'lie'} beyond {self._last()}, past the model's "
+                "range") if self.beyond else ""
         if not self.used:
             return (f"No estimated position on the model's damage scale: none of the record's values of the model's "
-                    f"{len(self.features)} best-ranked scale-free features lies inside the model's range.")
+                    f"{n} best-ranked scale-free features lies inside the model's range"
+                    + (f" ({self.beyond} beyond {self._last()})." if self.beyond else "."))
         words = self.in_words()
-        spread = (f"all {self.used} features agree" if self.used > 1 and self.high - self.low <= 1e-9 * max(
-            1.0, abs(self.median)) else f"spread {self.low:.3g}–{self.high:.3g} over {self.used} of "
-            f"{len(self.features)} features")
+        if self.used == 1:
+            spread = f"from 1 of {n} features{past}"
+        elif self.high - self.low <= 1e-9 * max(1.0, abs(self.median)):
+            spread = f"all {self.used} features agree{past}"
+        else:
+            spread = f"spread {self.low:.3g}–{self.high:.3g} over {self.used} of {n} features{past}"
         return (f"**Estimated position on the model's damage scale: {self.median:.3g}"
                 + (f", {words}" if words else "") + f"** ({spread}). How: for each of the model's "
                 f"best-ranked scale-free features ({', '.join(self.features)}), the damage label at which the model's "
@@ -151,15 +164,32 @@ def _estimate(values: np.ndarray, res: StudyResult) -> Position:
     free = [s for s in res.ranking if s.pcc is not None and int(s.feature.rsplit("-F", 1)[1]) in SCALE_FREE][:TOP]
     idx = [FEATURE_NAMES.index(s.feature) for s in free]
     vals = np.asarray([float(values[i]) for i in idx])
-    per, med, lo, hi = damage_position(res.mean_features[idx], np.asarray(res.labels, dtype=float), vals)
+    labels = np.asarray(res.labels, dtype=float)
+    model = res.mean_features[idx]
+    per, med, lo, hi = damage_position(model, labels, vals)
+    order = np.argsort(labels, kind="stable")
+    first, last = model[:, order[0]], model[:, order[-1]]
+    beyond = int(np.sum(np.isnan(per) & np.isfinite(vals) & ((last - first) * (vals - last) > 0)))
     return Position(features=tuple(s.feature for s in free), values=tuple(float(v) for v in vals),
                     per_feature=tuple(float(p) for p in per), median=med, low=lo, high=hi,
-                    conditions=tuple((c.name, float(v)) for c, v in zip(res.scenario.conditions, res.labels, strict=True)))
+                    conditions=tuple((c.name, float(v)) for c, v in zip(res.scenario.conditions, res.labels, strict=True)),
+                    beyond=beyond)
 
 
 # ---------------------------------------------------------------------------------------------------
 # the record's curves
 # ---------------------------------------------------------------------------------------------------
+_FORMAT = {False: "0.0000e", True: "0.000"}
+"""Hover number formats: a record in file units (any magnitude), in nm."""
+
+
+def display_unit(unit: str) -> tuple[float, str]:
+    """The factor and unit a record's values are drawn in: a record in metres in nm, the model's displacement
+    unit (its 2e-8 m read 20 nm, not 2.000e−8 m); any other unit as the file has it."""
+    u = unit.strip()
+    return (1e9, "nm") if u == "m" else (1.0, u or "file units")
+
+
 def record_curve(a: Analysis, signal: str) -> tuple[str, np.ndarray, np.ndarray]:
     """The shown signal of the record over its first (or averaged) revolution, sorted by angle.
 
@@ -256,11 +286,13 @@ def refresh_waveform(view: Any, res: StudyResult) -> None:
         _show(parts, False)
         return
     label, deg, y = record_curve(rec.analysis, signal)
+    scale, unit = display_unit(rec.unit)
+    y = y * scale
     view.put(f"wave:{MEASURED}", (rec, signal), lambda: {"angle": deg, "w": y})
     set_range(parts["range"], padded(float(y.min()), float(y.max())))
-    parts["axis"].axis_label = f"{MEASURED} {rec.channel}, {label} ({rec.unit})"
+    parts["axis"].axis_label = f"{MEASURED} {rec.channel}, {label} ({unit})"
     tips = [("condition", f"{MEASURED} ({tip(rec.name)}, channel {tip(rec.channel)})"),
-            ("angle from the first pulse", "@angle{0.00} deg"), (label, f"@w{{0.0000e}} {rec.unit}")]
+            ("angle from the first pulse", "@angle{0.00} deg"), (label, f"@w{{{_FORMAT[unit == 'nm']}}} {unit}")]
     if parts["hover"].tooltips != tips:
         parts["hover"].tooltips = tips
     _show(parts, True)
@@ -294,6 +326,8 @@ def refresh_spectrum(view: Any, res: StudyResult, band: float, window: tuple[flo
         return
     signal, unit = view.state.signal, view.unit
     label, f, amp = record_spectrum(rec.analysis, signal, unit)
+    scale, shown = display_unit(rec.unit)
+    amp = amp * scale
     sel = (f > 0) & (f <= band)
     view.put(f"spec:{MEASURED}", (rec, signal, unit, band), lambda: {"f": f[sel], "amp": amp[sel]})
     top = float(amp[sel].max(initial=0.0))
@@ -306,10 +340,10 @@ def refresh_spectrum(view: Any, res: StudyResult, band: float, window: tuple[flo
     set_range(zoom["range"], (0.0, 1.1 * ztop if ztop > 0 else 1.0))
     xu = "Hz" if unit == "Hz" else "order"
     for parts_, field_ in ((full, "@f"), (zoom, "@line")):
-        parts_["axis"].axis_label = f"{MEASURED} {rec.channel}, {label} amplitude ({rec.unit})"
+        parts_["axis"].axis_label = f"{MEASURED} {rec.channel}, {label} amplitude ({shown})"
         tips = [("condition", f"{MEASURED} ({tip(rec.name)}, channel {tip(rec.channel)})"),
                 ("frequency" if unit == "Hz" else "shaft order", f"{field_}{{0.00}} {xu}"),
-                (f"{label} amplitude", f"@{'amp' if field_ == '@f' else 'y1'}{{0.0000e}} {rec.unit}")]
+                (f"{label} amplitude", f"@{'amp' if field_ == '@f' else 'y1'}{{{_FORMAT[shown == 'nm']}}} {shown}")]
         if parts_["hover"].tooltips != tips:
             parts_["hover"].tooltips = tips
         _show(parts_, True)
