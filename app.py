@@ -4,9 +4,9 @@ import logging
 
 import panel as pn
 
-from gearviz.ui.layout import build_dashboard, serve
-from gearviz.ui.links import session_state
-from gearviz.ui.url_state import link_args
+from gearviz.ui.page.layout import build_dashboard, serve
+from gearviz.ui.session.links import session_state
+from gearviz.ui.session.url_state import link_args
 
 # reconnect: a dropped websocket (Wi-Fi, a proxy) re-attaches to the session instead of freezing the page; when that
 # fails the page offers a reload, and the URL (?s=) brings the scenario back

@@ -18,8 +18,8 @@ import time
 import numpy as np
 
 from gearviz.sweep import SweepResult, SweepSpec, parse_axis, run_spec, single_pit_scenario
-from gearviz.ui.explore_view import ExploreView
-from gearviz.ui.state import SessionState
+from gearviz.ui.session.state import SessionState
+from gearviz.ui.views.explore_view import ExploreView
 
 
 def _synthetic(n_radius: int, n_snr: int, seeds: int = 10) -> SweepResult:

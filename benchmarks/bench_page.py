@@ -34,8 +34,8 @@ def main() -> None:
     pn.extension("tabulator", sizing_mode="stretch_width", notifications=True)
     from gearviz.ui import compat
     from gearviz.ui.compat import one_model_walk
-    from gearviz.ui.layout import build_dashboard
-    from gearviz.ui.links import session_state
+    from gearviz.ui.page.layout import build_dashboard
+    from gearviz.ui.session.links import session_state
 
     parts: dict[str, list[float]] = {"build": [], "document": [], "serialise": [], "page": []}
     models = 0

@@ -40,7 +40,7 @@ from gearviz.errors import InputError
 from gearviz.measured import read_record
 from gearviz.pitting import Pit, PitLayout
 from gearviz.scenario import Scenario
-from gearviz.ui.links import decode_scenario
+from gearviz.ui.session.links import decode_scenario
 
 
 def _link(obj) -> str:

@@ -1,8 +1,8 @@
 """The links of docs/teaching.md, one per step of the lesson (``python tools/teaching_links.py [BASE_URL]``).
 
-Each link opens the dashboard on one exercise: the scenario (``s=``, :func:`gearviz.ui.links.encode_scenario`),
-the view (``tab``, ``signal``, ``cond``, ``tooth``, ``h``, ``unit``, ``focus``, ``diff``: :mod:`gearviz.ui.url_state`)
-and the part of the page scrolled into view (``at``: :data:`gearviz.ui.lesson.LANDINGS`), so that the step's plots are
+Each link opens the dashboard on one exercise: the scenario (``s=``, :func:`gearviz.ui.session.links.encode_scenario`),
+the view (``tab``, ``signal``, ``cond``, ``tooth``, ``h``, ``unit``, ``focus``, ``diff``: :mod:`gearviz.ui.session.url_state`)
+and the part of the page scrolled into view (``at``: :data:`gearviz.ui.views.lesson.LANDINGS`), so that the step's plots are
 on the first screen. Step 2 has two links: its stiffness, then its vibration. ``tests/ui/test_teaching.py`` checks
 that docs/teaching.md holds exactly these links, opens each in Chromium at 1400 × 1000 and 900 × 800, checks that
 the step's plots are in view and writes the lesson's screenshots (docs/teaching_<step>.png, _900.png).
@@ -16,7 +16,7 @@ from urllib.parse import urlencode
 from gearviz.geometry import derive
 from gearviz.pitting import Pit, PitLayout
 from gearviz.scenario import Condition, Scenario
-from gearviz.ui.links import encode_scenario
+from gearviz.ui.session.links import encode_scenario
 
 BASE = "http://127.0.0.1:5006/app"
 ONE_PIT_TOOTH = 9

@@ -9,7 +9,8 @@ import os
 
 from gearviz.pipeline import shared_pipeline
 from gearviz.scenario import Scenario
-from gearviz.ui import layout, links  # noqa: F401 - imports Panel, Bokeh and every dashboard module once
+from gearviz.ui.page import layout  # noqa: F401 - imports Panel, Bokeh and every dashboard module once
+from gearviz.ui.session import links
 
 shared_pipeline().run(Scenario())
 

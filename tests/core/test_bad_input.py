@@ -20,7 +20,7 @@ from gearviz.pipeline import Pipeline
 from gearviz.pitting import MAX_PITS_PER_TOOTH, PitLayout
 from gearviz.ranking import rank_features
 from gearviz.scenario import MAX_CONDITIONS, Scenario
-from gearviz.ui.links import decode_scenario, encode_scenario
+from gearviz.ui.session.links import decode_scenario, encode_scenario
 
 
 def _link(obj) -> str:
@@ -113,7 +113,7 @@ def test_a_label_that_is_not_a_number_names_the_condition():
 @pytest.mark.parametrize("link", ["%%%", "AAAA", _link("[1,2]"), _link("[" * 5000), _link('{"seeds": 1e400}'),
                                   "A" * 10_000_000])
 def test_a_broken_link_opens_the_default_scenario_with_a_message(link):
-    from gearviz.ui.links import session_state
+    from gearviz.ui.session.links import session_state
 
     state = session_state(link)
     assert state.scenario == Scenario() and "link" in state.error and len(state.error) < 400

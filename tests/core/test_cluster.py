@@ -121,7 +121,7 @@ def test_bad_scheduler_names_are_refused_at_once(bad):
 
 
 def test_dashboard_studies_run_on_the_cluster_named_by_the_environment(cluster, monkeypatch):
-    from gearviz.ui.state import SessionState
+    from gearviz.ui.session.state import SessionState
 
     monkeypatch.setenv("GEARVIZ_DASK_SCHEDULER", cluster.scheduler_address)
     calls = []

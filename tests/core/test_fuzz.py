@@ -164,7 +164,7 @@ def test_layout_dicts_give_a_layout_or_a_named_refusal(d):
 @FAST
 @given(st.one_of(st.binary(max_size=300), scenario_dicts().map(lambda d: json.dumps(d, default=repr).encode())))
 def test_links_open_a_scenario_or_the_default_with_a_message(raw):
-    from gearviz.ui.links import decode_scenario
+    from gearviz.ui.session.links import decode_scenario
 
     for link in (base64.urlsafe_b64encode(zlib.compress(raw)).decode().rstrip("="), raw.decode("latin-1")):
         assert isinstance(outcome(decode_scenario, link), (Scenario, InputError))

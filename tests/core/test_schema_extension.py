@@ -28,9 +28,9 @@ CHECKS = textwrap.dedent('''
     from gearviz.pipeline import Pipeline
     from gearviz.scenario import Scenario
     from gearviz.sweep.axes import axis_fields
-    from gearviz.ui.links import decode_scenario, encode_scenario
-    from gearviz.ui.scenario_panel import ScenarioPanel
-    from gearviz.ui.state import SessionState
+    from gearviz.ui.session.links import decode_scenario, encode_scenario
+    from gearviz.ui.editors.scenario_panel import ScenarioPanel
+    from gearviz.ui.session.state import SessionState
 
     assert gearviz.__file__.startswith(COPY), gearviz.__file__
 

@@ -12,8 +12,10 @@ import panel as pn
 from bokeh.document import Document
 from panel.io.resources import CDN_DIST, LOCAL_DIST
 
-from gearviz.ui import compat, layout, links
-from gearviz.ui.page_shim import PAGE_JS, attach_page_script
+from gearviz.ui import compat
+from gearviz.ui.page import layout
+from gearviz.ui.page.page_shim import PAGE_JS, attach_page_script
+from gearviz.ui.session import links
 
 _ID = re.compile(r"\bp\d{3,}\b")                           # Bokeh model ids
 _NAME = re.compile(r"\b([A-Z][A-Za-z]*)\d{5}\b")          # Panel object names (a per-class counter)

@@ -3,8 +3,8 @@ tests/ui/test_lesson_views.py to drive the focus from the browser."""
 
 import panel as pn
 
-from gearviz.ui.layout import build_dashboard, serve
-from gearviz.ui.links import session_state
+from gearviz.ui.page.layout import build_dashboard, serve
+from gearviz.ui.session.links import session_state
 
 pn.extension("tabulator", sizing_mode="stretch_width", notifications=True)
 

@@ -20,7 +20,7 @@ from helpers import (
 )
 
 from gearviz.scenario import Scenario
-from gearviz.ui.links import encode_scenario
+from gearviz.ui.session.links import encode_scenario
 
 pytestmark = pytest.mark.ui
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from gearviz.ui.measured_overlay import Position
+from gearviz.ui.views.measured_overlay import Position
 
 CONDS = (("perfect", 0.0), ("slight", 0.0577), ("moderate", 0.233), ("severe", 0.583))
 

@@ -41,7 +41,7 @@ from helpers import (
 from gearviz.geometry import derive
 from gearviz.pitting import Pit
 from gearviz.scenario import Condition, Scenario, default_conditions
-from gearviz.ui.links import decode_scenario, encode_scenario
+from gearviz.ui.session.links import decode_scenario, encode_scenario
 
 pytestmark = pytest.mark.ui
 

@@ -14,9 +14,9 @@ import warnings
 import panel as pn
 from bokeh.document import Document
 
-from gearviz.ui._panel_compat import one_model_walk
-from gearviz.ui.layout import build_dashboard
-from gearviz.ui.links import session_state
+from gearviz.ui.compat import one_model_walk
+from gearviz.ui.page.layout import build_dashboard
+from gearviz.ui.session.links import session_state
 
 
 def _package(filename: str) -> str:

@@ -20,9 +20,9 @@ from hypothesis import strategies as st
 import gearviz.sweep.run as sweep_run
 from gearviz.features import FEATURE_NAMES, feature_index
 from gearviz.sweep import SweepSpec, parse_axis, single_pit_scenario, sweep
-from gearviz.ui.explore_maps import feature_order, line_points
-from gearviz.ui.explore_view import SESSION_BUDGET, ExploreView
-from gearviz.ui.state import SessionState
+from gearviz.ui.session.state import SessionState
+from gearviz.ui.views.explore_maps import feature_order, line_points
+from gearviz.ui.views.explore_view import SESSION_BUDGET, ExploreView
 
 
 def _small(v: ExploreView, n1: str = "3", snr: tuple[str, str, str] = ("20", "40", "2"), seeds: int = 4) -> None:
@@ -161,7 +161,7 @@ def test_progress_cancel_and_restart_on_the_sessions_loop(session, monkeypatch) 
             raise AssertionError("the test never opened the gate")
         return real(task)
     monkeypatch.setattr(sweep_run, "record_features", gated)
-    monkeypatch.setattr("gearviz.ui.explore_view.PARTIAL_EVERY_S", 0.0)
+    monkeypatch.setattr("gearviz.ui.views.explore_view.PARTIAL_EVERY_S", 0.0)
     loop = Loop()
     v = ExploreView(session, schedule=loop.schedule)
     _small(v)
@@ -198,8 +198,8 @@ def test_the_sweep_goes_to_the_dask_scheduler_the_server_names(session, monkeypa
 
 
 def test_the_tab_is_in_the_dashboard_and_in_links(session) -> None:
-    from gearviz.ui.layout import build_dashboard
-    from gearviz.ui.url_state import TAB_KEYS, parse_view
+    from gearviz.ui.page.layout import build_dashboard
+    from gearviz.ui.session.url_state import TAB_KEYS, parse_view
 
     page = build_dashboard(session)
     titles = [str(t.name) for t in page.tabs.objects]
@@ -242,7 +242,7 @@ CELL_XY = """([name, k]) => { const d = Bokeh.documents[0];
 def test_browser_sweep_progress_cancel_restart_and_tap(app_url: str, page) -> None:
     from helpers import LOAD_TIMEOUT, cds, click_tab, deep_text, no_traceback, output, settle, wait_sources, wait_until
 
-    from gearviz.ui.links import decode_scenario
+    from gearviz.ui.session.links import decode_scenario
 
     page.goto(app_url, timeout=LOAD_TIMEOUT)
     wait_sources(page, ["strip:source"], timeout=90)

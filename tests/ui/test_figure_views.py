@@ -7,11 +7,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gearviz.scenario import Scenario
-from gearviz.ui.column_data import changed_columns
-from gearviz.ui.figures import angle_range
-from gearviz.ui.pit_editor import PitEditor
-from gearviz.ui.state import SessionState
-from gearviz.ui.views import SpectrumView, StiffnessView, WaveformView, stiffness_curve
+from gearviz.ui.editors.pit_editor import PitEditor
+from gearviz.ui.session.state import SessionState
+from gearviz.ui.views.column_data import changed_columns
+from gearviz.ui.views.curves import stiffness_curve
+from gearviz.ui.views.figures import angle_range
+from gearviz.ui.views.spectrum_view import SpectrumView
+from gearviz.ui.views.stiffness_view import StiffnessView
+from gearviz.ui.views.waveform_view import WaveformView
 
 NAMES = ("perfect", "slight", "moderate", "severe")
 

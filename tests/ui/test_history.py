@@ -9,8 +9,8 @@ from helpers import Loop, gated_pipeline
 
 from gearviz.pipeline import Pipeline
 from gearviz.scenario import Scenario
-from gearviz.ui.history import History
-from gearviz.ui.state import SessionState
+from gearviz.ui.session.history import History
+from gearviz.ui.session.state import SessionState
 
 SlowPipeline = gated_pipeline(Pipeline)
 

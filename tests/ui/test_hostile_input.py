@@ -21,7 +21,7 @@ import pytest
 from helpers import LOAD_TIMEOUT, click_tab, deep_text, open_dashboard, open_pit_table, set_input, wait_sources, wait_until
 
 from gearviz.scenario import Condition, Scenario, default_conditions
-from gearviz.ui.links import encode_scenario
+from gearviz.ui.session.links import encode_scenario
 
 pytestmark = pytest.mark.ui
 

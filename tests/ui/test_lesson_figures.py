@@ -10,11 +10,13 @@ import numpy as np
 from gearviz.geometry import derive
 from gearviz.pitting import Pit
 from gearviz.scenario import Condition, Scenario, default_conditions
-from gearviz.ui.curves import contact_intervals, signal_curve, stiffness_curve
-from gearviz.ui.figures import angle_range
-from gearviz.ui.lesson import FADED, PINNED_ALPHA, lesson_options, pinned_pairs
-from gearviz.ui.state import SessionState
-from gearviz.ui.views import SpectrumView, StiffnessView, WaveformView
+from gearviz.ui.session.state import SessionState
+from gearviz.ui.views.curves import contact_intervals, signal_curve, stiffness_curve
+from gearviz.ui.views.figures import angle_range
+from gearviz.ui.views.lesson import FADED, PINNED_ALPHA, lesson_options, pinned_pairs
+from gearviz.ui.views.spectrum_view import SpectrumView
+from gearviz.ui.views.stiffness_view import StiffnessView
+from gearviz.ui.views.waveform_view import WaveformView
 
 NAMES = ("perfect", "slight", "moderate", "severe")
 TOOTH = 9          # 0-based index of the pitted tooth: "tooth 10" on screen

@@ -30,7 +30,7 @@ from helpers import (
 from gearviz.geometry import derive
 from gearviz.pitting import Pit
 from gearviz.scenario import Condition, Scenario
-from gearviz.ui.links import encode_scenario
+from gearviz.ui.session.links import encode_scenario
 
 pytestmark = pytest.mark.ui
 

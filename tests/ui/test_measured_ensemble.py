@@ -14,9 +14,9 @@ from gearviz.features import FEATURE_NAMES
 from gearviz.measured import read_record
 from gearviz.ordertrack import analyse
 from gearviz.scenario import Scenario
-from gearviz.ui.measured_ensemble import MeasuredEnsemble
-from gearviz.ui.measured_panel import MeasuredPanel
-from gearviz.ui.state import SessionState
+from gearviz.ui.editors.measured_ensemble import MeasuredEnsemble
+from gearviz.ui.editors.measured_panel import MeasuredPanel
+from gearviz.ui.session.state import SessionState
 
 LEVELS = ("perfect", "slight", "moderate", "severe")
 HOSTILE = "<img src=x onerror=window.__gvPwned=1>[a](javascript:alert(1)) severe.npz"

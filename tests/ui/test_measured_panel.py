@@ -18,9 +18,9 @@ from gearviz.measured import read_record
 from gearviz.measured_cli import at_model_length
 from gearviz.ordertrack import analyse, record_features
 from gearviz.scenario import Scenario
-from gearviz.ui.measured_overlay import MeasuredRecord, record_curve, record_spectrum
-from gearviz.ui.measured_panel import UPLOAD_LIMIT_BYTES, UPLOAD_VALUES, MeasuredPanel
-from gearviz.ui.state import SessionState
+from gearviz.ui.editors.measured_panel import UPLOAD_LIMIT_BYTES, UPLOAD_VALUES, MeasuredPanel
+from gearviz.ui.session.state import SessionState
+from gearviz.ui.views.measured_overlay import MeasuredRecord, record_curve, record_spectrum
 
 
 def _csv(path: Path, fs: float = 20e3, f0: float = 25.0, revs: float = 8.5) -> Path:
@@ -133,8 +133,9 @@ def test_upload_names_are_text_and_sizes_are_checked_before_decoding(state: Sess
 
 
 def test_record_is_a_condition_of_the_models_views_in_process(tmp_path: Path) -> None:
-    from gearviz.ui.ranking_view import RankingView
-    from gearviz.ui.views import SpectrumView, WaveformView
+    from gearviz.ui.views.ranking_view import RankingView
+    from gearviz.ui.views.spectrum_view import SpectrumView
+    from gearviz.ui.views.waveform_view import WaveformView
 
     st = SessionState(scenario=Scenario())
     wave, spec = WaveformView(st), SpectrumView(st)
@@ -194,8 +195,8 @@ def test_record_is_a_condition_of_the_models_views_in_process(tmp_path: Path) ->
 
 
 def _trend_frame(ranking):
-    from gearviz.ui._holoviews import hv
-    from gearviz.ui.ranking_table import trend_frame
+    from gearviz.ui.views._holoviews import hv
+    from gearviz.ui.views.ranking_table import trend_frame
     m, _ = trend_frame(ranking.state.result, ranking.feature)
     return m, hv.Dimension("condition"), hv.Dimension("normalised")
 

@@ -17,8 +17,8 @@ from bokeh.models import AllIndices, ColumnDataSource, GlyphRenderer, LinearScal
 from bokeh.plotting import figure
 
 from gearviz.ui.compat import one_model_walk
-from gearviz.ui.layout import build_dashboard
-from gearviz.ui.links import session_state
+from gearviz.ui.page.layout import build_dashboard
+from gearviz.ui.session.links import session_state
 
 pytestmark = pytest.mark.ui
 

@@ -167,8 +167,8 @@ def test_serialising_without_reading_defaults_returns_what_bokeh_returns_for_eve
     from bokeh.core.has_props import HasProps
     from bokeh.themes import Theme
 
-    from gearviz.ui.layout import build_dashboard
-    from gearviz.ui.links import session_state
+    from gearviz.ui.page.layout import build_dashboard
+    from gearviz.ui.session.links import session_state
 
     bk.apply_serialise()
     bk.apply_serialise()                                       # a second call does not wrap the first
@@ -216,8 +216,8 @@ def test_the_model_walk_without_reading_defaults_finds_the_models_bokehs_walk_fi
     from bokeh.model import util
     from bokeh.models import Plot
 
-    from gearviz.ui.layout import build_dashboard
-    from gearviz.ui.links import session_state
+    from gearviz.ui.page.layout import build_dashboard
+    from gearviz.ui.session.links import session_state
 
     bk.apply_walk()
     bk.apply_walk()                                            # a second call does not wrap the first

@@ -7,10 +7,10 @@ import pytest
 from gearviz.geometry import derive
 from gearviz.pitting import Pit
 from gearviz.scenario import Scenario
-from gearviz.ui.messages import field_label, humanise
-from gearviz.ui.pit_editor import PitEditor, free_spot
-from gearviz.ui.scenario_panel import ScenarioPanel
-from gearviz.ui.state import SessionState
+from gearviz.ui.editors.pit_editor import PitEditor, free_spot
+from gearviz.ui.editors.scenario_panel import ScenarioPanel
+from gearviz.ui.session.messages import field_label, humanise
+from gearviz.ui.session.state import SessionState
 
 NAMES = ["perfect", "slight", "moderate", "severe"]
 

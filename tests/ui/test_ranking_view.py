@@ -10,9 +10,9 @@ import pytest
 from helpers import free_port, output, settle, wait_until
 from playwright.sync_api import expect
 
-from gearviz.ui.ranking_view import RankingView
-from gearviz.ui.state import SessionState
-from gearviz.ui.studies_view import StudiesView
+from gearviz.ui.session.state import SessionState
+from gearviz.ui.views.ranking_view import RankingView
+from gearviz.ui.views.studies_view import StudiesView
 
 pytestmark = pytest.mark.ui
 

@@ -14,7 +14,8 @@ from gearviz.pipeline import FeatureScore, shared_pipeline
 from gearviz.ranking import normalised_trend
 from gearviz.scenario import Scenario
 from gearviz.studies import damping_insensitive, damping_study, noise_study, recommended_features, stable_features
-from gearviz.ui.ranking_table import (
+from gearviz.ui.session.state import SessionState
+from gearviz.ui.views.ranking_table import (
     ROUNDOFF_NOTE,
     condition_ticks,
     heatmap_features,
@@ -28,9 +29,8 @@ from gearviz.ui.ranking_table import (
     study_lists,
     trend_frame,
 )
-from gearviz.ui.ranking_view import RankingView
-from gearviz.ui.state import SessionState
-from gearviz.ui.studies_view import StudiesView
+from gearviz.ui.views.ranking_view import RankingView
+from gearviz.ui.views.studies_view import StudiesView
 
 
 @pytest.fixture(scope="module")

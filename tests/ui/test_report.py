@@ -116,7 +116,7 @@ def test_csv_downloads_name_every_feature_with_its_unit():
     from gearviz.features import FEATURE_NAMES
     from gearviz.pipeline import Pipeline
     from gearviz.scenario import Scenario
-    from gearviz.ui.downloads import features_csv, ranking_csv
+    from gearviz.ui.page.downloads import features_csv, ranking_csv
     res = Pipeline().run(Scenario())
     rows = list(csv.reader(io.StringIO(features_csv(res))))
     assert rows[0] == ["feature", "signal", "indicator", "unit", "perfect", "slight", "moderate", "severe"]
@@ -153,7 +153,7 @@ def test_noise_reference_widget_rescales_the_noise_and_rides_the_link(page_facto
     from helpers import cds, changed, deep_text, no_traceback, open_dashboard, wait_sources, wait_until
 
     from gearviz.scenario import Scenario
-    from gearviz.ui.links import decode_scenario, encode_scenario
+    from gearviz.ui.session.links import decode_scenario, encode_scenario
 
     sc = Scenario(snr_db=-10.0)
     pg = page_factory()

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from gearviz.scenario import Scenario
-from gearviz.ui.scenario_panel import ScenarioPanel
-from gearviz.ui.state import SessionState
+from gearviz.ui.editors.scenario_panel import ScenarioPanel
+from gearviz.ui.session.state import SessionState
 
 
 def test_labels_typed_replace_the_pitted_area_labels_and_change_the_ranking():

@@ -12,7 +12,7 @@ from helpers import Loop, gated_pipeline, wait_until
 
 from gearviz.pipeline import Pipeline
 from gearviz.scenario import Scenario
-from gearviz.ui.state import SessionState
+from gearviz.ui.session.state import SessionState
 
 CountingPipeline = gated_pipeline(Pipeline)
 
@@ -78,7 +78,7 @@ def test_closing_a_session_cancels_its_waiting_edits_and_applies_nothing(session
 
 def test_studies_run_in_their_own_pool_and_a_new_scenario_cancels_them(session, monkeypatch):
     state, pipe, loop = session
-    import gearviz.ui.state as st
+    import gearviz.ui.session.state as st
 
     tables = (st.StudyTable("damping", (), ()), st.StudyTable("noise", (), ()))
     started = threading.Event()

@@ -132,7 +132,7 @@ def test_the_lesson_holds_exactly_the_generated_links():
 
 
 def test_a_link_lands_on_its_part_and_says_so_of_a_bad_one():
-    from gearviz.ui.lesson import LANDINGS, landing, landing_js
+    from gearviz.ui.views.lesson import LANDINGS, landing, landing_js
 
     assert landing({}) == ("", []) and landing({"at": ""}) == ("", [])
     assert landing({"at": " Stiffness "}) == (LANDINGS["stiffness"], [])

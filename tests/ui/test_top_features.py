@@ -1,4 +1,4 @@
-"""The "top features now" list (gearviz/ui/top_features.py): ranks and moves against the result before, as
+"""The "top features now" list (gearviz/ui/views/top_features.py): ranks and moves against the result before, as
 the cells of its canvas, checked against a ranking recomputed here."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ import dataclasses
 
 from gearviz.pipeline import Pipeline
 from gearviz.scenario import Scenario
-from gearviz.ui.state import SessionState
-from gearviz.ui.top_features import DOWN, HINT, UP, Move, TopFeatures, hover_data, moves, table_data
+from gearviz.ui.session.state import SessionState
+from gearviz.ui.views.top_features import DOWN, HINT, UP, Move, TopFeatures, hover_data, moves, table_data
 
 
 def _rows(cells: dict) -> dict[float, list[str]]:

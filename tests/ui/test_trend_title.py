@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from gearviz.ui.ranking_view import RankingView
-from gearviz.ui.state import SessionState
+from gearviz.ui.session.state import SessionState
+from gearviz.ui.views.ranking_view import RankingView
 
 
 def test_a_falling_feature_is_said_to_fall():

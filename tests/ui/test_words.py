@@ -22,16 +22,16 @@ from gearviz.pipeline import Condition, Scenario
 from gearviz.pitting import Pit, PitLayout
 from gearviz.report import PERIODS_CAPTION
 from gearviz.stiffness import mesh_stiffness, reduction_table
-from gearviz.ui.layout import session_state
-from gearviz.ui.measured_overlay import MEASURED, Position, display_unit
-from gearviz.ui.measured_panel import MeasuredPanel
-from gearviz.ui.messages import humanise
-from gearviz.ui.player import PropagationPlayer
-from gearviz.ui.ranking_view import RankingView
-from gearviz.ui.spectrum_view import SpectrumView
-from gearviz.ui.state import SessionState
-from gearviz.ui.stiffness_view import PERIOD_LABEL
-from gearviz.ui.top_features import TopFeatures, hover_data, moves, plain_name
+from gearviz.ui.editors.measured_panel import MeasuredPanel
+from gearviz.ui.editors.player import PropagationPlayer
+from gearviz.ui.page.layout import session_state
+from gearviz.ui.session.messages import humanise
+from gearviz.ui.session.state import SessionState
+from gearviz.ui.views.measured_overlay import MEASURED, Position, display_unit
+from gearviz.ui.views.ranking_view import RankingView
+from gearviz.ui.views.spectrum_view import SpectrumView
+from gearviz.ui.views.stiffness_view import PERIOD_LABEL
+from gearviz.ui.views.top_features import TopFeatures, hover_data, moves, plain_name
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -1,7 +1,7 @@
 """Every use of a Panel, Bokeh, Tornado or BokehJS internal, registered and guarded (docs/internals.md).
 
 :mod:`gearviz.ui.compat.registry` holds the entries and the guard; this module registers them. The dashboard
-calls :func:`apply_page_entries` once (``gearviz/ui/layout.py``), the ``--setup`` file applies the server entry
+calls :func:`apply_page_entries` once (``gearviz/ui/page/layout.py``), the ``--setup`` file applies the server entry
 (``gearviz/ui/warm.py``), and the per-page helpers below consult their entry. ``GEARVIZ_COMPAT=off`` keeps every
 upstream behaviour; ``GEARVIZ_COMPAT=serialise_skip_defaults,plain_tooltips`` switches those two off.
 
@@ -88,7 +88,7 @@ register(Entry(
     name="page_script",
     touches="Vanilla's #sidebar/#content/#main and closeNav(); BokehJS classes bk-tab, bk-header, bk-active",
     replaces="nothing upstream: keyboard tab headers, Ctrl+Z/Ctrl+Shift+Z, a collapsed sidebar on narrow screens",
-    why="accessibility and narrow screens (gearviz/ui/page_shim.py)",
+    why="accessibility and narrow screens (gearviz/ui/page/page_shim.py)",
     buys="keyboard use of the tabs; the main area keeps the whole width under 860 px",
     verified={**PANEL, **BOKEH}, upstream="none found",
     check=_srv.check_page_script))

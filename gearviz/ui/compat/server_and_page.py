@@ -2,7 +2,7 @@
 
 * :func:`apply_accept` — ``tornado.netutil._DEFAULT_BACKLOG``, the number of connections Tornado's accept handler
   takes per wake-up of the listening socket (one, so a burst spreads over the processes of ``--num-procs``);
-* the page script (:mod:`gearviz.ui.page_shim`) — Vanilla's ``#sidebar``/``#content`` and ``closeNav()``, and
+* the page script (:mod:`gearviz.ui.page.page_shim`) — Vanilla's ``#sidebar``/``#content`` and ``closeNav()``, and
   BokehJS's ``bk-tab``/``bk-header``/``bk-active`` class names; checked in the files the server sends.
 """
 
