@@ -29,8 +29,8 @@ still empty waits for them (``ready`` ≥ ``open``). The time until the server's
 the page on the student's own machine). With ``--client bokeh`` the ``pull`` time also holds this process's
 deserialising (≈ 0.5–0.8 s of CPU a page), which the GIL serialises: when 20 documents arrive together the
 last one waits ≈ 10 s for this client, not for the server.
-The first document holds the sidebar and the pits; each client then reports the document ready, as BokehJS does
-once it has rendered a page, and the stiffness and vibration sections follow ("first tab with data").
+Each client then reports the document ready, as BokehJS does once it has rendered a page (Panel runs a page's
+``onload`` callbacks on it); data that arrives by patch after the document counts towards "first tab with data".
 
 **Edits.** After its page is open a session waits a think time (uniform ``--think`` s, default 3–10) before
 each edit, for ``--duration`` s; the edits cycle ζ → SNR → pit drag (starting at kind ``i mod 3``):

@@ -159,7 +159,7 @@ def _bad_pit_link() -> str:
     import json
     import zlib
 
-    from gearviz.pipeline import Scenario
+    from gearviz.scenario import Scenario
 
     d = json.loads(Scenario().to_json())
     d["conditions"][1]["name"] = d["conditions"][1]["layout"]["name"] = "early"

@@ -65,7 +65,7 @@ def test_the_difference_mode_shows_each_condition_minus_the_reference_and_costs_
     a1, y1 = signal_curve(res, 1, "raw")
     _, y0 = signal_curve(res, 0, "raw")
     np.testing.assert_allclose(_data(wave, "dwave:one pit")["w"], y1 - y0)
-    assert wave._figs[0].yaxis[0].axis_label == "Δ RAW (nm)" and "from 'perfect'" in wave._figs[0].title.text
+    assert wave._figs[0].yaxis[0].axis_label == "Δ RAW (nm)" and "minus 'perfect'" in wave._figs[0].title.text
     assert stiff._fig.yaxis[0].axis_label.endswith("(MN/m)")
     assert _data(wave, "dwave:one pit")["tooth"][np.searchsorted(a1, 0.5 * (lo + hi))] == TOOTH + 1   # 1-based
     # the y ranges fit the data in the visible x window, in the browser: windowed auto-ranging, switched on by a

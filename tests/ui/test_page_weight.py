@@ -1,14 +1,9 @@
 """The weight of a session's first page: the Bokeh models of the document the server sends. Every model is built,
 walked and serialised for every student who opens the link, so the count is part of what the page does
-(docs/benchmarks.md#a-lighter-first-page). The first page a server sends (the README's classroom command, pulled as a
-browser's BokehJS pulls it) holds the sidebar and the pits; the stiffness and vibration sections follow once the
-browser reports the page ready. In process (no server) the first tab is built whole, as ``benchmarks/bench_page.py``
-counts it.
+(docs/benchmarks.md#a-lighter-first-page), counted in process as ``benchmarks/bench_page.py`` counts it.
 """
 
 from __future__ import annotations
-
-import threading
 
 import panel as pn
 import pytest
@@ -22,11 +17,10 @@ from gearviz.ui.session.links import session_state
 
 pytestmark = pytest.mark.ui
 
-FIRST_TAB_MODELS = 370
-"""The most Bokeh models the default page may hold with its first tab whole: 354 at the time of writing (512 before
-the shared parts), with room for a few more tabs (each tab not yet opened adds its panel and a placeholder)."""
-FIRST_PAGE_MODELS = 300
-"""The most Bokeh models of the first page a server sends a new session: 209 at the time of writing."""
+FIRST_PAGE_MODELS = 370
+"""The most Bokeh models the default first page may hold: 357 at the time of writing (512 before the shared parts),
+with room for a few more tabs (each tab not yet opened adds its panel and a placeholder); the target of
+docs/benchmarks.md#a-lighter-first-page is 300."""
 
 
 def _page() -> tuple[Document, object]:
@@ -39,26 +33,9 @@ def _page() -> tuple[Document, object]:
     return doc, page
 
 
-def test_the_page_with_its_first_tab_whole_holds_at_most_its_budget_of_models():
+def test_the_first_page_holds_at_most_its_budget_of_models():
     doc, _ = _page()
-    assert len(doc.models) <= FIRST_TAB_MODELS, f"{len(doc.models)} Bokeh models on the page"
-
-
-def test_the_first_page_a_server_sends_holds_the_pits_and_at_most_its_budget_of_models(app_url):
-    import panel.models  # noqa: F401 - Panel's Bokeh models, so the pulled document deserialises
-    from bokeh.client import pull_session
-
-    def pull() -> None:   # in a thread of its own: a browser test's event loop may be running in this one
-        with pull_session(url=app_url) as session:
-            models.extend(session.document.models)
-    models: list = []
-    worker = threading.Thread(target=pull)
-    worker.start()
-    worker.join(120)
-    names = {m.name for m in models}
-    assert len(models) <= FIRST_PAGE_MODELS, f"{len(models)} Bokeh models on the first page sent"
-    assert {"strip:source", "flank:source"} <= names        # the pit editor is on it
-    assert not {"kt:perfect:source", "wave:perfect:source"} & names   # these follow once the page is shown
+    assert len(doc.models) <= FIRST_PAGE_MODELS, f"{len(doc.models)} Bokeh models on the first page"
 
 
 def test_the_figures_of_a_session_share_its_stateless_parts_and_sessions_share_nothing():

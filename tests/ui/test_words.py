@@ -18,13 +18,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gearviz.pipeline import Condition, Scenario
 from gearviz.pitting import Pit, PitLayout
 from gearviz.report import PERIODS_CAPTION
+from gearviz.scenario import Condition, Scenario
 from gearviz.stiffness import mesh_stiffness, reduction_table
 from gearviz.ui.editors.measured_panel import MeasuredPanel
 from gearviz.ui.editors.player import PropagationPlayer
-from gearviz.ui.page.layout import session_state
+from gearviz.ui.session.links import session_state
 from gearviz.ui.session.messages import humanise
 from gearviz.ui.session.state import SessionState
 from gearviz.ui.views.measured_overlay import MEASURED, Position, display_unit

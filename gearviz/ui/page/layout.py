@@ -11,7 +11,6 @@ scenario JSON and the features and ranking as CSV.
 
 from __future__ import annotations
 
-import contextlib
 import io
 import logging
 import time
@@ -323,18 +322,10 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
 
     player, top = PropagationPlayer(state, editor=pits), TopFeatures(state)
     # the list on top of the tab; the player above the waveforms it steps through (one screen with them)
-    first = pn.Column(top.__panel__(), section("pits", pits, "gv-view-pits"), name="Teeth → stiffness → vibration",
-                      sizing_mode="stretch_width")
-
-    def rest_of_first_tab() -> None:
-        """The stiffness and vibration sections, added once the page is on the student's screen (Panel's onload:
-        the browser reported the document ready) in one patch and one walk of the document's models, so the first
-        page a session's server builds and sends is the sidebar, the top features and the pits."""
-        doc = pn.state.curdoc
-        with (one_model_walk(doc) if doc is not None else contextlib.nullcontext()), unlocked():
-            first.extend([section("stiffness", stiff, "gv-view-stiffness"),
-                          section("waveform", wave, "gv-view-waveform", player.__panel__())])
-    pn.state.onload(rest_of_first_tab)
+    first = pn.Column(top.__panel__(), section("pits", pits, "gv-view-pits"),
+                      section("stiffness", stiff, "gv-view-stiffness"),
+                      section("waveform", wave, "gv-view-waveform", player.__panel__()),
+                      name="Teeth → stiffness → vibration", sizing_mode="stretch_width")
     tabs = pn.Tabs(
         first,
         pn.Column(later(lambda: section("spectrum", spec, "gv-view-spectrum")), name="Spectrum",

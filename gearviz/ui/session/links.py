@@ -66,6 +66,6 @@ def session_state(link: str | None = None) -> SessionState:
         problem = state.error
         state.submit(Scenario())
     if problem:
-        state.error = f"the link's scenario could not be used ({humanise(problem)}); showing the default scenario"
+        state.error = f"{humanise(problem)}; showing the default scenario"
         state.origin = "link"
     return state

@@ -36,6 +36,7 @@ from ...sweep import (
 )
 from ..editors.explore_controls import SESSION_BUDGET, AxisRow, SweepControls
 from ..editors.fields import FIELD_ERROR_STYLE
+from ..session.messages import humanise
 from ..session.state import STUDY_POOL, SessionState
 from ..session.text import PlainText
 from .column_data import write_columns
@@ -409,7 +410,7 @@ class ExploreView(pn.viewable.Viewer):
             self.message.value, self.message.visible = f"this point cannot be opened: {e}", True
             return False
         if not self.state.submit(sc):
-            self.message.value, self.message.visible = f"this point was refused: {self.state.error}", True
+            self.message.value, self.message.visible = f"this point was refused: {humanise(self.state.error)}", True
             return False
         shown = ", ".join(f"{a.label or a.name} = {res.points[i][a.name]:g}{(' ' + a.unit) if a.unit else ''}"
                           for a in res.axes)
