@@ -15,10 +15,15 @@ __all__ = ["flank_figure", "FLANK_FRAME"]
 
 FLANK_FRAME = (60, 330)
 """Least and most height of the flank's frame [px]; between them it is the width × the tooth's height / face width."""
+#: The flank frame's inner width on a 1400 px wide screen [px]: its first height is the fitted one there, and a
+#: width that asks for at most ``_SLACK`` px more or less keeps it (a new height lays the whole first tab out again
+#: after its first paint, ≈ 0.7 s of the first render).
+_TYPICAL_WIDTH = 815
+_SLACK = 8
 # the flank's frame height from its width, so that equal scales show the tooth and its margin, nothing more
 _FIT_JS = """const w = fig.inner_width; if (!w) return;
 const h = Math.max(lo, Math.min(hi, Math.round(w * ratio)));
-if (Math.abs((fig.frame_height || 0) - h) > 1) fig.frame_height = h;"""
+if (Math.abs((fig.frame_height || 0) - h) > SLACK) fig.frame_height = h;"""
 
 
 def flank_figure(view: Any, geo: Any) -> Any:
@@ -33,9 +38,9 @@ def flank_figure(view: Any, geo: Any) -> Any:
     x0, x1, y0, y1 = -0.6, L + 0.6, -0.5, tip + 0.6
     fig = plain_figure("Tooth flank", 300, "across the face width z (mm)", "height u (mm)", tools="pan,wheel_zoom,reset",
                        match_aspect=True, x_range=DataRange1d(range_padding=0), y_range=DataRange1d(range_padding=0),
-                       frame_height=FLANK_FRAME[0])
+                       frame_height=max(FLANK_FRAME[0], min(FLANK_FRAME[1], round(_TYPICAL_WIDTH * (y1 - y0) / (x1 - x0)))))
     fig.js_on_change("inner_width", CustomJS(args={"fig": fig, "ratio": (y1 - y0) / (x1 - x0), "lo": FLANK_FRAME[0],
-                                                   "hi": FLANK_FRAME[1]}, code=_FIT_JS))
+                                                   "hi": FLANK_FRAME[1]}, code=_FIT_JS.replace("SLACK", str(_SLACK))))
     fig.yaxis.ticker = FixedTicker(ticks=[0.0, base, pitch, tip])
     fig.yaxis.major_label_overrides = {0.0: "0", base: f"base {base:.2f}", pitch: f"pitch {pitch:.2f}",
                                        tip: f"tip {tip:.2f}"}
