@@ -65,6 +65,7 @@ def field_settings(items: Sequence[str]) -> tuple[dict, dict]:
     """``--set FIELD=VALUE`` items → (gear-pair fields, dynamics fields), each value typed and checked by its schema."""
     import param
 
+    from .dynamics import DynamicsConfig
     from .errors import parse_float
     from .params import check_param
 
@@ -85,7 +86,7 @@ def field_settings(items: Sequence[str]) -> tuple[dict, dict]:
             value = parse_float(f"--set {name}", text)
             if isinstance(p, param.Integer) and value.is_integer():
                 value = int(value)
-        (pair if owner.__name__ == "GearPair" else dyn)[name] = check_param(owner, name, value, field=f"--set {name}")
+        (dyn if owner is DynamicsConfig else pair)[name] = check_param(owner, name, value, field=f"--set {name}")
     return pair, dyn
 
 

@@ -15,7 +15,7 @@ import param
 
 from ..errors import InputError, check_range
 from ..geometry import GearPair
-from ..params import COMMON, HIDDEN, Integer, Number, Schema, check_param
+from ..params import COMMON, HIDDEN, Integer, Number, Schema, check_param, schema_fields
 
 __all__ = ["MAX_RECORD_SAMPLES", "DynamicsConfig", "DynamicsParams", "record_grid"]
 
@@ -102,13 +102,9 @@ class _PairInputs(Schema):
 _RESOLVED_DEFAULTS: dict[str, float] = {"I1": 0.700 * 0.0304**2 / 2, "I2": 1.822 * 0.0496**2 / 2}
 
 
-def _schema_fields(owner: type[param.Parameterized]) -> tuple[str, ...]:
-    return tuple(n for n in owner.param if n != "name")
-
-
 #: The snapshot's fields: every :class:`DynamicsConfig` parameter, then the pair's radii and tooth counts.
-_CONFIG_FIELDS: tuple[str, ...] = _schema_fields(DynamicsConfig)
-_PAIR_FIELDS: tuple[str, ...] = _schema_fields(_PairInputs)
+_CONFIG_FIELDS: tuple[str, ...] = schema_fields(DynamicsConfig)
+_PAIR_FIELDS: tuple[str, ...] = schema_fields(_PairInputs)
 _OWNER: dict[str, type[param.Parameterized]] = {**dict.fromkeys(_CONFIG_FIELDS, DynamicsConfig),
                                                 **dict.fromkeys(_PAIR_FIELDS, _PairInputs)}
 
