@@ -47,8 +47,8 @@ def steps() -> list[tuple[str, Scenario | None, dict[str, str]]]:
         ("2-one-pit-vibration", one, {**pit, "at": "waveform"}),
         ("3-vibration", None, {"tab": "teeth", "signal": "raw", "focus": "severe", "at": "waveform"}),
         ("4-spectrum", None, {"tab": "spectrum", "signal": "raw", "h": "1", "unit": "order", "at": "spectrum"}),
-        ("5-features", None, {"tab": "ranking"}),
-        ("6-robustness", None, {"tab": "studies"}),
+        ("5-features", None, {"tab": "ranking", "at": "ranking"}),
+        ("6-robustness", None, {"tab": "studies", "at": "studies"}),
     ]
 
 

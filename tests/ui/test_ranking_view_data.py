@@ -140,7 +140,7 @@ def test_study_frames_match_the_study_tables(result, studies):
     for f in feats[:5]:
         np.testing.assert_allclose(df[df.feature == f].pcc, [np.nan if v is None else v for v in d.pcc(f)])
     assert study_level_labels(d) == ["0", "0.05", "0.1", "0.15"]
-    assert study_level_labels(n) == ["no noise", "10 dB", "0 dB", "−10 dB"]
+    assert study_level_labels(n) == ["none", "10 dB", "0 dB", "−10 dB"]
     flagged = study_frame(d, feats, flagged={feats[0]})
     assert (flagged.row == flagged.feature + np.where(flagged.feature == feats[0], " ⚠", "")).all()
     nf = study_frame(n, feats)

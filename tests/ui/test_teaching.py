@@ -109,12 +109,16 @@ def _plots_in_view(pg, renderers: list[str]) -> dict:
 def _fits(page: dict, renderers: list[str]) -> None:
     """The plots' titles and legends fit their figure (at 900 px they used to be cut at both ends)."""
     for name in renderers:
-        p = _plot(page, name)
-        assert p["need"] <= p["room"] + 1, f"title {p['title']!r} needs {p['need']:.0f} px, has {p['room']:.0f}"
-        for leg in p["legends"]:
-            lo, hi = leg["x"], leg["x"] + leg["w"]
-            assert lo >= -1 and hi <= p["width"] + 1, \
-                f"the legend of {p['title']!r} ({lo:.0f}…{hi:.0f} px) is cut by its {p['width']:.0f} px figure"
+        _fit(_plot(page, name))
+
+
+def _fit(p: dict) -> None:
+    """One plot's title and legends fit its figure."""
+    assert p["need"] <= p["room"] + 1, f"title {p['title']!r} needs {p['need']:.0f} px, has {p['room']:.0f}"
+    for leg in p["legends"]:
+        lo, hi = leg["x"], leg["x"] + leg["w"]
+        assert lo >= -1 and hi <= p["width"] + 1, \
+            f"the legend of {p['title']!r} ({lo:.0f}…{hi:.0f} px) is cut by its {p['width']:.0f} px figure"
 
 
 def _overlap(a: list[float], b: list[float]) -> bool:
@@ -128,7 +132,7 @@ def test_the_lesson_holds_exactly_the_generated_links():
     for key in LINKS.links():
         assert f"(teaching_{key}.png)" in text and f"(teaching_{key}_900.png)" in text
         assert (DOCS / f"teaching_{key}.png").is_file() and (DOCS / f"teaching_{key}_900.png").is_file()
-    assert all("at" in view for key, _, view in LINKS.steps() if key[0] in "1234")   # steps 1–4 land on their plots
+    assert all("at" in view for key, _, view in LINKS.steps())   # every step lands on its plots
 
 
 def test_a_link_lands_on_its_part_and_says_so_of_a_bad_one():
@@ -137,7 +141,8 @@ def test_a_link_lands_on_its_part_and_says_so_of_a_bad_one():
     assert landing({}) == ("", []) and landing({"at": ""}) == ("", [])
     assert landing({"at": " Stiffness "}) == (LANDINGS["stiffness"], [])
     target, problems = landing({"at": "<b>x</b>"})
-    assert target == "" and problems == ["at=<b>x</b> ignored (at is one of pits, stiffness, waveform, spectrum)"]
+    assert target == "" and problems == ["at=<b>x</b> ignored (at is one of pits, stiffness, waveform, spectrum, ranking, "
+                                               "studies)"]
     assert '".gv-pit-controls"' in landing_js(LANDINGS["pits"])          # the selector as a JS string literal
 
 
@@ -287,13 +292,18 @@ def test_step_5_features(pages, app_url, size):
     pg = pages[size]
     _open(pg, app_url, "5-features")
     wait_until(lambda: "RAW-F10" in deep_text(pg, ".gv-ranking"), 90, "the ranking table")
-    settle(pg)
+    _landed(pg, "5-features")
     page = _plots(pg)
     left = page["main"][0]
     rows = [b for b in pg.evaluate(BOXES, [".tabulator-row", None]) if b[0] >= left]
     assert len(rows) >= 5
     for i, row in enumerate(rows[:5]):
         _on_first_screen(page, row, f"row {i + 1} of the ranking")
+    # the selected feature's trend (the paper's Fig. 9) on the same screen as the table's first rows
+    trend = [p for p in page["plots"] if "normalised trend" in p["title"]]
+    assert trend, "no trend plot on the page"
+    _on_first_screen(page, trend[-1]["box"], "the trend plot")
+    _fit(trend[-1])
     count = [b for b in pg.evaluate(BOXES, ["p", "features shown"]) if b[0] >= left]
     buttons = [b for name in ("all", "RAW", "RES", "DIFF", "FSB")
                for b in pg.evaluate(BOXES, ["button", name]) if b[0] >= left and b[3] < 60]
@@ -316,19 +326,16 @@ def test_step_6_robustness(pages, app_url, size):
     wait_until(lambda: busy.count() > 0 or pg.locator(".gv-studies canvas").count() >= 2, 60, "the studies to start")
     wait_until(lambda: busy.count() == 0 and pg.locator(".gv-studies canvas").count() >= 2, 180,
                "the studies heat maps")
-    settle(pg)
+    _landed(pg, "6-robustness")
     page = _plots(pg)
-    maps = sorted((b for b in pg.evaluate(BOXES, ["canvas", None]) if b[0] >= page["main"][0] and b[2] > 300
-                   and b[3] > 300), key=lambda b: (b[1], b[0]))
-    maps = [b for i, b in enumerate(maps) if b not in maps[:i]]        # a Bokeh plot has two canvases, one box
-    assert len(maps) == 2
-    # side by side at 1400 px; at 900 px one under the other, each as wide as the main area (not squeezed: their
-    # labels and ticks ran together), the damping map on the first screen
-    if size == "1400":
-        assert abs(maps[0][1] - maps[1][1]) < 2
-    else:
-        assert maps[1][1] >= maps[0][1] + maps[0][3] - 2 and maps[0][2] > 0.8 * page["main"][2]
-    for b in maps if size == "1400" else maps[:1]:
-        _on_first_screen(page, b, "a study's heat map")
+    maps = sorted((p for p in page["plots"] if p["title"].startswith("PCC over")), key=lambda p: p["box"][0])
+    assert [m["title"].split(" (")[0] for m in maps] == ["PCC over ζ", "PCC over SNR"]
+    # side by side at both sizes, rows shared (the same frame height, the names on the left one), both on the first
+    # screen, with cells wide enough for a signed PCC ("−0.61") and titles that fit
+    assert abs(maps[0]["box"][1] - maps[1]["box"][1]) < 2 and abs(maps[0]["frame"][2] - maps[1]["frame"][2]) < 2
+    for m in maps:
+        _on_first_screen(page, m["box"], f"the heat map {m['title']!r}")
+        assert m["frame"][1] / 4 >= 36, f"{m['title']!r}: cells {m['frame'][1] / 4:.0f} px wide"
+        _fit(m)
     _shot(pg, "6-robustness", size)
     no_traceback(pg)

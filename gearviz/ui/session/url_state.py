@@ -15,7 +15,8 @@ key        what                                                                e
 ``diff``   the stiffness and waveform views as differences from the reference  ``diff=1``
            condition (``1``) or as they are (``0``)
 ``at``     the part of the page scrolled into view once drawn: ``pits``,        ``at=waveform``
-           ``stiffness``, ``waveform``, ``spectrum`` (:data:`..views.lesson.LANDINGS`)
+           ``stiffness``, ``waveform``, ``spectrum``, ``ranking``, ``studies``
+           (:data:`..views.lesson.LANDINGS`)
 =========  ==================================================================  =============================
 
 :func:`parse_view` checks a link's values (a bad one is left out, with a message naming the key, the value and what

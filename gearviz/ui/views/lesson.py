@@ -209,10 +209,11 @@ def band_columns(res: StudyResult, focus: str, height: int) -> dict[str, Any]:
 
 
 LANDINGS = {"pits": ".gv-pit-controls", "stiffness": ".gv-stiffness-controls", "waveform": ".gv-view-waveform",
-            "spectrum": ".gv-spectrum-controls"}
+            "spectrum": ".gv-spectrum-controls", "ranking": ".gv-ranking-controls", "studies": ".gv-studies-controls"}
 """The link's ``at`` values and the element each brings to the top of the main area: the pit editor's controls (strip
 and flank below), the stiffness view's controls (k_t or ΔK and the Eq. 10 table below), the waveform section (the
-player, the signal buttons and the waveforms) and the spectrum's controls (both spectra below)."""
+player, the signal buttons and the waveforms), the spectrum's controls (both spectra below), the ranking's signal
+buttons (the table and the trend below) and the studies' *Run studies* row (both heat maps below)."""
 
 
 def landing(args: Any) -> tuple[str, list[str]]:

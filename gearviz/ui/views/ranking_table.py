@@ -213,9 +213,9 @@ def heatmap_features(result: StudyResult, damping: StudyTable | None = None, noi
 
 
 def study_level_labels(study: StudyTable) -> list[str]:
-    """Axis labels of a study's settings: ``"0"``, ``"0.05"`` … for ζ; ``"no noise"``, ``"10 dB"`` … for SNR."""
+    """Axis labels of a study's settings: ``"0"``, ``"0.05"`` … for ζ; ``"none"`` (the sidebar's word), ``"10 dB"`` … for SNR."""
     if study.name == "noise":
-        return ["no noise" if k == "none" else f"{float(k):g} dB".replace("-", "−") for k in study.keys]
+        return ["none" if k == "none" else f"{float(k):g} dB".replace("-", "−") for k in study.keys]
     return [f"{float(k):g}" for k in study.keys]
 
 

@@ -97,7 +97,7 @@ class RankingView(pn.viewable.Viewer):
         if not self.feature and len(self._frame):
             self.feature = str(self._frame.feature.iloc[0])
         self.table = pn.widgets.Tabulator(
-            self._frame, show_index=False, selectable=1, disabled=True, layout="fit_data_stretch", height=430,
+            self._frame, show_index=False, selectable=1, disabled=True, layout="fit_data_stretch", height=300,
             sizing_mode="stretch_width", hidden_columns=self._hidden_columns(), header_filters={
                 "feature": {"type": "input", "func": "like", "placeholder": "e.g. F11"},
                 "indicator": {"type": "input", "func": "like", "placeholder": "name"}},
@@ -121,7 +121,8 @@ class RankingView(pn.viewable.Viewer):
         self.table.param.watch(self._on_selection, "selection")
         self._filter = pn.widgets.RadioButtonGroup.from_param(self.param.signal, label="signal type",
                                                               color="primary", variant="outline", width=300)
-        self.trend = pn.pane.HoloViews(self._trend_dmap(), sizing_mode="stretch_width", height=340,
+        # the table's 300 px (about seven rows) and the trend's 320 px: both on a 900 × 800 screen below the buttons
+        self.trend = pn.pane.HoloViews(self._trend_dmap(), sizing_mode="stretch_width", height=320,
                                        name="trend", min_width=320)
         self.definition = pn.pane.Markdown(self._definition_text(), sizing_mode="stretch_width",
                                            css_classes=["gv-definition"], name="definition")
@@ -134,7 +135,8 @@ class RankingView(pn.viewable.Viewer):
             pn.pane.Markdown(_RANKING_HELP, sizing_mode="stretch_width", styles={"font-size": "0.9em"}),
             # a FlexBox: on a narrow screen the count wraps under the buttons instead of over them
             pn.FlexBox(pn.pane.Markdown("**Signal type:**", margin=(0, 5, 0, 10), align="center", width=100), self._filter,
-                       self._count, flex_wrap="wrap", align_items="center", sizing_mode="stretch_width"),
+                       self._count, flex_wrap="wrap", align_items="center", sizing_mode="stretch_width",
+                       css_classes=["gv-ranking-controls"]),
             self.table,
             # a FlexBox: beside a narrow sidebar the definition wraps under the trend instead of cutting it off
             pn.FlexBox(self.trend, pn.Column(self.definition, width=380, margin=(10, 10)), flex_wrap="wrap",
@@ -223,7 +225,7 @@ class RankingView(pn.viewable.Viewer):
         # same for every frame.
         stream = hv.streams.Params(self, ["feature", "revision"])
         return hv.DynamicMap(lambda feature, revision: self._trend_overlay(), streams=[stream]).opts(
-            hv.opts.Overlay(legend_position="top_left", responsive=True, height=340, show_grid=True,
+            hv.opts.Overlay(legend_position="top_left", responsive=True, height=320, show_grid=True,
                             fontsize={"title": "10.5pt"}, framewise=True, hooks=[_measured_entry]),
             hv.opts.Curve(tools=["hover"], framewise=True), hv.opts.Scatter(tools=["hover"], framewise=True),
             hv.opts.ErrorBars(framewise=True))

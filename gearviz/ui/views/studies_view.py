@@ -81,12 +81,14 @@ class StudiesView(pn.viewable.Viewer):
         self._status = pn.pane.Markdown("", margin=(8, 10))
         self._follow = pn.widgets.Checkbox.from_param(self.param.follow, label="recompute on every scenario change",
                                                       margin=(14, 10))
-        # each heat map at least 420 px wide (side by side on a wide screen, one under the other on a narrow one)
+        # side by side down to a 900 px screen beside the sidebar: the two maps share their rows, so the feature
+        # names are on the left one only, the colour bar and the toolbar on the right one only (one reads a row
+        # across both; the left one's hover stays active without its toolbar)
         self.damping_plot = pn.pane.HoloViews(self._placeholder("damping"), sizing_mode="stretch_width",
-                                              min_height=360, min_width=420, styles={"flex": "1 1 420px"},
+                                              min_height=360, min_width=200, styles={"flex": "1 1 250px"},
                                               name="damping heat map")
         self.noise_plot = pn.pane.HoloViews(self._placeholder("noise"), sizing_mode="stretch_width",
-                                            min_height=360, min_width=420, styles={"flex": "1 1 420px"},
+                                            min_height=360, min_width=200, styles={"flex": "1 1 250px"},
                                             name="noise heat map")
         self.lists = pn.pane.Markdown("", sizing_mode="stretch_width", name="study lists")
         self._stable = pn.pane.Markdown("", sizing_mode="stretch_width", name="stable features")
@@ -95,7 +97,7 @@ class StudiesView(pn.viewable.Viewer):
         self.param.watch(self._on_running, "running")
         self._layout = pn.Column(
             pn.pane.Markdown(_STUDIES_HELP, sizing_mode="stretch_width", styles={"font-size": "0.9em"}),
-            pn.Row(self.button, self._spinner, self._follow, self._status),
+            pn.Row(self.button, self._spinner, self._follow, self._status, css_classes=["gv-studies-controls"]),
             pn.FlexBox(self.damping_plot, self.noise_plot, flex_wrap="wrap", sizing_mode="stretch_width"),
             pn.Row(self.lists, self._stable, sizing_mode="stretch_width"), sizing_mode="stretch_width", name="Studies")
         self._refresh()
@@ -167,7 +169,7 @@ class StudiesView(pn.viewable.Viewer):
             self._refresh()
 
     def _placeholder(self, which: str) -> hv.Text:
-        title = "PCC over damping ratios" if which == "damping" else "PCC over SNR levels"
+        title = "PCC over ζ" if which == "damping" else "PCC over SNR"
         return hv.Text(0.5, 0.5, "press “Run studies”").opts(
             title=title, xaxis=None, yaxis=None, responsive=True, height=360, text_color="#888", toolbar=None)
 
@@ -184,12 +186,12 @@ class StudiesView(pn.viewable.Viewer):
         try:
             feats = heatmap_features(res, d, n, self.top)
             flagged = {f for f in feats if is_unstable(f)} | res.negligible
-            self.damping_plot.object = self._heatmap(d, feats, "damping ratio ζ", "PCC over damping ratios (no noise)",
-                                                     flagged)
+            self.damping_plot.object = self._heatmap(d, feats, "damping ratio ζ", "PCC over ζ (no noise)",
+                                                     flagged, rows=True)
             seeds = res.scenario.seeds
             self.noise_plot.object = self._heatmap(
-                n, feats, "SNR", f"PCC over SNR levels (ζ = {res.scenario.zeta:g}, {seeds} seed{'s' * (seeds != 1)})",
-                flagged)
+                n, feats, "SNR", f"PCC over SNR (ζ = {res.scenario.zeta:g}, {seeds} seed{'s' * (seeds != 1)})",
+                flagged, rows=False)
             self.lists.object, self._stable.object = self._lists_text(d, n)
             self._status.object = f"studies of the current scenario ({len(feats)} features shown)"
         except Exception:  # noqa: BLE001
@@ -198,7 +200,8 @@ class StudiesView(pn.viewable.Viewer):
 
     @staticmethod
     def _heatmap(study: StudyTable, features: Sequence[str], xlabel: str, title: str,
-                 flagged: Collection[str] = ()) -> hv.Overlay:
+                 flagged: Collection[str] = (), rows: bool = True) -> hv.Overlay:
+        """One study's heat map: with the feature names (``rows``) or with the colour bar (the map on the right)."""
         df = study_frame(study, features, flagged=flagged)
         x = hv.Dimension("level", label=xlabel, values=study_level_labels(study))
         y = hv.Dimension("row", label="feature (⚠: see the ranking's note)" if flagged else "feature",
@@ -207,8 +210,10 @@ class StudiesView(pn.viewable.Viewer):
                                     ("± over seeds", "@spread{0.000}")])
         hm = hv.HeatMap(df, [x, y], [hv.Dimension("abs_pcc", label="|PCC|"), "pcc", "spread"]).opts(
             cmap="Blues", clim=(HEATMAP_FLOOR, 1.0), clipping_colors={"min": "#d9d9d9", "NaN": "#ffffff"},
-            colorbar=True, tools=[hover], responsive=True, min_height=360, height=max(360, 22 * len(features) + 110),
-            title=title, colorbar_opts={"title": "|PCC|"}, line_color="white", line_width=1)
+            # the frame's height, not the figure's: both maps' rows at the same heights whatever their axis labels
+            colorbar=not rows, yaxis="left" if rows else None, toolbar=None if rows else "right", tools=[hover],
+            responsive=True, frame_height=max(250, 22 * len(features)), title=title, fontsize={"title": "11pt"},
+            colorbar_opts={"title": "|PCC|", "width": 12, "title_standoff": 4}, line_color="white", line_width=1)
         labels = hv.Labels(df, [x, y], ["text", "text_color"]).opts(text_font_size="8pt", text_color="text_color")
         return (hm * labels).opts(responsive=True)
 
