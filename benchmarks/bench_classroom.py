@@ -20,7 +20,8 @@ with its own event loop, which keeps running for the whole session, so server pa
 **Arrival.** Session *i* connects at ``i·A/N`` s (``--arrive-over 0``: all in the same second; default A = N,
 one student a second).
 
-**Page open** = from starting the connection until the document is fully pulled (the session's page has
+**Page open** = from requesting the page (the light client asks for the HTML page first, as a browser does, then
+opens the websocket with its token; ``--ws-only`` skips the page) until the document is fully pulled (the session's page has
 been built by the server, serialised, sent and parsed here: the light client's JSON scan, or ``pull``
 returning with the document deserialised, ``--client bokeh``). The first-tab data sources (strip, flank,
 Eq. 10 table, k_t and waveform of every condition) are checked to hold data then; a page whose sources are
@@ -513,8 +514,10 @@ def _models_in(obj: Any, found: dict[str, dict[str, Any]]) -> None:
 
 class LightStudent(Student):
     """``--client light`` (default): a bare Bokeh-protocol websocket client, as a browser's BokehJS would be but with
-    no document. It connects as ``bokeh.client`` does (``ws://host:port/app/ws``, subprotocols ``["bokeh", token]``
-    for a new session id; waits for the ACK), sends PULL-DOC-REQ and parses the PULL-DOC-REPLY with :mod:`json`
+    no document. It requests the page as a browser does (the server builds the session there; its token is read
+    from the page), then opens its websocket (``ws://host:port/app/ws``, subprotocols ``["bokeh", token]``; with
+    ``--ws-only`` for a new session id instead, as ``bokeh.client`` does, so the server builds the session for the
+    websocket), waits for the ACK, sends PULL-DOC-REQ and parses the PULL-DOC-REPLY with :mod:`json`
     only: it keeps the attributes of the few models the script needs (found by ``css_classes`` / ``name``) and
     builds no Bokeh models. Edits are PATCH-DOC messages with a ``ModelChanged`` event, as ``ClientSession`` sends
     them; an incoming PATCH-DOC is timed on arrival, and only its events on those few models are applied (to the
@@ -590,7 +593,15 @@ class LightStudent(Student):
         from bokeh.util.token import generate_jwt_token, generate_session_id
         from tornado.websocket import websocket_connect
         ws_url = re.sub("^http", "ws", self.url) + "/ws"
-        token = generate_jwt_token(generate_session_id())
+        if self.args.ws_only:
+            token = generate_jwt_token(generate_session_id())
+        else:   # as a browser: the page first (the server builds the session there), then its websocket
+            from tornado.httpclient import AsyncHTTPClient
+            page = await AsyncHTTPClient().fetch(self.url, request_timeout=self.args.timeout)
+            found = re.search(r'"token"\s*:\s*"([^"]+)"', page.body.decode("utf-8", "replace"))
+            if found is None:
+                raise RuntimeError("page open failed: no session token in the page")
+            token = found.group(1)
         self.ws = await websocket_connect(ws_url, subprotocols=["bokeh", token], max_message_size=self.MAX_MESSAGE)
         msg = await self._read()
         if msg is None or msg[0].get("msgtype") != "ACK":
@@ -783,6 +794,9 @@ def main() -> int:
     ap.add_argument("--server-pid", type=int, help="with --url: the server's PID, for its RSS")
     ap.add_argument("--after-wait", type=float, default=35.0, help="wait after the class left before 'after' RSS [s]")
     ap.add_argument("--json", help="write the figures (and every edit) to this file")
+    ap.add_argument("--ws-only", action="store_true",
+                    help="light client: open the websocket with a new session id, without requesting the page first "
+                         "(the server builds the session for the websocket, as for a reconnect)")
     ap.add_argument("--client", choices=("light", "bokeh"), default="light",
                     help="light: a bare websocket client (no Document); bokeh: bokeh.client's ClientSession (heavy)")
     args = ap.parse_args()

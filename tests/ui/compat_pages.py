@@ -13,6 +13,7 @@ from bokeh.document import Document
 from panel.io.resources import CDN_DIST, LOCAL_DIST
 
 from gearviz.ui import compat
+from gearviz.ui.compat.server_and_page import REPULL_JS
 from gearviz.ui.page import layout
 from gearviz.ui.page.page_shim import PAGE_JS, attach_page_script
 from gearviz.ui.session import links
@@ -57,10 +58,14 @@ def _plain_tooltips(o: Any) -> Any:
     return o
 
 
+#: The page script as attached with ``page_script``, ``repull_buffers`` or both on.
+PAGE_SCRIPTS = (PAGE_JS, REPULL_JS, REPULL_JS + PAGE_JS)
+
+
 def _without_page_script(o: dict[str, Any]) -> dict[str, Any]:
     out = dict(o)
     cb = out.get("callbacks")
-    if cb and all(n == "document_ready" and all(c.get("attributes", {}).get("code") == PAGE_JS for c in cs)
+    if cb and all(n == "document_ready" and all(c.get("attributes", {}).get("code") in PAGE_SCRIPTS for c in cs)
                   for n, cs in cb["entries"]):
         del out["callbacks"]
     return out
@@ -70,7 +75,8 @@ def canonical(doc_json: dict[str, Any], *, tooltips_as_text: bool = False, cdn_a
               drop_page_script: bool = False) -> str:
     """``doc_json`` with its ids numbered by first appearance (keys sorted) and the per-process names, uuids and
     timings blanked; optionally with the documented differences of three entries written away: Panel's
-    plain-description tooltips as their text, CDN style sheets as this server's, the page script left out."""
+    plain-description tooltips as their text, CDN style sheets as this server's, the page script (and the
+    re-pull's) left out."""
     if drop_page_script:
         doc_json = _without_page_script(doc_json)
     if tooltips_as_text:

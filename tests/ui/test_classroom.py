@@ -10,6 +10,8 @@ import time
 import pytest
 from helpers import (
     PanelServer,
+    cds,
+    click_tab,
     deep_text,
     new_page,
     no_traceback,
@@ -78,16 +80,22 @@ README_RECONNECT = ("with --num-procs 2 the reconnect can land in the other serv
     pytest.param(None, id="readme", marks=pytest.mark.xfail(strict=False, reason=README_RECONNECT)),
 ])
 def test_a_dropped_websocket_reconnects_and_edits_go_on(flags, browser, request):
-    """The page's websocket closed while the network is off; once it is back, Panel's reconnect opens a new one and
-    an edit answers (own server each: a dead page leaves tracebacks in its log)."""
+    """The page's websocket closed while the network is off; once it is back, Panel's reconnect opens a new one,
+    BokehJS re-pulls the session's document and an edit answers (own server each: a dead page leaves tracebacks in
+    its log). The spectrum tab is open during the drop: its data came by patch, after the first page, and the
+    re-pulled document must carry them again (binary buffers and all)."""
     server = PanelServer(flags=flags, log=f"classroom-{request.node.callspec.id}.log")
     server.log.write_text("")
     server.start()
     ctx, pg = new_page(browser)
     ctx.add_init_script(RECORD_SOCKETS)
+    console: list[str] = []
+    pg.on("console", lambda m: console.append(m.text) if m.type in ("error", "warning") else None)
     try:
         open_link(pg, server.url, 0.2)
         assert pg.evaluate(SOCKET_STATES) == [1], pg.evaluate(SOCKET_STATES)
+        click_tab(pg, "Spectrum")
+        spectrum = wait_until(lambda: cds(pg, "spec:severe:source"), 60, "the spectrum tab's data")
         ctx.set_offline(True)
         pg.evaluate("() => window.__gvSockets[0].close()")
         wait_until(lambda: pg.evaluate(SOCKET_STATES)[0] == 3, 20, "the page's websocket to close")
@@ -95,6 +103,9 @@ def test_a_dropped_websocket_reconnects_and_edits_go_on(flags, browser, request)
         wait_until(lambda: 1 in pg.evaluate(SOCKET_STATES)[1:], 60, "a new websocket (Panel's reconnect)")
         set_input(pg, ".gv-zeta", "0.13")
         wait_until(lambda: "ζ = 0.13" in status(pg), 30, "the edit after the reconnect")
+        assert not [m for m in console if "repull" in m.lower() or "buffer for id" in m], console
+        again = cds(pg, "spec:severe:source")
+        assert again is not None and len(again["f"]) == len(spectrum["f"]) > 0
         no_traceback(pg)
     finally:
         ctx.close()

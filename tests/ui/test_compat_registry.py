@@ -189,7 +189,8 @@ def upstream_page():
 
 
 DIFFERS = {"plain_tooltips": {"tooltips_as_text": True}, "own_stylesheets": {"cdn_as_local": True},
-           "detached_stylesheets": {"cdn_as_local": True}, "page_script": {"drop_page_script": True}}
+           "detached_stylesheets": {"cdn_as_local": True}, "page_script": {"drop_page_script": True},
+           "repull_buffers": {"drop_page_script": True}}
 """The documented difference of an entry, written away before the comparison (tests/ui/compat_pages.py)."""
 
 

@@ -1,15 +1,23 @@
 """The weight of a session's first page: the Bokeh models of the document the server sends. Every model is built,
 walked and serialised for every student who opens the link, so the count is part of what the page does
-(docs/benchmarks.md#a-lighter-first-page), counted in process as ``benchmarks/bench_page.py`` counts it.
+(docs/benchmarks.md#a-lighter-first-page). The first page a server sends (the README's classroom command, pulled as a
+browser's BokehJS pulls it) holds the sidebar and the pits; the stiffness and vibration sections follow once the
+browser reports the page ready (where the ``repull_buffers`` entry of gearviz/ui/compat lets a reconnect re-pull
+them). In process (no server) the first tab is built whole, as ``benchmarks/bench_page.py`` counts it.
 """
 
 from __future__ import annotations
+
+import re
+import urllib.request
+from concurrent.futures import ThreadPoolExecutor
 
 import panel as pn
 import pytest
 from bokeh.document import Document
 from bokeh.models import AllIndices, ColumnDataSource, GlyphRenderer, LinearScale, UnionRenderers
 from bokeh.plotting import figure
+from helpers import PanelServer
 
 from gearviz.ui.compat import one_model_walk
 from gearviz.ui.page.layout import build_dashboard
@@ -17,10 +25,11 @@ from gearviz.ui.session.links import session_state
 
 pytestmark = pytest.mark.ui
 
-FIRST_PAGE_MODELS = 370
-"""The most Bokeh models the default first page may hold: 357 at the time of writing (512 before the shared parts),
-with room for a few more tabs (each tab not yet opened adds its panel and a placeholder); the target of
-docs/benchmarks.md#a-lighter-first-page is 300."""
+FIRST_TAB_MODELS = 370
+"""The most Bokeh models the default page may hold with its first tab whole: 357 at the time of writing (512 before
+the shared parts), with room for a few more tabs (each tab not yet opened adds its panel and a placeholder)."""
+FIRST_PAGE_MODELS = 300
+"""The most Bokeh models of the first page a server sends a new session: 209 at the time of writing."""
 
 
 def _page() -> tuple[Document, object]:
@@ -33,9 +42,39 @@ def _page() -> tuple[Document, object]:
     return doc, page
 
 
-def test_the_first_page_holds_at_most_its_budget_of_models():
+def test_the_page_with_its_first_tab_whole_holds_at_most_its_budget_of_models():
     doc, _ = _page()
-    assert len(doc.models) <= FIRST_PAGE_MODELS, f"{len(doc.models)} Bokeh models on the first page"
+    assert len(doc.models) <= FIRST_TAB_MODELS, f"{len(doc.models)} Bokeh models on the page"
+
+
+def _pulled_models(url: str) -> list:
+    """The page requested as a browser requests it (the server builds the session there), then its document pulled
+    by Bokeh's own client over the session's websocket, which reports no ``document_ready``."""
+    import panel.models  # noqa: F401 - Panel's Bokeh models, so the pulled document deserialises
+    from bokeh.client import pull_session
+    from bokeh.util.token import get_session_id
+
+    html = urllib.request.urlopen(url, timeout=60).read().decode("utf-8")
+    token = re.search(r'"token"\s*:\s*"([^"]+)"', html).group(1)
+    with pull_session(session_id=get_session_id(token), url=url) as session:
+        return list(session.document.models)
+
+
+def test_the_first_page_a_server_sends_holds_the_pits_and_at_most_its_budget_of_models():
+    # one process, so that the websocket reaches the process that built the page (with --num-procs the other one
+    # builds the session again for the websocket, whole: gearviz/ui/page/layout.py); Bokeh's client in a thread of
+    # its own (its loop may not run inside the browser tests' loop of this thread)
+    server = PanelServer(flags=["--address", "127.0.0.1"], log="page-weight.log")
+    server.start()
+    try:
+        with ThreadPoolExecutor(1) as pool:
+            models = pool.submit(_pulled_models, server.url).result(timeout=120)
+    finally:
+        server.stop()
+    names = {m.name for m in models}
+    assert len(models) <= FIRST_PAGE_MODELS, f"{len(models)} Bokeh models on the first page sent"
+    assert {"strip:source", "flank:source"} <= names        # the pit editor is on it
+    assert not {"kt:perfect:source", "wave:perfect:source"} & names   # these follow once the page is shown
 
 
 def test_the_figures_of_a_session_share_its_stateless_parts_and_sessions_share_nothing():

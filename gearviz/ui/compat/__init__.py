@@ -21,7 +21,8 @@ from .panel_patches import OfflineVanilla
 from .registry import Entry, apply, apply_all, entries, entry, is_on, register, restore, restore_all, status
 
 __all__ = ["OfflineVanilla", "one_model_walk", "serve_own_stylesheets", "local_styles_for_detached_models",
-           "accept_one_connection_per_wakeup", "apply_page_entries", "page_script_allowed", "PAGE_ENTRIES",
+           "accept_one_connection_per_wakeup", "apply_page_entries", "page_script_allowed", "repull_buffers_allowed",
+           "PAGE_ENTRIES",
            "SERVER_ENTRIES", "Entry", "apply", "apply_all", "entries", "entry", "is_on", "restore", "restore_all",
            "status"]
 
@@ -93,6 +94,15 @@ register(Entry(
     verified={**PANEL, **BOKEH}, upstream="none found",
     check=_srv.check_page_script))
 register(Entry(
+    name="repull_buffers",
+    touches="BokehJS ClientConnection._pull_doc_json, Document.replace_with_json (prototype methods wrapped in the page)",
+    replaces="BokehJS re-pulling a session's document after a reconnect without the reply's binary buffers",
+    why="a page holding column data that came by patch (a tab opened, the first tab's lower sections) failed its "
+        "re-pull ('buffer for id ... not found') and stopped following the server",
+    buys="reconnects of every page; the first page sent without the first tab's lower sections (357 -> 209 models)",
+    verified=BOKEH, upstream="bokeh/bokeh#15347 (fixed by bokeh/bokeh#15348, after 3.9.2)",
+    check=_srv.check_repull))
+register(Entry(
     name="accept_one_per_wakeup",
     touches="tornado.netutil._DEFAULT_BACKLOG (module global, read by add_accept_handler)",
     replaces="Tornado accepting up to 128 waiting connections per wake-up of the shared listening socket",
@@ -103,7 +113,7 @@ register(Entry(
     check=_srv.check_accept, apply=_srv.apply_accept, restore=_srv.restore_accept))
 
 PAGE_ENTRIES = ("serialise_skip_defaults", "walk_skip_defaults", "no_mathjax", "plain_tooltips", "own_stylesheets",
-                "detached_stylesheets", "offline_vanilla", "page_script")
+                "detached_stylesheets", "offline_vanilla", "page_script", "repull_buffers")
 """Applied when the dashboard module is imported."""
 SERVER_ENTRIES = ("accept_one_per_wakeup",)
 """Applied by the ``--setup`` file of a classroom server."""
@@ -133,6 +143,12 @@ def local_styles_for_detached_models() -> None:
 
 def page_script_allowed() -> bool:
     return entry("page_script").applied
+
+
+def repull_buffers_allowed() -> bool:
+    """Whether the page may wrap BokehJS's re-pull (``repull_buffers``), so that parts of the page may come by patch
+    after the first page without breaking a reconnect."""
+    return entry("repull_buffers").applied
 
 
 def accept_one_connection_per_wakeup() -> None:

@@ -11,6 +11,7 @@ scenario JSON and the features and ranking as CSV.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import logging
 import time
@@ -26,6 +27,7 @@ from ..compat import (
     apply_page_entries,
     local_styles_for_detached_models,
     one_model_walk,
+    repull_buffers_allowed,
     serve_own_stylesheets,
 )
 from ..editors.history_controls import undo_redo_buttons
@@ -323,9 +325,24 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     player, top = PropagationPlayer(state, editor=pits), TopFeatures(state)
     # the list on top of the tab; the player above the waveforms it steps through (one screen with them)
     first = pn.Column(top.__panel__(), section("pits", pits, "gv-view-pits"),
-                      section("stiffness", stiff, "gv-view-stiffness"),
-                      section("waveform", wave, "gv-view-waveform", player.__panel__()),
                       name="Teeth → stiffness → vibration", sizing_mode="stretch_width")
+
+    def lower_sections() -> list[pn.Column]:
+        return [section("stiffness", stiff, "gv-view-stiffness"),
+                section("waveform", wave, "gv-view-waveform", player.__panel__())]
+
+    def rest_of_first_tab() -> None:
+        """The stiffness and vibration sections, added once the browser reports the page ready (Panel's onload), in
+        one patch and one walk of the document's models: the first page a session's server builds and sends is the
+        sidebar and the pits (docs/benchmarks.md#a-lighter-first-page)."""
+        doc = pn.state.curdoc
+        with (one_model_walk(doc) if doc is not None else contextlib.nullcontext()), unlocked():
+            first.extend(lower_sections())
+
+    if repull_buffers_allowed() and not _built_from_websocket():
+        pn.state.onload(rest_of_first_tab)   # a reconnect re-pulls the patched sections' data too (gearviz/ui/compat)
+    else:
+        first.extend(lower_sections())
     tabs = pn.Tabs(
         first,
         pn.Column(later(lambda: section("spectrum", spec, "gv-view-spectrum")), name="Spectrum",
@@ -369,6 +386,16 @@ def build_dashboard(state: SessionState, ranking: Callable[[SessionState], Any] 
     template.config.raw_css.append(NARROW_CSS)
     return Dashboard(template=template, state=state, scenario=scenario, pits=pits, stiffness=stiff, waveform=wave,
                      spectrum=spec, tabs=tabs, player=player, top=top, landing=target)
+
+
+def _built_from_websocket() -> bool:
+    """Whether the session is being built for a websocket that arrived without its page (a reconnect after a server
+    restart, or a page served by another process of ``--num-procs``): such a session is sent whole, before its ACK,
+    and a page re-pulled after a reconnect reports no second ``document_ready``."""
+    doc = pn.state.curdoc
+    ctx = getattr(doc, "session_context", None) if doc is not None else None
+    request = getattr(ctx, "request", None) if ctx is not None else None
+    return str(getattr(request, "path", "") or "").endswith("/ws")
 
 
 def _one_patch(fn: Callable[[], None]) -> Callable[[], None]:

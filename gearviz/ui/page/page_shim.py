@@ -14,7 +14,8 @@ icon-only controls, the undo/redo shortcuts, and the layout on narrow screens.
 * **Names.** Controls that show only an icon or sit beside a shared label get an ``aria-label`` (the spinners'
   arrows, the card toggles, the condition rows' name boxes and preset menus, the damping slider, the player's
   slider and buttons, check boxes beside their text, multiple choices and file inputs), applied when the page is
-  ready and again after a click, a key or a tab's first build (new controls come with the server's answer).
+  ready, again after a click, a key or a tab's first build, and after the server's patches (new controls come with
+  them).
 * **Ctrl+Z / Ctrl+Shift+Z (Ctrl+Y)** press the header's undo/redo buttons, except in a text box (where they undo
   typing).
 * **Narrow screens.** Under 1100 px the sidebar is 310 px wide (the main area keeps ≥ 560 px down to 870 px); under
@@ -141,6 +142,12 @@ skip.addEventListener('click', (ev) => {{ ev.preventDefault(); mark();
 document.body.insertBefore(skip, document.body.firstChild);
 mark(); nameAll(); setTimeout(nameAll, 1000); setTimeout(nameAll, 4000);
 document.addEventListener('click', () => {{ setTimeout(mark, 0); later(); }}, true);
+// new controls come with the server's patches (a condition added, a section built after the first page): name them
+// once the patches have arrived, at most every 400 ms while they keep coming
+let t3 = null;
+const doc = window.Bokeh && Bokeh.documents && Bokeh.documents[0];
+if (doc && typeof doc.on_change === 'function')
+  doc.on_change(() => {{ if (t3 === null) t3 = setTimeout(() => {{ t3 = null; mark(); nameAll(); }}, 400); }}, true);
 document.addEventListener('mousedown', () => {{ want = null; }}, true);
 document.addEventListener('focusin', (ev) => {{
   const t = ev.composedPath()[0]; if (t && t.getRootNode) nameIn(t.getRootNode()); }}, true);
@@ -177,13 +184,15 @@ document.addEventListener('keydown', (ev) => {{
 def attach_page_script(doc: Any) -> bool:
     """Run :data:`PAGE_JS` once the page's Bokeh document is ready (Bokeh's ``document_ready`` event), if the
     ``page_script`` entry of :mod:`gearviz.ui.compat` is applied (Vanilla's page and BokehJS's class names as the
-    script expects them); whether it was attached. Without it the page is Panel's own: mouse-only tab headers,
-    and on a narrow screen the sidebar open over the main area (the ☰ button still closes it)."""
+    script expects them), preceded by the re-pull's buffers (``repull_buffers``) if that entry is; whether
+    :data:`PAGE_JS` was attached. Without it the page is Panel's own: mouse-only tab headers, and on a narrow screen
+    the sidebar open over the main area (the ☰ button still closes it). One callback, no extra model on the page."""
     from bokeh.models import CustomJS
 
-    from ..compat import page_script_allowed
+    from ..compat import page_script_allowed, repull_buffers_allowed
+    from ..compat.server_and_page import REPULL_JS
 
-    if not page_script_allowed():
-        return False
-    doc.js_on_event("document_ready", CustomJS(code=PAGE_JS))
-    return True
+    code = (REPULL_JS if repull_buffers_allowed() else "") + (PAGE_JS if page_script_allowed() else "")
+    if code:
+        doc.js_on_event("document_ready", CustomJS(code=code))
+    return page_script_allowed()
