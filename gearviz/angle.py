@@ -9,9 +9,9 @@ Used by :mod:`gearviz.ordertrack` and :mod:`gearviz.meshphase` (docs/measured.md
   the raw samples bends the mesh harmonics of a record whose speed varies (the error changes from one
   revolution to the next, so it is not synchronous and leaks into RES and DIFF).
 * :class:`AngleMap` — the time at which the shaft reaches an angle, ``t = T(θ − E(θ))``: ``T`` a smooth
-  interpolant of the references (a quintic or cubic spline of the pulse times against the pulse angles,
-  :func:`pulse_map`, or a least-squares spline for tacho-less tracking), ``E`` the correction found from a mesh
-  harmonic (:func:`gearviz.meshphase.refine`).
+  interpolant of the references (a quintic or cubic spline of the pulse times against the pulse angles, with up
+  to 8 knots or one knot per revolution, :func:`pulse_map`, or a least-squares spline for tacho-less tracking),
+  ``E`` the correction found from a mesh harmonic (:func:`gearviz.meshphase.refine`).
 * :func:`desynchronise` — the part of the pulse interpolation's error that repeats every revolution, which a
   mesh harmonic cannot see, estimated on a smooth model of the speed and taken out.
 """
@@ -29,8 +29,8 @@ from scipy.interpolate import CubicSpline, make_interp_spline, make_lsq_spline
 from scipy.ndimage import map_coordinates, spline_filter1d
 from scipy.signal import firwin, resample_poly
 
-__all__ = ["UPSAMPLE", "PASSBAND", "COARSE_PER_REV", "KNOTS_PER_REV", "Upsampled", "AngleMap", "pulse_map",
-           "desynchronise"]
+__all__ = ["UPSAMPLE", "PASSBAND", "COARSE_PER_REV", "KNOTS_PER_REV", "Upsampled", "AngleMap", "Candidate", "pulse_map",
+           "pulse_candidates", "desynchronise"]
 
 #: Polyphase upsampling factor before the cubic interpolation.
 UPSAMPLE: int = 4
@@ -129,9 +129,17 @@ COARSE_PER_REV: int = 128
 KNOTS_PER_REV: int = 8
 
 
-def pulse_map(times: NDArray[np.float64], pulses_per_rev: int, degree: int = 5) -> Callable[[NDArray], NDArray]:
+def pulse_map(times: NDArray[np.float64], pulses_per_rev: int, degree: int = 5, knot_every: int | None = None
+              ) -> Callable[[NDArray], NDArray]:
     """Time against angle through the pulses, pulse ``k`` at ``2πk/N``: a quintic spline (``degree=5``; cubic
     below six pulses) or a cubic one (``degree=3``).
+
+    ``knot_every=N`` (pulses per knot; ``N`` = a knot every revolution) makes it the least-squares spline with a
+    knot every revolution: its uniform B-splines are orthogonal to every integer shaft order (the Fourier
+    transform of a B-spline of whole-revolution knots vanishes there), so the pulses' jitter leaves in it no
+    pattern that repeats every revolution — the one error a mesh harmonic cannot correct, since it looks like
+    the gear's own modulation. It follows only what the speed does over a revolution or more; the refinement
+    corrects the rest.
 
     Up to :data:`KNOTS_PER_REV` pulses per revolution it interpolates them
     (``scipy.interpolate.make_interp_spline``, ``k=5``, not-a-knot ends); time is smooth in angle whatever
@@ -146,7 +154,7 @@ def pulse_map(times: NDArray[np.float64], pulses_per_rev: int, degree: int = 5) 
     mesh harmonic agrees with better.
     """
     angle = _TWO_PI * np.arange(times.size) / pulses_per_rev
-    step = -(-pulses_per_rev // KNOTS_PER_REV)
+    step = -(-pulses_per_rev // KNOTS_PER_REV) if knot_every is None else int(knot_every)
     k = degree if times.size > degree else 3
     if step == 1 or times.size < 3 * step + 12:
         return make_interp_spline(angle, times, k=k)
@@ -157,7 +165,7 @@ def pulse_map(times: NDArray[np.float64], pulses_per_rev: int, degree: int = 5) 
 
 
 def desynchronise(amap: AngleMap, n_rev: int, pulses_per_rev: int, degree: int = 5, per_rev: int = 16,
-                  passes: int = 2) -> AngleMap:
+                  passes: int = 2, knot_every: int | None = None) -> AngleMap:
     """Remove from a refined map the interpolation error of the pulses that repeats every revolution.
 
     After :func:`refine` the angle is exact but for what repeats every revolution — a mesh harmonic cannot tell
@@ -165,7 +173,8 @@ def desynchronise(amap: AngleMap, n_rev: int, pulses_per_rev: int, degree: int =
     a part (its average over the revolutions). That error is set by the smooth course of the speed, which the
     refined map holds: time against angle is fitted by the least-squares quintic with a knot every revolution
     (its uniform B-splines are orthogonal to every integer shaft order, so the fit is blind to what repeats),
-    the pulses are placed on that smooth model and interpolated as :func:`pulse_map` does (``degree``), and the
+    the pulses are placed on that smooth model and interpolated as :func:`pulse_map` does (``degree``,
+    ``knot_every``), and the
     average over
     the revolutions of that interpolant's error — zero at the pulses — is taken out of the map.
     """
@@ -177,9 +186,22 @@ def desynchronise(amap: AngleMap, n_rev: int, pulses_per_rev: int, degree: int =
     for _ in range(passes):   # the smooth model is refitted on the corrected map; the correction applies to amap
         tt = out(th)
         smooth = make_lsq_spline(th, tt, knots, k=5)
-        model = pulse_map(smooth(pulses), pulses_per_rev, degree)
+        model = pulse_map(smooth(pulses), pulses_per_rev, degree, knot_every)
         err = (model(th) - smooth(th))[:-1].reshape(n_rev, per_rev).mean(axis=0)
         out = amap.corrected(np.tile(err, n_rev) / np.gradient(tt, th)[:-1])
     return out
 
 
+#: A candidate angle map: its name, the map, and for a pulse map its spline degree and pulses per knot.
+Candidate = tuple[str, AngleMap, tuple[int, int | None] | None]
+
+
+def pulse_candidates(times: NDArray[np.float64], n_ppr: int, span: float) -> list[Candidate]:
+    """The pulse maps the tracker chooses from (:func:`pulse_map`): the quintic and the cubic spline with up to 8
+    knots per revolution and, with 2 or more pulses per revolution, the same with a knot per revolution (whose
+    jitter error has no part repeating every revolution: with a jittered tachometer its angle agrees better with
+    the mesh harmonic, and what the refinement leaves of the jitter is several times smaller, docs/measured.md)."""
+    shapes: list[tuple[str, int, int | None]] = [("quintic spline", 5, None), ("cubic spline", 3, None)]
+    if n_ppr >= 2:
+        shapes += [("quintic spline, a knot per revolution", 5, n_ppr), ("cubic spline, a knot per revolution", 3, n_ppr)]
+    return [(name, AngleMap(pulse_map(times, n_ppr, k, every), span), (k, every)) for name, k, every in shapes]

@@ -31,7 +31,7 @@ import numpy as np
 import scipy.fft
 from numpy.typing import ArrayLike, NDArray
 
-from .angle import PASSBAND, AngleMap, Upsampled, desynchronise, pulse_map
+from .angle import PASSBAND, AngleMap, Candidate, Upsampled, desynchronise, pulse_candidates
 from .errors import InputError, check_range
 from .features import feature_matrix
 from .measured import Record
@@ -153,17 +153,17 @@ class Tracking:
         return how
 
 
-def _build(t: NDArray[np.float64], maps: list[tuple[str, AngleMap]], n_rev: int, method: str,
+def _build(t: NDArray[np.float64], maps: list[Candidate], n_rev: int, method: str,
            pulses: NDArray[np.float64], fs: float, t_first: float, y: NDArray[np.float64] | None, z1: int,
            harmonics: int, refine_on: bool, points_per_rev: int | None, pulses_per_rev: int = 0) -> Tracking:
     """The :class:`Tracking` of ``n_rev`` whole revolutions from angle 0, refined on ``y`` if given.
 
-    ``maps`` are candidate ``(name, map)`` pairs: with ``y`` the one whose mesh harmonic shows the smaller
-    non-synchronous phase is kept (:func:`gearviz.angle.pulse_map`: quintic or cubic), then refined
-    (:func:`gearviz.meshphase.refine`) and, with tachometer pulses, its synchronous part between the pulses
-    removed (:func:`gearviz.angle.desynchronise`)."""
+    ``maps`` are the candidates (:data:`Candidate`): with ``y`` the one whose mesh harmonic shows the smaller
+    non-synchronous phase is kept (:func:`gearviz.angle.pulse_candidates`), then refined (:func:`gearviz.meshphase.refine`)
+    and, with tachometer pulses, its synchronous part between the pulses removed
+    (:func:`gearviz.angle.desynchronise`, with the kept map's degree and knots)."""
     span = _TWO_PI * n_rev
-    name, amap = maps[0]
+    name, amap, _ = maps[0]
     t0, t_end = float(amap(np.zeros(1))[0]), float(amap(np.full(1, span))[0])
     start = max(0, int(np.searchsorted(t, t0, side="right")) - 1)
     stop = max(start + 1, int(np.searchsorted(t, t_end, side="left")))
@@ -180,12 +180,13 @@ def _build(t: NDArray[np.float64], maps: list[tuple[str, AngleMap]], n_rev: int,
         low = Upsampled.decimated(t_first, fs, y0, down)
         p_low = scipy.fft.next_fast_len(max(8, int(math.ceil(points_per_rev / down))), real=True)
         # the same record, so the same noise in both phases: the smaller one has the smaller tracking error
-        looks = [assess(low, AngleMap(mp.base, span), n_rev, p_low, z1, harmonics) for _, mp in maps]
+        looks = [assess(low, AngleMap(mp.base, span), n_rev, p_low, z1, harmonics) for _, mp, _ in maps]
         rms = np.array([a.phase_rms for a in looks])
         best = int(np.nanargmin(rms)) if np.any(np.isfinite(rms)) else 0
-        name, amap = maps[best]
-        degree = 5 if name.startswith("quintic") else 3
-        adjust = (lambda mp: desynchronise(mp, n_rev, pulses_per_rev, degree)) if pulses_per_rev else None
+        name, amap, shape = maps[best]
+        degree, every = shape if shape is not None else (3, None)
+        adjust = ((lambda mp: desynchronise(mp, n_rev, pulses_per_rev, degree, knot_every=every))
+                  if pulses_per_rev else None)
         amap, _, ref = refine(low, AngleMap(amap.base, span), n_rev, p_low, z1, harmonics, refine_on, looks[best],
                               adjust)
         on_grid = amap.on_grid(n_rev * points_per_rev)
@@ -239,9 +240,8 @@ def track_pulses(t: ArrayLike, tach: ArrayLike, pulses_per_rev: int = 1, field: 
     n_rev = _revolutions((times.size - 1) / n_ppr, field)
     yy = None if y is None else np.asarray(y, dtype=float)
     span = _TWO_PI * n_rev
-    maps = [("quintic spline", AngleMap(pulse_map(times, n_ppr, 5), span)),
-            ("cubic spline", AngleMap(pulse_map(times, n_ppr, 3), span))]
-    return _build(tt, maps, n_rev, "tachometer", times, fs, t_first, yy, Z1, harmonics, refine, points_per_rev, n_ppr)
+    return _build(tt, pulse_candidates(times, n_ppr, span), n_rev, "tachometer", times, fs, t_first, yy, Z1,
+                  harmonics, refine, points_per_rev, n_ppr)
 
 
 def track_mesh(t: ArrayLike, y: ArrayLike, Z1: int, shaft_hz_guess: float, *, field: str = "shaft_hz",
@@ -265,7 +265,7 @@ def track_mesh(t: ArrayLike, y: ArrayLike, Z1: int, shaft_hz_guess: float, *, fi
     except ValueError as e:
         raise InputError(field, f"tacho-less tracking from mesh harmonic 1 of Z1 = {Z1}: {e}") from None
     n_rev = _revolutions(th_end / _TWO_PI, field)
-    return _build(tt, [("least-squares spline of the mesh phase", AngleMap(base, _TWO_PI * n_rev))], n_rev,
+    return _build(tt, [("least-squares spline of the mesh phase", AngleMap(base, _TWO_PI * n_rev), None)], n_rev,
                   "mesh phase", np.empty(0), fs, t_first, yy, Z1, harmonics, True, points_per_rev)
 
 
@@ -284,7 +284,8 @@ def track_constant(t: ArrayLike, shaft_hz: float, field: str = "shaft_hz", *, ti
     step = float(np.median(np.diff(tt)))
     n_rev = _revolutions(f * (float(tt[-1] - tt[0]) + step), field)
     t0 = float(tt[0])
-    return _build(tt, [("constant speed", AngleMap(lambda th: t0 + th / (_TWO_PI * f), _TWO_PI * n_rev))], n_rev,
+    base = AngleMap(lambda th: t0 + th / (_TWO_PI * f), _TWO_PI * n_rev)
+    return _build(tt, [("constant speed", base, None)], n_rev,
                   "constant speed", np.empty(0), fs, t_first, None if y is None else np.asarray(y, dtype=float), Z1,
                   harmonics, False, points_per_rev)
 

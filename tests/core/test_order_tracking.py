@@ -94,9 +94,8 @@ def test_small_jitter_within_1pct(truth: Truth, reference: dict, ppr: int) -> No
 
 def test_large_jitter_leaves_an_offset_no_tracker_can_see(truth: Truth) -> None:
     """20 µs jitter at 10 pulses per revolution: the refinement removes what changes from revolution to revolution
-    (the error falls 4×), but the jitter's average over the revolutions stays — a constant angle offset and a
-    once-per-revolution pattern, the same in every revolution, which a mesh harmonic cannot tell from the gear's
-    own modulation (docs/measured.md)."""
+    (the error falls 4×), but the jitter's mean stays — a constant angle offset, the same in every revolution,
+    which a mesh harmonic cannot tell from the gear's own phase (docs/measured.md)."""
     d = make_record(truth, "sine ±5 %", 10, jitter=20e-6, seed=1)
     raw = analyse(d["record"], "vib", tach="tach", pulses_per_rev=10, points_per_rev=P, refine=False)
     ref = analyse(d["record"], "vib", tach="tach", pulses_per_rev=10, points_per_rev=P)
@@ -104,6 +103,31 @@ def test_large_jitter_leaves_an_offset_no_tracker_can_see(truth: Truth) -> None:
     assert np.std(e_ref) < 0.3 * np.std(e_raw)
     sync = e_ref[: (e_ref.size // 7) * 7]
     assert abs(np.mean(sync)) > 0.05 * TWO_PI / P           # the offset: the mean jitter, unobservable
+
+
+def _sync_pattern(e: np.ndarray, theta: np.ndarray, bins: int = 64) -> np.ndarray:
+    """The angle error averaged over the revolutions, in ``bins`` bins of the shaft angle, its mean removed."""
+    b = np.floor(np.mod(theta, TWO_PI) / TWO_PI * bins).astype(int)
+    sync = np.array([e[b == i].mean() for i in range(bins)])
+    return sync - sync.mean()
+
+
+@pytest.mark.parametrize("ppr", [10, 60])
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_a_jittered_tachometer_leaves_no_pattern_repeating_every_revolution(truth: Truth, reference: dict,
+                                                                           ppr: int, seed: int) -> None:
+    """20 µs jitter, ±5 % sine: the pulse map with a knot per revolution (orthogonal to every integer shaft order)
+    is chosen, and after the refinement the error that repeats every revolution is ≤ 0.12 grid steps r.m.s. (the
+    map with 8 knots a revolution left 0.15–0.70, F8–F11 off by 7–30 %); F8–F11 within 4 %. What remains is mostly
+    the constant offset of the mean jitter, which no tracker can see (below)."""
+    d = make_record(truth, "sine ±5 %", ppr, jitter=20e-6, seed=seed)
+    a = analyse(d["record"], "vib", tach="tach", pulses_per_rev=ppr, points_per_rev=P, tolerance=0.5)
+    tr = a.tracking
+    assert tr.refinement.used and tr.interpolant.endswith("a knot per revolution"), tr.accuracy_text()
+    sync = _sync_pattern(_angle_error(d, a), tr.theta)
+    assert np.sqrt(np.mean(sync ** 2)) < 0.12 * TWO_PI / P
+    rel, name = worst(record_features(a.signals), reference[ppr])
+    assert abs(rel) < 0.04, (name, rel)
 
 
 @pytest.mark.parametrize("profile", ["constant", "sine ±5 %", "ramp +10 %/s"])
