@@ -17,7 +17,18 @@ import importlib.util
 import re
 
 import pytest
-from helpers import LOAD_TIMEOUT, ROOT, cds, deep_text, no_traceback, output, settle, wait_sources, wait_until
+from helpers import (
+    LOAD_TIMEOUT,
+    ROOT,
+    cds,
+    deep_text,
+    figure_titles,
+    no_traceback,
+    output,
+    settle,
+    wait_sources,
+    wait_until,
+)
 
 from gearviz.geometry import derive
 
@@ -322,14 +333,13 @@ def test_step_6_robustness(pages, app_url, size):
     run = pg.get_by_text("Run studies", exact=True)
     run.first.wait_for(timeout=60_000)
     run.first.click()
-    busy = pg.get_by_text("computing the damping study", exact=False)
-    wait_until(lambda: busy.count() > 0 or pg.locator(".gv-studies canvas").count() >= 2, 60, "the studies to start")
-    wait_until(lambda: busy.count() == 0 and pg.locator(".gv-studies canvas").count() >= 2, 180,
-               "the studies heat maps")
+    # the placeholders are figures with the maps' short titles: wait for the maps' own titles (with their settings)
+    drawn = ("PCC over ζ (no noise)", "PCC over SNR (ζ = 0.07, 1 seed)")
+    wait_until(lambda: set(drawn) <= set(figure_titles(pg)), 180, "the studies heat maps")
     _landed(pg, "6-robustness")
     page = _plots(pg)
     maps = sorted((p for p in page["plots"] if p["title"].startswith("PCC over")), key=lambda p: p["box"][0])
-    assert [m["title"].split(" (")[0] for m in maps] == ["PCC over ζ", "PCC over SNR"]
+    assert tuple(m["title"] for m in maps) == drawn
     # side by side at both sizes, rows shared (the same frame height, the names on the left one), both on the first
     # screen, with cells wide enough for a signed PCC ("−0.61") and titles that fit
     assert abs(maps[0]["box"][1] - maps[1]["box"][1]) < 2 and abs(maps[0]["frame"][2] - maps[1]["frame"][2]) < 2
