@@ -134,12 +134,19 @@ def test_a_tab_closed_during_long_work_leaves_the_class_served(server, browser):
 
 
 def test_links_still_open_their_scenario_after_a_server_restart(server, browser):
+    """A link copied before a restart opens its scenario after it, in a new tab. (A tab left open through the
+    restart re-attaches on its own, but may first send the new server one change of its old document, which the
+    server logs as an UnknownReferenceError: docs/deploy.md.)"""
     ctx, pg = new_page(browser)
     try:
         open_link(pg, server.url, 0.33)
         link = pg.url
-        server.stop()
-        server.start()
+    finally:
+        ctx.close()
+    server.stop()
+    server.start()
+    ctx, pg = new_page(browser)
+    try:
         pg.goto(link, timeout=90_000)
         wait_until(lambda: "ζ = 0.33" in status(pg), 60, "the link's scenario after the restart")
         no_traceback(pg)
