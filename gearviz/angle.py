@@ -174,9 +174,8 @@ def desynchronise(amap: AngleMap, n_rev: int, pulses_per_rev: int, degree: int =
     refined map holds: time against angle is fitted by the least-squares quintic with a knot every revolution
     (its uniform B-splines are orthogonal to every integer shaft order, so the fit is blind to what repeats),
     the pulses are placed on that smooth model and interpolated as :func:`pulse_map` does (``degree``,
-    ``knot_every``), and the
-    average over
-    the revolutions of that interpolant's error — zero at the pulses — is taken out of the map.
+    ``knot_every``), and the average over the revolutions of that interpolant's error — zero at the pulses — is
+    taken out of the map.
     """
     lng = n_rev * per_rev
     th = amap.span * np.arange(lng + 1) / lng

@@ -16,6 +16,7 @@ re-pull of a session after a reconnect.
 
 from __future__ import annotations
 
+import functools
 import inspect
 import re
 from pathlib import Path
@@ -57,18 +58,25 @@ VANILLA_NEEDS = ('id="sidebar"', 'id="content"', 'id="main"', "function closeNav
 BOKEHJS_NEEDS = ("bk-tab", "bk-header", "bk-active")
 
 
+@functools.lru_cache(maxsize=1)
+def _bokehjs() -> str:
+    """The BokehJS bundle the server sends (``bokeh.min.js``), read once for the checks that look into it."""
+    import bokeh
+
+    return (Path(bokeh.__file__).parent / "server" / "static" / "js" / "bokeh.min.js").read_text(
+        encoding="utf-8", errors="replace")
+
+
 def check_page_script() -> str | None:
     """Vanilla's page still has the elements and the function the script and the narrow-screen CSS use, and
     BokehJS still names its tab headers with the classes the script looks for."""
-    import bokeh
     import panel.template.vanilla as vanilla
 
     page = (Path(vanilla.__file__).parent / "vanilla.html").read_text(encoding="utf-8")
     missing = [s for s in VANILLA_NEEDS if s not in page]
     if missing:
         return f"Vanilla's page lacks {missing}"
-    js = Path(bokeh.__file__).parent / "server" / "static" / "js" / "bokeh.min.js"
-    text = js.read_text(encoding="utf-8", errors="replace")
+    text = _bokehjs()
     missing = [c for c in BOKEHJS_NEEDS if f'"{c}"' not in text]
     if missing:
         return f"BokehJS lacks the classes {missing}"
@@ -121,10 +129,8 @@ def check_repull() -> str | None:
     """BokehJS still re-pulls through a one-argument ``replace_with_json`` that drops the buffers its
     ``_pull_doc_json`` returns, ``Document.from_json`` still takes them (the first pull's route), and a connection
     still makes its message receiver once, in its constructor, not in ``connect()``."""
-    import bokeh
 
-    js = Path(bokeh.__file__).parent / "server" / "static" / "js" / "bokeh.min.js"
-    text = js.read_text(encoding="utf-8", errors="replace")
+    text = _bokehjs()
     missing = [n for n in REPULL_NEEDS if not re.search(n, text)]
     if missing:
         return f"BokehJS's re-pull is not the one the script wraps (no match for {missing})"
