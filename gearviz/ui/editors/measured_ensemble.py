@@ -299,7 +299,9 @@ class MeasuredEnsemble(pn.viewable.Viewer):
     def _on_result(self, *_: Any) -> None:
         """A new model result may be set off the session's loop (the edit pool): redraw on the loop, under the
         document's lock, as every write to a served document must be."""
-        doc = self._doc
+        # the document captured when the panel was built, else the one its sources were added to (a tab built
+        # when first shown may be built where no current document is set)
+        doc = self._doc or next((src.document for src in self._sources.values() if src.document is not None), None)
         if doc is not None and doc.session_context is not None:
             doc.add_next_tick_callback(self._draw)
         else:
